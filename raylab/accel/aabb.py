@@ -1,0 +1,144 @@
+"""Ray–box (slab) tests shared by the BVH, the kd-tree and the grid (Lecture §6).
+
+The slab test intersects the ray o + t·d with the three pairs of planes that bound an axis-aligned
+box: on axis k the ray is between the planes for t in [(lo_k − o_k)/d_k, (hi_k − o_k)/d_k]
+(swapped if d_k < 0), and the box is hit when the three intervals and [tmin, tmax] overlap.
+
+Two details make it robust:
+
+* **No NaN for zero direction components.** ``1/d_k`` is inf when d_k = 0, and
+  (lo_k − o_k)·inf is NaN when the origin lies on the plane. :func:`safe_inv_dir` replaces a
+  zero (or subnormal) component by ±1e-300 before inverting, so the inverse is a huge *finite*
+  number, every product is finite or ±inf, and never 0·inf. An axis-parallel ray inside the slab
+  gets (−huge, +huge), outside it gets an empty interval, on a plane it gets [0, huge]: the
+  boundary counts as inside, so boxes are closed sets.
+* **No false misses from rounding.** Each t computed as (b − o)·inv carries a relative error of
+  at most γ₃ (three rounded operations including the inverse); Ize's fix scales the far
+  distance by 1 + 2γ₃ so that the computed interval always contains the exact one, and a ray
+  that grazes a box, or passes through the shared face of two sibling boxes, is never lost.
+
+References
+----------
+.. [1] T. Ize, "Robust BVH Ray Traversal", JCGT 2(2), 2013.
+.. [2] A. Williams et al., "An Efficient and Robust Ray–Box Intersection Algorithm", JGT 10(1), 2005.
+.. [3] M. Pharr, W. Jakob, G. Humphreys, PBRT 4th ed., §6.1.2 (Bounds3::IntersectP) and §6.8.
+"""
+import math
+
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+from raylab._jit import njit
+
+GAMMA3 = 3.0 * 2.0 ** -53 / (1.0 - 3.0 * 2.0 ** -53)
+FAR_SCALE = 1.0 + 2.0 * GAMMA3     # Ize 2013: t_far·(1 + 2γ₃) encloses the exact slab interval
+TINY_DIR = 1e-300                  # replaces zero direction components before inversion
+
+
+@njit(inline="always")
+def _safe_inv(x):
+    if abs(x) < 1e-300:
+        # keep the sign of a signed zero so that the ordering of the planes stays consistent
+        return 1.0 / math.copysign(1e-300, x)
+    return 1.0 / x
+
+
+@njit(inline="always")
+def safe_inv_dir(d):
+    """Componentwise 1/d that is finite for every component (±1e300 for a zero component).
+
+    Notes
+    -----
+    With a finite inverse, (b − o)·inv is never 0·inf, so the slab test below cannot produce NaN
+    (Williams et al. 2005 use IEEE inf instead and rely on min/max ordering, which breaks when
+    the origin lies exactly on a slab plane).
+    """
+    return (_safe_inv(d[0]), _safe_inv(d[1]), _safe_inv(d[2]))
+
+
+@njit(inline="always")
+def ray_box(lo, hi, i, o, inv, tmin, tmax):
+    """Slab test of the ray against box ``i`` of the (N, 3) arrays ``lo``/``hi``.
+
+    Parameters
+    ----------
+    lo, hi : (N, 3) float64
+        Box corners.
+    i : int
+        Row.
+    o, inv : 3-tuples
+        Ray origin and :func:`safe_inv_dir` of its direction.
+    tmin, tmax : float
+        Parametric range of the ray.
+
+    Returns
+    -------
+    (hit, t_near) : (bool, float)
+        ``t_near`` is the entry distance clamped to ``tmin`` (meaningful only when hit).
+
+    Notes
+    -----
+    Robust (Ize 2013): the far distances are scaled by 1 + 2γ₃, so every box the exact ray meets
+    is reported; NaN-free because ``inv`` is finite (:func:`safe_inv_dir`).
+    """
+    ax = (lo[i, 0] - o[0]) * inv[0]
+    bx = (hi[i, 0] - o[0]) * inv[0]
+    ay = (lo[i, 1] - o[1]) * inv[1]
+    by = (hi[i, 1] - o[1]) * inv[1]
+    az = (lo[i, 2] - o[2]) * inv[2]
+    bz = (hi[i, 2] - o[2]) * inv[2]
+    t0 = max(max(min(ax, bx), min(ay, by)), max(min(az, bz), tmin))
+    t1 = min(min(max(ax, bx), max(ay, by)), max(az, bz)) * FAR_SCALE
+    t1 = min(t1, tmax)
+    return t0 <= t1, t0
+
+
+@njit(inline="always")
+def ray_box_tuple(blo, bhi, o, inv, tmin, tmax):
+    """:func:`ray_box` for a single box given as two 3-tuples; returns (hit, t_near, t_far).
+
+    ``t_far`` is the robustly enlarged exit distance clamped to ``tmax``.
+    """
+    ax = (blo[0] - o[0]) * inv[0]
+    bx = (bhi[0] - o[0]) * inv[0]
+    ay = (blo[1] - o[1]) * inv[1]
+    by = (bhi[1] - o[1]) * inv[1]
+    az = (blo[2] - o[2]) * inv[2]
+    bz = (bhi[2] - o[2]) * inv[2]
+    t0 = max(max(min(ax, bx), min(ay, by)), max(min(az, bz), tmin))
+    t1 = min(min(max(ax, bx), max(ay, by)), max(az, bz)) * FAR_SCALE
+    t1 = min(t1, tmax)
+    return t0 <= t1, t0, t1
+
+
+# ---- fixed-size traversal stacks on the machine stack ------------------------------------------
+# np.empty inside a kernel is a heap allocation through Numba's runtime (about 50-100 ns plus a
+# reference count), which a query of a few hundred nanoseconds cannot afford per ray. These
+# intrinsics emit an LLVM alloca in the entry block instead; numba.carray(ptr, n) turns the pointer
+# into a 1-D array that lives until the function returns. n must be an integer literal.
+
+@intrinsic
+def alloca_i32(typingctx, n):
+    """Pointer to ``n`` int32 slots on the stack (``n`` an integer literal); wrap with ``numba.carray``."""
+    if not isinstance(n, types.IntegerLiteral):
+        return None
+    size = int(n.literal_value)
+
+    def codegen(context, builder, signature, args):
+        return cgutils.alloca_once(builder, context.get_value_type(types.int32), size=size)
+
+    return types.CPointer(types.int32)(n), codegen
+
+
+@intrinsic
+def alloca_f64(typingctx, n):
+    """Pointer to ``n`` float64 slots on the stack (``n`` an integer literal); wrap with ``numba.carray``."""
+    if not isinstance(n, types.IntegerLiteral):
+        return None
+    size = int(n.literal_value)
+
+    def codegen(context, builder, signature, args):
+        return cgutils.alloca_once(builder, context.get_value_type(types.float64), size=size)
+
+    return types.CPointer(types.float64)(n), codegen

@@ -1,0 +1,724 @@
+"""Bounding volume hierarchy: binned SAH build and stack traversal (Lecture §6).
+
+The lecture's summary of acceleration structures: irregular subdivisions beat regular ones,
+trees should be unbalanced (built by cost, not by count), and the BVH is the most practical.
+This is that BVH.
+
+Build — :func:`build_bvh`
+    Binned surface area heuristic (Wald 2007): for a node with primitives of centroid bounds C,
+    each axis is cut into ``n_bins`` equal bins of C, every primitive is dropped in the bin of its
+    centroid (one pass, growing each bin's box and count), and the ``n_bins − 1`` planes between
+    bins are scored with the SAH of MacDonald & Booth,
+
+        cost = c_trav + c_isect · (A_L·N_L + A_R·N_R) / A,
+
+    (A = surface areas, N = counts). The cheapest plane splits the node unless making a leaf
+    (cost c_isect·N) is cheaper and N ≤ ``max_leaf``. The build is iterative (an explicit task
+    stack over a working array of primitive boxes that is partitioned in place, so every pass
+    streams through memory), writes nodes in depth-first order, and runs in Numba.
+
+Layout — :class:`BVH` (the ``bvh_*`` fields of :class:`~raylab.scene.arrays.SceneArrays`)
+    Node i has box ``lo[i], hi[i]``. Interior node: ``count[i] == 0``, left child ``i + 1``,
+    right child ``offset[i]``, split axis ``axis[i]``. Leaf: ``count[i] > 0`` primitives
+    ``prims[offset[i] : offset[i] + count[i]]``. The depth is at most :data:`MAX_DEPTH`, so the
+    traversal stack of :data:`STACK_SIZE` entries can not overflow.
+
+Traversal — :func:`intersect`, :func:`occluded`
+    Iterative, with a fixed stack on the machine stack (no allocation per ray). At an interior
+    node both children's boxes are tested (robust slab test, :mod:`raylab.accel.aabb`); the nearer
+    one is visited first and the farther one pushed with its entry distance, and popped entries
+    farther than the closest hit so far are skipped. :func:`occluded` returns at the first hit.
+    :func:`intersect_watertight` / :func:`occluded_watertight` use the watertight triangle test
+    instead of Möller–Trumbore (no leaks through shared edges; about 1.5× slower).
+
+Memory order. The leaves reference primitives through ``prims``; the traversal is fastest when
+the primitives themselves are stored in leaf order (the triangles of a leaf adjacent in
+``tri_p0/e1/e2``). :func:`reorder_prims` gives the permutation that does this, for the scene
+builder to apply.
+
+References
+----------
+.. [1] I. Wald, "On fast Construction of SAH-based Bounding Volume Hierarchies", IEEE/EG
+       Symposium on Interactive Ray Tracing, 2007.
+.. [2] J. D. MacDonald, K. S. Booth, "Heuristics for ray tracing using space subdivision",
+       The Visual Computer 6(3), 1990.
+.. [3] M. Pharr, W. Jakob, G. Humphreys, PBRT 4th ed., §7.3 (BVHAggregate).
+.. [4] T. Ize, "Robust BVH Ray Traversal", JCGT 2(2), 2013.
+"""
+import math
+from typing import NamedTuple
+
+import numba
+import numpy as np
+from numba import prange
+
+from raylab._jit import njit, pjit
+from raylab.accel.aabb import alloca_f64, alloca_i32, ray_box, safe_inv_dir
+from raylab.geometry.primitives import intersect_prim, intersect_prim_watertight, prim_bounds
+from raylab.geometry.triangle import intersect_triangle_mt, intersect_triangle_watertight
+from raylab.scene.arrays import EM_NPARAM, MAT_DIFFUSE, MAT_NPARAM, SceneArrays
+
+MAX_DEPTH = 60
+"""Deepest node level the build creates (deeper subtrees become one leaf)."""
+STACK_SIZE = 64
+"""Entries of the traversal stack (> MAX_DEPTH: each level pushes at most one node)."""
+
+
+class BVH(NamedTuple):
+    """A flattened BVH (depth-first node order); see the module docstring for the layout."""
+    lo: np.ndarray      # (N, 3) float64 node box min
+    hi: np.ndarray      # (N, 3) float64 node box max
+    offset: np.ndarray  # (N,) int32 leaf: first index into prims; interior: right child
+    count: np.ndarray   # (N,) int32 leaf: number of prims (> 0); interior: 0
+    axis: np.ndarray    # (N,) int32 split axis of interior nodes (0 for leaves)
+    prims: np.ndarray   # (P,) int32 primitive ids in leaf order
+
+
+# ---- build ---------------------------------------------------------------------------------------
+
+@njit(inline="always")
+def _half_area(x0, y0, z0, x1, y1, z1):
+    dx = x1 - x0
+    dy = y1 - y0
+    dz = z1 - z0
+    return dx * dy + dy * dz + dz * dx
+
+
+@njit
+def _build_kernel(plo, phi, max_leaf, n_bins, c_trav, c_isect, all_axes, max_depth):
+    P = plo.shape[0]
+    B = n_bins
+    # working rows: [0:3] box min, [3:6] box max, [6:9] centroid; partitioned in place with idx
+    W = np.empty((P, 9))
+    idx = np.empty(P, np.int32)
+    inf = np.inf
+    rb = np.array([inf, inf, inf, -inf, -inf, -inf])
+    rc = np.array([inf, inf, inf, -inf, -inf, -inf])
+    for j in range(P):
+        idx[j] = j
+        for k in range(3):
+            a = plo[j, k]
+            b = phi[j, k]
+            c = 0.5 * (a + b)
+            W[j, k] = a
+            W[j, 3 + k] = b
+            W[j, 6 + k] = c
+            rb[k] = min(rb[k], a)
+            rb[3 + k] = max(rb[3 + k], b)
+            rc[k] = min(rc[k], c)
+            rc[3 + k] = max(rc[3 + k], c)
+
+    max_nodes = max(2 * P - 1, 1)
+    nlo = np.empty((max_nodes, 3))
+    nhi = np.empty((max_nodes, 3))
+    noff = np.zeros(max_nodes, np.int32)
+    ncnt = np.zeros(max_nodes, np.int32)
+    nax = np.zeros(max_nodes, np.int32)
+
+    cap = max_depth + 2
+    t_start = np.empty(cap, np.int64)
+    t_end = np.empty(cap, np.int64)
+    t_parent = np.empty(cap, np.int64)
+    t_depth = np.empty(cap, np.int64)
+    t_box = np.empty((cap, 6))
+    t_cbox = np.empty((cap, 6))
+
+    bcnt = np.zeros((3, B), np.int64)
+    bbox = np.empty((3, B, 6))
+    r_area = np.empty(B)
+    r_cnt = np.empty(B, np.int64)
+    scale = np.zeros(3)
+
+    sp = 0
+    t_start[0] = 0
+    t_end[0] = P
+    t_parent[0] = -1
+    t_depth[0] = 0
+    t_box[0, :] = rb
+    t_cbox[0, :] = rc
+    sp = 1
+    n_nodes = 0
+    while sp > 0:
+        sp -= 1
+        start = t_start[sp]
+        end = t_end[sp]
+        parent = t_parent[sp]
+        depth = t_depth[sp]
+        node = n_nodes
+        n_nodes += 1
+        if parent >= 0:
+            noff[parent] = node
+        for k in range(3):
+            nlo[node, k] = t_box[sp, k]
+            nhi[node, k] = t_box[sp, 3 + k]
+        cmin0 = t_cbox[sp, 0]
+        cmin1 = t_cbox[sp, 1]
+        cmin2 = t_cbox[sp, 2]
+        n = end - start
+        bx0 = t_box[sp, 0]
+        by0 = t_box[sp, 1]
+        bz0 = t_box[sp, 2]
+        bx1 = t_box[sp, 3]
+        by1 = t_box[sp, 4]
+        bz1 = t_box[sp, 5]
+
+        if n == 1 or depth >= max_depth:
+            noff[node] = start
+            ncnt[node] = n
+            continue
+
+        # ---- bin centroids [Wald 2007, §3] ----
+        best_axis = -1
+        ext_max = -1.0
+        for a in range(3):
+            ext = t_cbox[sp, 3 + a] - t_cbox[sp, a]
+            if ext > ext_max:
+                ext_max = ext
+                best_axis = a
+        for a in range(3):
+            ext = t_cbox[sp, 3 + a] - t_cbox[sp, a]
+            use = ext > 0.0 and (all_axes or a == best_axis)
+            scale[a] = B * (1.0 - 1e-9) / ext if use else 0.0
+            for b in range(B):
+                bcnt[a, b] = 0
+                bbox[a, b, 0] = inf
+                bbox[a, b, 1] = inf
+                bbox[a, b, 2] = inf
+                bbox[a, b, 3] = -inf
+                bbox[a, b, 4] = -inf
+                bbox[a, b, 5] = -inf
+        s0 = scale[0]
+        s1 = scale[1]
+        s2 = scale[2]
+        best_cost = inf
+        best_split = -1
+        best_axis = -1
+        if ext_max > 0.0:
+            for j in range(start, end):
+                w0 = W[j, 0]
+                w1 = W[j, 1]
+                w2 = W[j, 2]
+                w3 = W[j, 3]
+                w4 = W[j, 4]
+                w5 = W[j, 5]
+                for a in range(3):
+                    if a == 0:
+                        sa = s0
+                        c = W[j, 6] - cmin0
+                    elif a == 1:
+                        sa = s1
+                        c = W[j, 7] - cmin1
+                    else:
+                        sa = s2
+                        c = W[j, 8] - cmin2
+                    if sa > 0.0:
+                        b = int(c * sa)
+                        if b >= B:
+                            b = B - 1
+                        elif b < 0:
+                            b = 0
+                        bcnt[a, b] += 1
+                        bbox[a, b, 0] = min(bbox[a, b, 0], w0)
+                        bbox[a, b, 1] = min(bbox[a, b, 1], w1)
+                        bbox[a, b, 2] = min(bbox[a, b, 2], w2)
+                        bbox[a, b, 3] = max(bbox[a, b, 3], w3)
+                        bbox[a, b, 4] = max(bbox[a, b, 4], w4)
+                        bbox[a, b, 5] = max(bbox[a, b, 5], w5)
+
+            # ---- SAH sweep over the B-1 planes of each axis [MacDonald & Booth 1990] ----
+            area = _half_area(bx0, by0, bz0, bx1, by1, bz1)
+            inv_area = 1.0 / area if area > 0.0 else 0.0
+            for a in range(3):
+                if scale[a] == 0.0:
+                    continue
+                x0 = inf
+                y0 = inf
+                z0 = inf
+                x1 = -inf
+                y1 = -inf
+                z1 = -inf
+                cnt = 0
+                for b in range(B - 1, 0, -1):
+                    cnt += bcnt[a, b]
+                    x0 = min(x0, bbox[a, b, 0])
+                    y0 = min(y0, bbox[a, b, 1])
+                    z0 = min(z0, bbox[a, b, 2])
+                    x1 = max(x1, bbox[a, b, 3])
+                    y1 = max(y1, bbox[a, b, 4])
+                    z1 = max(z1, bbox[a, b, 5])
+                    r_cnt[b] = cnt
+                    r_area[b] = _half_area(x0, y0, z0, x1, y1, z1) if cnt > 0 else 0.0
+                x0 = inf
+                y0 = inf
+                z0 = inf
+                x1 = -inf
+                y1 = -inf
+                z1 = -inf
+                cnt = 0
+                for b in range(1, B):
+                    cnt += bcnt[a, b - 1]
+                    x0 = min(x0, bbox[a, b - 1, 0])
+                    y0 = min(y0, bbox[a, b - 1, 1])
+                    z0 = min(z0, bbox[a, b - 1, 2])
+                    x1 = max(x1, bbox[a, b - 1, 3])
+                    y1 = max(y1, bbox[a, b - 1, 4])
+                    z1 = max(z1, bbox[a, b - 1, 5])
+                    if cnt == 0 or r_cnt[b] == 0:
+                        continue
+                    al = _half_area(x0, y0, z0, x1, y1, z1)
+                    if inv_area > 0.0:
+                        cost = c_trav + c_isect * (al * cnt + r_area[b] * r_cnt[b]) * inv_area
+                    else:
+                        cost = c_trav + c_isect * n
+                    if cost < best_cost:
+                        best_cost = cost
+                        best_split = b
+                        best_axis = a
+
+        if best_axis < 0:
+            # all centroids coincide: SAH cannot separate them
+            if n <= max_leaf:
+                noff[node] = start
+                ncnt[node] = n
+                continue
+            mid = start + n // 2
+            split_axis = 0
+        else:
+            if n <= max_leaf and c_isect * n <= best_cost:
+                noff[node] = start
+                ncnt[node] = n
+                continue
+            # ---- partition: centroid bin < best_split goes left ----
+            split_axis = best_axis
+            sa = scale[best_axis]
+            cm = t_cbox[sp, best_axis]
+            i = start
+            k = end - 1
+            while i <= k:
+                b = int((W[i, 6 + best_axis] - cm) * sa)
+                if b >= B:
+                    b = B - 1
+                elif b < 0:
+                    b = 0
+                if b < best_split:
+                    i += 1
+                else:
+                    for q in range(9):
+                        tmp = W[i, q]
+                        W[i, q] = W[k, q]
+                        W[k, q] = tmp
+                    ti = idx[i]
+                    idx[i] = idx[k]
+                    idx[k] = ti
+                    k -= 1
+            mid = i
+            if mid == start or mid == end:  # cannot happen with consistent binning; be safe
+                mid = start + n // 2
+
+        # ---- child tasks: right pushed first so that the left child is node + 1 ----
+        nax[node] = split_axis
+        ncnt[node] = 0
+        for side in range(2):
+            if side == 0:
+                a0 = mid
+                a1 = end
+                par = node
+            else:
+                a0 = start
+                a1 = mid
+                par = -1
+            for q in range(3):
+                t_box[sp, q] = inf
+                t_box[sp, 3 + q] = -inf
+                t_cbox[sp, q] = inf
+                t_cbox[sp, 3 + q] = -inf
+            for j in range(a0, a1):
+                for q in range(3):
+                    t_box[sp, q] = min(t_box[sp, q], W[j, q])
+                    t_box[sp, 3 + q] = max(t_box[sp, 3 + q], W[j, 3 + q])
+                    t_cbox[sp, q] = min(t_cbox[sp, q], W[j, 6 + q])
+                    t_cbox[sp, 3 + q] = max(t_cbox[sp, 3 + q], W[j, 6 + q])
+            t_start[sp] = a0
+            t_end[sp] = a1
+            t_parent[sp] = par
+            t_depth[sp] = depth + 1
+            sp += 1
+    return nlo[:n_nodes].copy(), nhi[:n_nodes].copy(), noff[:n_nodes].copy(), ncnt[:n_nodes].copy(), \
+        nax[:n_nodes].copy(), idx
+
+
+def _as_boxes(lo, hi):
+    lo = np.ascontiguousarray(lo, dtype=np.float64)
+    hi = np.ascontiguousarray(hi, dtype=np.float64)
+    if lo.ndim != 2 or lo.shape[1] != 3 or lo.shape != hi.shape:
+        raise ValueError(f"build: lo and hi must both have shape (P, 3), got {lo.shape} and {hi.shape}")
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+        raise ValueError("build: primitive bounds contain NaN or inf")
+    if np.any(lo > hi):
+        raise ValueError("build: some primitive boxes have lo > hi")
+    return lo, hi
+
+
+def build_bvh(lo, hi, max_leaf=4, n_bins=16, c_trav=1.0, c_isect=1.0, all_axes=True):
+    """Build a BVH over P primitive boxes with the binned SAH (Wald 2007).
+
+    Parameters
+    ----------
+    lo, hi : (P, 3) array_like
+        Primitive boxes (e.g. :func:`raylab.geometry.primitives.prim_bounds`), P >= 1.
+    max_leaf : int
+        A node with at most this many primitives becomes a leaf when the SAH says a leaf is
+        cheaper than the best split; larger nodes are always split (except below
+        :data:`MAX_DEPTH`, or when all their centroids coincide and cannot be separated).
+    n_bins : int
+        Bins per axis (Wald: 16–32 are as good as a full sweep for practical scenes).
+    c_trav, c_isect : float
+        SAH costs of a traversal step and of one primitive test.
+    all_axes : bool
+        Bin all three axes (default) or only the axis of largest centroid extent (Wald's cheaper
+        variant; ~2× faster build, slightly worse trees).
+
+    Returns
+    -------
+    BVH
+        Flattened depth-first nodes; ``prims`` lists primitive ids in leaf order.
+
+    Notes
+    -----
+    Cost is O(P log P); 1.31 M triangles build in well under a second on one core
+    (``benchmarks/bench_accel.py``).
+    """
+    lo, hi = _as_boxes(lo, hi)
+    if lo.shape[0] == 0:
+        raise ValueError("build_bvh: no primitives")
+    max_leaf = int(max_leaf)
+    n_bins = int(n_bins)
+    if max_leaf < 1:
+        raise ValueError(f"build_bvh: max_leaf must be >= 1, got {max_leaf}")
+    if not 2 <= n_bins <= 256:
+        raise ValueError(f"build_bvh: n_bins must be in [2, 256], got {n_bins}")
+    if not (c_trav >= 0 and c_isect > 0):
+        raise ValueError(f"build_bvh: need c_trav >= 0 and c_isect > 0, got {c_trav}, {c_isect}")
+    nlo, nhi, off, cnt, ax, prims = _build_kernel(lo, hi, max_leaf, n_bins, float(c_trav), float(c_isect),
+                                                  bool(all_axes), MAX_DEPTH)
+    return BVH(nlo, nhi, off, cnt, ax, prims)
+
+
+def reorder_prims(bvh, n_tri, n_sph=0, n_sdf=0):
+    """Permutation that stores the primitives in the BVH's leaf order (for memory locality).
+
+    Returns ``(perm, bvh2)``: new primitive ``j`` is old primitive ``perm[j]`` (so every
+    per-primitive array ``a`` becomes ``a[perm]`` — for triangles ``tri_p0[perm[:n_tri]]`` etc.,
+    for spheres ``sph_c[perm[n_tri:n_tri+n_sph] - n_tri]``), and ``bvh2`` is the same tree with
+    ``prims`` renumbered. Each kind keeps its id block (triangles first), so the permutation only
+    reorders within a block. Arrays that *store* primitive ids (``em_prim``) map old → new with
+    ``np.argsort(perm)``.
+    """
+    P = int(n_tri) + int(n_sph) + int(n_sdf)
+    prims = np.asarray(bvh.prims)
+    if prims.shape != (P,) or P == 0:
+        raise ValueError(f"reorder_prims: the BVH has {prims.shape[0]} prims, expected {P}")
+    perm = np.empty(P, np.int64)
+    for lo_id, hi_id in ((0, n_tri), (n_tri, n_tri + n_sph), (n_tri + n_sph, P)):
+        sel = prims[(prims >= lo_id) & (prims < hi_id)]
+        if sel.shape[0] != hi_id - lo_id:
+            raise ValueError("reorder_prims: bvh.prims is not a permutation of the primitive ids")
+        perm[lo_id:hi_id] = sel
+    inv = np.empty(P, np.int64)
+    inv[perm] = np.arange(P)
+    return perm, bvh._replace(prims=inv[prims].astype(np.int32))
+
+
+def attach_bvh(scene, bvh):
+    """``scene`` with its ``bvh_*`` fields replaced by ``bvh`` (a :class:`BVH`)."""
+    return scene._replace(bvh_lo=bvh.lo, bvh_hi=bvh.hi, bvh_offset=bvh.offset, bvh_count=bvh.count,
+                          bvh_axis=bvh.axis, bvh_prims=bvh.prims)
+
+
+def scene_from_triangles(v, spheres=None, max_leaf=4, n_bins=16, reorder=True, albedo=0.5):
+    """A minimal :class:`SceneArrays` holding only triangles (and optional spheres), with its BVH.
+
+    For tests, benchmarks and lecture experiments on bare geometry: one diffuse material, no
+    emitters, flat shading normals, zero uvs. Scenes with materials and lights come from
+    :mod:`raylab.scene` (which builds its BVH with :func:`build_bvh` as well).
+
+    Parameters
+    ----------
+    v : (T, 3, 3) array_like
+        Triangle vertices.
+    spheres : sequence of (centre (3,), radius), optional
+    max_leaf, n_bins : int
+        Passed to :func:`build_bvh`.
+    reorder : bool
+        Store the primitives in leaf order (:func:`reorder_prims`). With ``reorder=True`` the
+        triangle rows are permuted, so triangle ``prim`` is ``v[perm[prim]]``; the permutation is
+        returned in no field, so pass ``reorder=False`` when ids must match ``v``.
+    albedo : float
+        Reflectance of the single diffuse material.
+    """
+    v = np.ascontiguousarray(v, dtype=np.float64)
+    if v.ndim != 3 or v.shape[1:] != (3, 3):
+        raise ValueError(f"scene_from_triangles: v must have shape (T, 3, 3), got {v.shape}")
+    if not np.all(np.isfinite(v)):
+        raise ValueError("scene_from_triangles: vertices contain NaN or inf")
+    if spheres is None:
+        spheres = []
+    sph_c = np.array([np.asarray(c, np.float64) for c, _ in spheres], np.float64).reshape(-1, 3)
+    sph_r = np.array([float(r) for _, r in spheres], np.float64)
+    n_tri = v.shape[0]
+    n_sph = sph_c.shape[0]
+    P = n_tri + n_sph
+    if P == 0:
+        raise ValueError("scene_from_triangles: no primitives")
+    p0 = np.ascontiguousarray(v[:, 0])
+    e1 = np.ascontiguousarray(v[:, 1] - v[:, 0])
+    e2 = np.ascontiguousarray(v[:, 2] - v[:, 0])
+    lo, hi = prim_bounds(p0, e1, e2, sph_c, sph_r)
+    bvh = build_bvh(lo, hi, max_leaf=max_leaf, n_bins=n_bins)
+    if reorder:
+        perm, bvh = reorder_prims(bvh, n_tri, n_sph)
+        tp = perm[:n_tri]
+        p0, e1, e2 = p0[tp], e1[tp], e2[tp]
+        sp_ = perm[n_tri:] - n_tri
+        sph_c, sph_r = sph_c[sp_], sph_r[sp_]
+    n = np.cross(e1, e2)
+    ln = np.linalg.norm(n, axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ng = np.where(ln > 0, n / np.where(ln > 0, ln, 1.0), np.array([0.0, 0.0, 1.0]))
+    ng = np.ascontiguousarray(ng)
+    mat_param = np.zeros((1, MAT_NPARAM))
+    mat_param[0, 0:3] = albedo
+    if P:
+        blo = lo.min(axis=0)
+        bhi = hi.max(axis=0)
+    scene = SceneArrays(
+        tri_p0=np.ascontiguousarray(p0), tri_e1=np.ascontiguousarray(e1), tri_e2=np.ascontiguousarray(e2),
+        tri_ng=ng, tri_n=np.ascontiguousarray(np.repeat(ng[:, None, :], 3, axis=1)),
+        tri_uv=np.zeros((n_tri, 3, 2)),
+        sph_c=np.ascontiguousarray(sph_c), sph_r=np.ascontiguousarray(sph_r), sph_flip=np.zeros(n_sph, np.int8),
+        sdf_code=np.zeros((0, 1)), sdf_lo=np.zeros((0, 3)), sdf_hi=np.zeros((0, 3)),
+        prim_mat=np.zeros(P, np.int32), prim_light=np.full(P, -1, np.int32),
+        mat_type=np.array([MAT_DIFFUSE], np.int32), mat_flags=np.zeros(1, np.int32), mat_param=mat_param,
+        em_type=np.zeros(0, np.int32), em_prim=np.zeros(0, np.int32), em_param=np.zeros((0, EM_NPARAM)),
+        em_cdf=np.zeros(1), em_pmf=np.zeros(0), env_em=np.int64(-1),
+        bounds_lo=blo, bounds_hi=bhi,
+        bvh_lo=bvh.lo, bvh_hi=bvh.hi, bvh_offset=bvh.offset, bvh_count=bvh.count, bvh_axis=bvh.axis,
+        bvh_prims=bvh.prims)
+    return scene
+
+
+# ---- traversal -----------------------------------------------------------------------------------
+
+@njit
+def _traverse(scene, o, d, tmin, tmax, any_hit, watertight):
+    """Shared stack traversal for the four queries (``any_hit``, ``watertight`` flags)."""
+    lo = scene.bvh_lo
+    hi = scene.bvh_hi
+    off = scene.bvh_offset
+    cnt = scene.bvh_count
+    prims = scene.bvh_prims
+    tp0 = scene.tri_p0
+    te1 = scene.tri_e1
+    te2 = scene.tri_e2
+    nt = tp0.shape[0]
+    best_t = tmax
+    best_prim = -1
+    bb1 = 0.0
+    bb2 = 0.0
+    if lo.shape[0] == 0:
+        return -1, np.inf, 0.0, 0.0
+    inv = safe_inv_dir(d)
+    h, t0 = ray_box(lo, hi, 0, o, inv, tmin, tmax)
+    if not h:
+        return -1, np.inf, 0.0, 0.0
+    stack_n = numba.carray(alloca_i32(64), 64)
+    stack_t = numba.carray(alloca_f64(64), 64)
+    sp = 0
+    node = 0
+    while True:
+        c = cnt[node]
+        if c > 0:
+            first = off[node]
+            for j in range(first, first + c):
+                prim = prims[j]
+                if prim < nt:
+                    p0 = (tp0[prim, 0], tp0[prim, 1], tp0[prim, 2])
+                    e1 = (te1[prim, 0], te1[prim, 1], te1[prim, 2])
+                    e2 = (te2[prim, 0], te2[prim, 1], te2[prim, 2])
+                    if watertight:
+                        hit, t, u, v = intersect_triangle_watertight(
+                            o, d, p0, (p0[0] + e1[0], p0[1] + e1[1], p0[2] + e1[2]),
+                            (p0[0] + e2[0], p0[1] + e2[1], p0[2] + e2[2]), tmin, best_t)
+                    else:
+                        hit, t, u, v = intersect_triangle_mt(o, d, p0, e1, e2, tmin, best_t)
+                else:
+                    if watertight:
+                        hit, t, u, v = intersect_prim_watertight(scene, prim, o, d, tmin, best_t)
+                    else:
+                        hit, t, u, v = intersect_prim(scene, prim, o, d, tmin, best_t)
+                if hit:
+                    if any_hit:
+                        return prim, t, u, v
+                    best_t = t
+                    best_prim = prim
+                    bb1 = u
+                    bb2 = v
+        else:
+            left = node + 1
+            right = off[node]
+            hl, tl = ray_box(lo, hi, left, o, inv, tmin, best_t)
+            hr, tr = ray_box(lo, hi, right, o, inv, tmin, best_t)
+            if hl:
+                if hr:
+                    # visit the nearer child first, remember the other with its entry distance
+                    if tr < tl:
+                        node = right
+                        stack_n[sp] = left
+                        stack_t[sp] = tl
+                    else:
+                        node = left
+                        stack_n[sp] = right
+                        stack_t[sp] = tr
+                    sp += 1
+                else:
+                    node = left
+                continue
+            elif hr:
+                node = right
+                continue
+        # pop the next node that can still hold a closer hit
+        node = -1
+        while sp > 0:
+            sp -= 1
+            if stack_t[sp] <= best_t:
+                node = stack_n[sp]
+                break
+        if node < 0:
+            break
+    if best_prim < 0:
+        return -1, np.inf, 0.0, 0.0
+    return best_prim, best_t, bb1, bb2
+
+
+@njit
+def intersect(scene, o, d, tmin, tmax):
+    """Closest hit of the ray o + t·d, t in [tmin, tmax], with the scene (BVH traversal, §6).
+
+    Returns
+    -------
+    (prim, t, b1, b2)
+        ``prim = -1`` and ``t = inf`` on a miss; ``b1, b2`` triangle barycentrics (0 for
+        spheres and SDFs). Feed them to :func:`raylab.geometry.primitives.surface_at`.
+    """
+    return _traverse(scene, o, d, tmin, tmax, False, False)
+
+
+@njit
+def occluded(scene, o, d, tmin, tmax):
+    """True if anything intersects the ray for t in [tmin, tmax] (any hit, early exit; shadow rays)."""
+    prim, t, b1, b2 = _traverse(scene, o, d, tmin, tmax, True, False)
+    return prim >= 0
+
+
+@njit
+def intersect_watertight(scene, o, d, tmin, tmax):
+    """:func:`intersect` with the watertight triangle test (Woop et al. 2013): no leaks."""
+    return _traverse(scene, o, d, tmin, tmax, False, True)
+
+
+@njit
+def occluded_watertight(scene, o, d, tmin, tmax):
+    """:func:`occluded` with the watertight triangle test."""
+    prim, t, b1, b2 = _traverse(scene, o, d, tmin, tmax, True, True)
+    return prim >= 0
+
+
+# ---- batch queries (tests, benchmarks, lectures) --------------------------------------------------
+
+@pjit
+def _trace_kernel(scene, O, D, tmin, tmax, watertight, prim, t, b1, b2):
+    for i in prange(O.shape[0]):
+        o = (O[i, 0], O[i, 1], O[i, 2])
+        d = (D[i, 0], D[i, 1], D[i, 2])
+        if watertight:
+            p, ti, u, v = intersect_watertight(scene, o, d, tmin[i], tmax[i])
+        else:
+            p, ti, u, v = intersect(scene, o, d, tmin[i], tmax[i])
+        prim[i] = p
+        t[i] = ti
+        b1[i] = u
+        b2[i] = v
+
+
+@pjit
+def _occluded_kernel(scene, O, D, tmin, tmax, watertight, out):
+    for i in prange(O.shape[0]):
+        o = (O[i, 0], O[i, 1], O[i, 2])
+        d = (D[i, 0], D[i, 1], D[i, 2])
+        if watertight:
+            out[i] = occluded_watertight(scene, o, d, tmin[i], tmax[i])
+        else:
+            out[i] = occluded(scene, o, d, tmin[i], tmax[i])
+
+
+def as_rays(o, d, tmin=0.0, tmax=np.inf, name="trace"):
+    """Validate and broadcast ray arrays: returns contiguous (N, 3) O, D and (N,) tmin, tmax."""
+    O = np.asarray(o, dtype=np.float64)
+    D = np.asarray(d, dtype=np.float64)
+    if O.shape[-1:] != (3,) or D.shape[-1:] != (3,):
+        raise ValueError(f"{name}: ray origins and directions need a last axis of size 3, got {O.shape}, {D.shape}")
+    O, D = np.broadcast_arrays(O.reshape(-1, 3), D.reshape(-1, 3))
+    n = O.shape[0]
+    O = np.ascontiguousarray(O)
+    D = np.ascontiguousarray(D)
+    if not (np.all(np.isfinite(O)) and np.all(np.isfinite(D))):
+        raise ValueError(f"{name}: ray origins/directions contain NaN or inf")
+    if np.any(~np.any(D != 0.0, axis=1)):
+        raise ValueError(f"{name}: some ray directions are zero")
+    tmin = np.ascontiguousarray(np.broadcast_to(np.asarray(tmin, np.float64), (n,)))
+    tmax = np.ascontiguousarray(np.broadcast_to(np.asarray(tmax, np.float64), (n,)))
+    if np.any(np.isnan(tmin)) or np.any(np.isnan(tmax)):
+        raise ValueError(f"{name}: tmin/tmax contain NaN")
+    return O, D, tmin, tmax
+
+
+def trace(scene, o, d, tmin=0.0, tmax=np.inf, watertight=False):
+    """Closest hits of many rays (parallel over rays): returns ``(prim, t, b1, b2)`` arrays.
+
+    ``o``, ``d`` are (N, 3) (or broadcastable); ``tmin``/``tmax`` scalars or (N,). ``prim = -1``
+    and ``t = inf`` for misses. ``watertight=True`` uses :func:`intersect_watertight`.
+    """
+    O, D, t0, t1 = as_rays(o, d, tmin, tmax, "trace")
+    n = O.shape[0]
+    prim = np.empty(n, np.int64)
+    t = np.empty(n)
+    b1 = np.empty(n)
+    b2 = np.empty(n)
+    _trace_kernel(scene, O, D, t0, t1, bool(watertight), prim, t, b1, b2)
+    return prim, t, b1, b2
+
+
+def trace_occluded(scene, o, d, tmin=0.0, tmax=np.inf, watertight=False):
+    """Any-hit (:func:`occluded`) of many rays: a bool array of shape (N,)."""
+    O, D, t0, t1 = as_rays(o, d, tmin, tmax, "trace_occluded")
+    out = np.empty(O.shape[0], np.bool_)
+    _occluded_kernel(scene, O, D, t0, t1, bool(watertight), out)
+    return out
+
+
+def bvh_stats(bvh):
+    """Node count, leaf count, depth, mean/max leaf size and the SAH cost (c_trav = c_isect = 1)."""
+    lo, hi, off, cnt = bvh.lo, bvh.hi, bvh.offset, bvh.count
+    n = lo.shape[0]
+    depth = np.zeros(n, np.int64)
+    for i in range(n):
+        if cnt[i] == 0:
+            depth[i + 1] = depth[i] + 1
+            depth[off[i]] = depth[i] + 1
+    ext = hi - lo
+    area = ext[:, 0] * ext[:, 1] + ext[:, 1] * ext[:, 2] + ext[:, 2] * ext[:, 0]
+    a0 = area[0] if area[0] > 0 else 1.0
+    leaf = cnt > 0
+    sah = float((area[~leaf].sum() + (area[leaf] * cnt[leaf]).sum()) / a0)
+    return {"nodes": int(n), "leaves": int(leaf.sum()), "depth": int(depth.max()),
+            "mean_leaf": float(cnt[leaf].mean()), "max_leaf": int(cnt[leaf].max()), "sah_cost": sah}

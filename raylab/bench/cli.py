@@ -1,0 +1,60 @@
+"""``raylab bench``: the command-line face of :mod:`raylab.bench`."""
+import argparse
+import pathlib
+
+from raylab.bench.suite import SUITES
+
+
+def add_parser(subparsers):
+    """Register ``bench`` on the main CLI's subparsers; the handler is ``args.func(args)``."""
+    p = subparsers.add_parser(
+        "bench", help="error against time for integrators × scenes × budgets, with plots",
+        description="Render scenes with several integrators at several budgets, measure error against "
+                    "a reference (RMSE, relMSE, the render's own σ) and write CSV/JSON, an efficiency "
+                    "table and plots. Suites: " + ", ".join(f"{k} ({', '.join(v['scenes'])})" for k, v in SUITES.items()))
+    p.add_argument("--suite", choices=sorted(SUITES), default="default", help="preset scenes and budgets")
+    p.add_argument("--scene", action="append", help="built-in name or Mitsuba XML (repeatable; overrides the suite)")
+    p.add_argument("--integrator", action="append", help="integrator name (repeatable; default: every unbiased one)")
+    p.add_argument("--spp", type=int, action="append", help="a samples-per-pixel budget (repeatable)")
+    p.add_argument("--time", type=float, action="append", help="a time budget in seconds (repeatable)")
+    p.add_argument("--seeds", type=int, help="number of seeds per point (spread reported)")
+    p.add_argument("--scale", type=int, help="render at film size / SCALE (compared with the block-mean reference)")
+    p.add_argument("--reference", help="reference image (EXR/PFM/NPY) instead of the automatic shared/refs lookup")
+    p.add_argument("--reference-se", help="standard-error image of --reference")
+    p.add_argument("--make-reference", action="store_true", help="render and cache a long reference when none is found")
+    p.add_argument("--reference-spp", type=int, help="spp of a --make-reference render (default 4096)")
+    p.add_argument("--sampler", default="independent", help="sample generator: independent, stratified, halton, sobol")
+    p.add_argument("--threads", type=int, help="Numba threads")
+    p.add_argument("--mitsuba", action="store_true", help="also run Mitsuba 3 (if installed) at the same spp")
+    p.add_argument("--out", default="figures", help="output folder for CSV/JSON/tables/plots (default figures/)")
+    p.add_argument("--prefix", default="bench", help="file name prefix of the outputs")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args):
+    from raylab.bench.plots import efficiency_table, write_outputs
+    from raylab.bench.suite import run_bench
+    suite = dict(SUITES[args.suite])
+    spp = args.spp if args.spp or args.time else suite["spp"]
+    times = args.time if args.spp or args.time else suite["times"]
+    result = run_bench(
+        scenes=args.scene or suite["scenes"], integrators=args.integrator or suite["integrators"],
+        spp=spp, times=times, seeds=list(range(args.seeds)) if args.seeds else suite["seeds"],
+        scale=args.scale or suite["scale"], reference=args.reference, reference_se=args.reference_se,
+        make_ref=args.make_reference, ref_spp=args.reference_spp, sampler=args.sampler, threads=args.threads,
+        mitsuba=args.mitsuba, progress=False, log=(lambda *a: None) if args.quiet else print)
+    paths = write_outputs(result, pathlib.Path(args.out), prefix=args.prefix)
+    print(efficiency_table(result))
+    for p in paths:
+        print(f"wrote {p}")
+    return 0
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="raylab-bench")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_parser(sub)
+    args = parser.parse_args(["bench", *(argv or [])])
+    return args.func(args)

@@ -1,0 +1,188 @@
+"""Run scenes × integrators × budgets × seeds and measure error against time.
+
+Every point records wall time with compilation separated out (each integrator is compiled by a
+tiny warm-up render first), samples, and the error against a reference: RMSE, relMSE, the render's
+own mean standard error and the χ² ratio that tells variance from bias.
+"""
+import math
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from raylab.bench import metrics
+from raylab.bench.references import find_shared_reference, load_reference_file, make_reference
+
+SUITES = {
+    # A few minutes on 2 cores: the README figure and the CI smoke test use this.
+    "default": dict(scenes=["cornell", "veach-mis"], integrators=None, spp=[4, 16, 64], times=None,
+                    seeds=[0], scale=2),
+    # The full figures: finer budgets, several seeds, full resolution.
+    "full": dict(scenes=["cornell", "veach-mis", "caustic"], integrators=None, spp=None,
+                 times=[1.0, 2.0, 4.0, 8.0, 16.0], seeds=[0, 1, 2], scale=1),
+    # CI: checks the harness end to end in seconds.
+    "smoke": dict(scenes=["cornell"], integrators=["pt-mis"], spp=[1, 4], times=None, seeds=[0], scale=8),
+}
+
+
+@dataclass
+class BenchResult:
+    points: list = field(default_factory=list)       # one dict per (scene, integrator, budget, seed)
+    images: dict = field(default_factory=dict)       # (scene, integrator, budget) -> image of seed 0
+    references: dict = field(default_factory=dict)   # scene -> Reference (at the benchmark resolution)
+    peers: list = field(default_factory=list)        # rows from optional peers (Mitsuba)
+
+    def table(self):
+        """Points aggregated over seeds: mean and spread of every metric."""
+        groups = {}
+        for p in self.points:
+            groups.setdefault((p["scene"], p["integrator"], p["budget_kind"], p["budget"]), []).append(p)
+        rows = []
+        for (scene, integ, kind, budget), ps in groups.items():
+            row = dict(scene=scene, integrator=integ, budget_kind=kind, budget=budget, seeds=len(ps))
+            for key in ("time", "spp", "relmse", "rmse", "mean_rel_se", "chi2", "compile_time", "samples_per_s"):
+                vals = np.array([p[key] for p in ps], np.float64)
+                row[key] = float(np.mean(vals))
+                row[key + "_std"] = float(np.std(vals, ddof=1)) if len(vals) > 1 else 0.0
+            row["efficiency"] = metrics.efficiency(row["relmse"], row["time"])
+            rows.append(row)
+        return rows
+
+
+def default_unbiased_integrators():
+    """Every registered integrator that is unbiased and renders radiance (not an AOV)."""
+    from raylab.integrators import registry
+    return [n for n in registry.names() if registry.get(n).unbiased]
+
+
+def resolve_reference(scene, frozen, width, height, reference=None, reference_se=None,
+                      make_ref=False, ref_spp=None, ref_time=None, progress=True):
+    """The reference for ``scene`` at the benchmark resolution, or None when there is none."""
+    if reference is not None:
+        ref = load_reference_file(reference, reference_se)
+    else:
+        ref = find_shared_reference(scene)
+        if ref is None and make_ref:
+            ref = make_reference(scene, width=frozen.settings["width"], height=frozen.settings["height"],
+                                 spp=ref_spp, time=ref_time, progress=progress)
+    if ref is None:
+        return None
+    return ref.at_resolution(width, height)
+
+
+def run_bench(scenes, integrators=None, spp=None, times=None, seeds=(0,), scale=1, width=None, height=None,
+              reference=None, reference_se=None, make_ref=False, ref_spp=None, ref_time=None,
+              sampler="independent", threads=None, mitsuba=False, progress=False, log=print, **render_opts):
+    """Benchmark every integrator on every scene at every budget.
+
+    Parameters
+    ----------
+    scenes : list of built-in names or Mitsuba XML paths.
+    integrators : names from the registry (default: every unbiased one).
+    spp, times : budgets, samples per pixel and/or seconds per render.
+    scale : render at (W/scale, H/scale) of the scene's film, compared with the reference's
+        scale×scale block mean (exact for the box filter).
+    reference, reference_se : an image file (and its standard error) to use instead of the
+        automatic ``shared/refs`` lookup; ``make_ref`` renders and caches one when none is found.
+    mitsuba : also run Mitsuba 3's ``path`` integrator (when installed) at the same spp.
+    **render_opts : passed to every ``raylab.render`` call (e.g. ``max_depth``).
+    """
+    from raylab.render import render
+    from raylab.scene import load
+    if not spp and not times:
+        raise ValueError("give at least one budget: spp and/or times")
+    budgets = [("spp", int(n)) for n in (spp or [])] + [("time", float(t)) for t in (times or [])]
+    integrators = list(integrators or default_unbiased_integrators())
+    result = BenchResult()
+    for scene in scenes:
+        frozen = load(str(scene))
+        w = width or frozen.settings["width"] // scale
+        h = height or frozen.settings["height"] // scale
+        ref = resolve_reference(scene, frozen, w, h, reference, reference_se, make_ref, ref_spp, ref_time, progress)
+        result.references[str(scene)] = ref
+        if ref is None:
+            log(f"[bench] {scene}: no reference (give --reference or --make-reference); errors are NaN")
+        for integ in integrators:
+            t0 = _time.perf_counter()
+            warm = render(frozen, integrator=integ, spp=1, width=8, height=8, seed=0, threads=threads,
+                          sampler=sampler, progress=False, **render_opts)
+            compile_time = max(warm.compile_time, _time.perf_counter() - t0 - warm.elapsed + warm.compile_time)
+            for kind, budget in budgets:
+                for seed in seeds:
+                    kw = dict(spp=budget) if kind == "spp" else dict(time=budget)
+                    res = render(frozen, integrator=integ, width=w, height=h, seed=int(seed), threads=threads,
+                                 sampler=sampler, progress=progress, **kw, **render_opts)
+                    p = _point(str(scene), integ, kind, budget, int(seed), res, ref, compile_time)
+                    result.points.append(p)
+                    if seed == seeds[0]:
+                        result.images[(str(scene), integ, f"{kind}={budget:g}")] = np.asarray(res.image)
+                    log(f"[bench] {scene:>10} {integ:>10} {kind}={budget:<6g} seed={seed} "
+                        f"t={p['time']:.3f}s spp={p['spp']:.1f} relMSE={p['relmse']:.3e} chi2={p['chi2']:.2f}")
+        if mitsuba:
+            result.peers.extend(run_mitsuba_peer(scene, w, h, [b for k, b in budgets if k == "spp"], seeds, ref, log))
+    return result
+
+
+def _point(scene, integ, kind, budget, seed, res, ref, compile_time):
+    img = np.asarray(res.image, np.float64)
+    se = np.asarray(res.stderr, np.float64)
+    spp_mean = float(np.mean(res.spp))
+    p = dict(scene=scene, integrator=integ, budget_kind=kind, budget=budget, seed=seed,
+             time=float(res.elapsed), compile_time=float(compile_time), spp=spp_mean,
+             samples=int(res.samples), samples_per_s=float(res.samples) / max(float(res.elapsed), 1e-12),
+             bad_samples=int(res.bad_samples), mean_rel_se=metrics.mean_rel_se(img, se),
+             rmse=math.nan, relmse=math.nan, chi2=math.nan, expected_relmse=math.nan, ref_floor=math.nan)
+    if ref is not None:
+        p.update(rmse=metrics.rmse(img, ref.image), relmse=metrics.relmse(img, ref.image),
+                 chi2=metrics.chi2_per_pixel(img, se, ref.image, ref.stderr), ref_floor=ref.floor)
+        if ref.spp > 0:
+            p["expected_relmse"] = metrics.expected_relmse(ref.image, ref.stderr, ref.spp, spp_mean)
+    return p
+
+
+def run_mitsuba_peer(scene, width, height, spp_list, seeds, ref, log=print):
+    """Mitsuba 3's ``path`` on the same XML file at the same spp, when the package is installed.
+
+    Returns rows with time, samples/s and relMSE; an empty list when Mitsuba is absent or the
+    scene is a built-in (Mitsuba needs the XML file)."""
+    try:
+        import mitsuba as mi
+    except ImportError:
+        log("[bench] mitsuba not installed: peer comparison skipped (pip install mitsuba)")
+        return []
+    import pathlib
+    from raylab.bench.references import BUILTIN_TO_SHARED, shared_dir
+    path = pathlib.Path(str(scene))
+    if not path.is_file():
+        stem = BUILTIN_TO_SHARED.get(str(scene))
+        path = shared_dir() / "scenes" / f"{stem}.xml" if stem else path
+        if not path.is_file():
+            log(f"[bench] mitsuba peer: no XML file for {scene}")
+            return []
+    variant = next((v for v in ("llvm_ad_rgb", "scalar_rgb") if v in mi.variants()), None)
+    if variant is None:
+        log("[bench] mitsuba: neither llvm_ad_rgb nor scalar_rgb is available")
+        return []
+    try:
+        mi.set_variant(variant)
+        sc = mi.load_file(str(path))
+    except Exception as exc:  # an unusable optional peer is reported, never fatal
+        log(f"[bench] mitsuba {variant}: could not load {path}: {exc}")
+        return []
+    rows = []
+    for spp in spp_list:
+        for seed in seeds:
+            mi.render(sc, spp=1, seed=int(seed))  # JIT / warm-up, not timed
+            t0 = _time.perf_counter()
+            img = np.array(mi.render(sc, spp=int(spp), seed=int(seed)))[..., :3].astype(np.float64)
+            dt = _time.perf_counter() - t0
+            k = img.shape[1] // width
+            if k > 1 and img.shape[1] == k * width and img.shape[0] == k * height:
+                img = metrics.block_mean(img, k)   # Mitsuba renders the film's size; compare like for like
+            row = dict(scene=str(scene), peer=f"mitsuba {variant}", spp=spp, seed=seed, time=dt,
+                       samples_per_s=img.shape[0] * img.shape[1] * k * k * spp / dt, relmse=math.nan)
+            if ref is not None and img.shape == ref.image.shape:
+                row["relmse"] = metrics.relmse(img, ref.image)
+            rows.append(row)
+            log(f"[bench] {scene:>10} mitsuba:{variant} spp={spp} t={dt:.3f}s relMSE={row['relmse']:.3e}")
+    return rows

@@ -1,0 +1,284 @@
+"""The ``raylab`` command line (also ``python -m raylab``).
+
+::
+
+    raylab render SCENE -o OUT [--integrator NAME] [--spp N | --time SECONDS | --rel-error E]
+                  [--seed S] [--threads T] [--width W] [--height H] [--max-depth D]
+                  [--rr-depth R] [--sampler NAME] [--adaptive] [--stderr-out FILE]
+                  [--opt KEY=VALUE ...] [--quiet]
+    raylab scenes                 built-in scene names
+    raylab info SCENE             what a scene contains
+    raylab integrators            registered integrators
+    raylab --version
+
+SCENE is a built-in name (``raylab scenes``) or a Mitsuba 3 XML file; the output format follows
+OUT's suffix (``raylab.image.write_image``: .exr, .pfm, .npy linear; .png tone-mapped sRGB).
+Every error is one line on stderr and a non-zero exit status (2 for bad arguments, 1 for a
+scene, integrator or file that does not work), never a traceback.
+
+Each subcommand is a function ``add_parser(subparsers)`` that registers its parser and sets
+``func``; :data:`SUBCOMMANDS` lists them, so a new subcommand is one entry there.
+"""
+import argparse
+import math
+import os
+import pathlib
+import sys
+import warnings
+
+import raylab
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (the usage is a ``--help`` away)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+class CLIError(Exception):
+    """A user error found by the CLI itself (exit status 1)."""
+
+
+# ---- argument types ----
+
+def _positive_int(s):
+    try:
+        v = int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {s!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {s!r}")
+    return v
+
+
+def _nonneg_int(s):
+    try:
+        v = int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {s!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {s!r}")
+    return v
+
+
+def _depth(s):
+    try:
+        v = int(s)
+    except ValueError:
+        v = 0
+    if v < -1 or v == 0:
+        raise argparse.ArgumentTypeError(f"expected -1 (unlimited) or a positive integer, got {s!r}")
+    return v
+
+
+def _positive_float(s):
+    try:
+        v = float(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {s!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {s!r}")
+    return v
+
+
+def _option(s):
+    key, sep, value = s.partition("=")
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {s!r}")
+    value = value.strip()
+    low = value.lower()
+    if low in ("true", "yes", "on"):
+        parsed = True
+    elif low in ("false", "no", "off"):
+        parsed = False
+    else:
+        try:
+            parsed = int(value)
+        except ValueError:
+            try:
+                parsed = float(value)
+            except ValueError:
+                parsed = value
+    return key.strip().replace("-", "_"), parsed
+
+
+def _check_writable(path, what):
+    p = pathlib.Path(path)
+    parent = p.parent if str(p.parent) else pathlib.Path(".")
+    if p.is_dir():
+        raise CLIError(f"{what} {str(p)!r} is a directory")
+    if not parent.is_dir():
+        raise CLIError(f"cannot write {what} {str(p)!r}: folder {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
+        raise CLIError(f"cannot write {what} {str(p)!r}: permission denied")
+    from raylab.image import SUFFIXES
+    if p.suffix.lower() not in SUFFIXES:
+        raise CLIError(f"cannot write {what} {str(p)!r}: unknown image format {p.suffix or '(no suffix)'!r}; "
+                       f"use one of {', '.join(SUFFIXES)}")
+
+
+# ---- render ----
+
+def add_render_parser(subparsers):
+    p = subparsers.add_parser("render", help="render a scene to an image",
+                              description="Render SCENE (a built-in name or a Mitsuba XML file) progressively "
+                                          "and write the mean image to OUT (format by suffix).")
+    p.add_argument("scene", metavar="SCENE", help="built-in scene name (raylab scenes) or Mitsuba XML path")
+    p.add_argument("-o", "--output", metavar="OUT", required=True,
+                   help="output image: .exr/.pfm/.npy (linear) or .png (tone-mapped sRGB)")
+    p.add_argument("--integrator", default="pt-mis", metavar="NAME", help="integrator (raylab integrators); "
+                   "default pt-mis")
+    stop = p.add_mutually_exclusive_group()
+    stop.add_argument("--spp", type=_positive_int, metavar="N", help="samples per pixel (default: the scene's)")
+    stop.add_argument("--time", type=_positive_float, metavar="SECONDS", help="render for this long")
+    stop.add_argument("--rel-error", type=_positive_float, metavar="E",
+                      help="until the mean relative standard error is below E (e.g. 0.01)")
+    p.add_argument("--seed", type=_nonneg_int, default=0, metavar="S", help="random seed (default 0)")
+    p.add_argument("--threads", type=_positive_int, metavar="T", help="threads (default: all cores)")
+    p.add_argument("--width", type=_positive_int, metavar="W", help="image width (keeps the field of view)")
+    p.add_argument("--height", type=_positive_int, metavar="H", help="image height (keeps the field of view)")
+    p.add_argument("--max-depth", type=_depth, metavar="D", help="maximum path segments, -1 unlimited")
+    p.add_argument("--rr-depth", type=_positive_int, metavar="R", help="depth where Russian roulette starts")
+    p.add_argument("--sampler", default="independent", metavar="NAME",
+                   help="independent (default), stratified, halton or sobol")
+    p.add_argument("--adaptive", action="store_true", help="spend samples where the relative error is high")
+    p.add_argument("--stderr-out", metavar="FILE", help="also write the standard-error image")
+    p.add_argument("--opt", type=_option, action="append", default=[], metavar="KEY=VALUE",
+                   help="integrator option, e.g. --opt distance=0.5 for ao (repeatable)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
+    p.set_defaults(func=cmd_render)
+    return p
+
+
+def cmd_render(args):
+    from raylab.image import write_image
+    from raylab.render import render
+    _check_writable(args.output, "output")
+    if args.stderr_out:
+        _check_writable(args.stderr_out, "stderr image")
+    opts = dict(args.opt)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = render(args.scene, integrator=args.integrator, spp=args.spp, time=args.time,
+                        rel_error=args.rel_error, seed=args.seed, threads=args.threads, width=args.width,
+                        height=args.height, max_depth=args.max_depth, rr_depth=args.rr_depth,
+                        sampler=args.sampler, adaptive=args.adaptive, progress=not args.quiet, **opts)
+    for w in caught:
+        print(f"raylab: warning: {w.message}", file=sys.stderr)
+    write_image(args.output, result.image)
+    if args.stderr_out:
+        write_image(args.stderr_out, result.stderr)
+    if not args.quiet:
+        s = result.settings
+        rate = result.samples / result.elapsed if result.elapsed > 0 else math.inf
+        err = f", mean rel. error {100 * result.rel_error:.2f}%" if math.isfinite(result.rel_error) else ""
+        print(f"wrote {args.output}: {s['width']}x{s['height']} {result.integrator}, "
+              f"{result.samples / (s['width'] * s['height']):.1f} spp, {result.samples:,} samples in "
+              f"{result.elapsed:.2f} s ({rate / 1e6:.3f} M samples/s, {s['threads']} threads), "
+              f"compile/cache {result.compile_time:.2f} s{err}")
+        if args.stderr_out:
+            print(f"wrote {args.stderr_out}: standard error")
+    return 0
+
+
+# ---- scenes, info, integrators ----
+
+def add_scenes_parser(subparsers):
+    p = subparsers.add_parser("scenes", help="list the built-in scenes",
+                              description="List the built-in scene names (usable as SCENE).")
+    p.set_defaults(func=cmd_scenes)
+    return p
+
+
+def cmd_scenes(args):
+    from raylab.scene import builtin_names
+    for name in builtin_names():
+        print(name)
+    return 0
+
+
+def add_info_parser(subparsers):
+    p = subparsers.add_parser("info", help="describe a scene",
+                              description="Load SCENE and print its camera, geometry, materials, lights "
+                                          "and the features integrators specialise on.")
+    p.add_argument("scene", metavar="SCENE", help="built-in scene name or Mitsuba XML path")
+    p.set_defaults(func=cmd_info)
+    return p
+
+
+def cmd_info(args):
+    from raylab.integrators.common import scene_features
+    from raylab.scene import format_info, load, scene_info
+    frozen = load(args.scene)
+    print(format_info(scene_info(frozen)))
+    feats = scene_features(frozen)
+    flags = [k for k, v in feats.items() if isinstance(v, bool) and v]
+    print(f"integrator features: {', '.join(flags) if flags else 'none'}")
+    return 0
+
+
+def add_integrators_parser(subparsers):
+    p = subparsers.add_parser("integrators", help="list the integrators",
+                              description="List the registered integrators (usable with --integrator).")
+    p.set_defaults(func=cmd_integrators)
+    return p
+
+
+def cmd_integrators(args):
+    from raylab.integrators import registry
+    names = registry.names()
+    width = max(len(n) for n in names) if names else 0
+    for name in names:
+        integ = registry.get(name)
+        kind = "unbiased" if integ.unbiased else "biased  "
+        print(f"{name:<{width}}  {kind}  {integ.description}")
+    return 0
+
+
+SUBCOMMANDS = [
+    add_render_parser,
+    add_scenes_parser,
+    add_info_parser,
+    add_integrators_parser,
+]
+"""``add_parser(subparsers)`` functions of the subcommands, in ``--help`` order."""
+
+
+def build_parser():
+    """The ``raylab`` argument parser with every subcommand of :data:`SUBCOMMANDS`."""
+    parser = _Parser(prog="raylab", description="raylab: the ray-tracing methods of the lecture "
+                     "'Methods for computing the illumination integral based on ray tracing'.")
+    parser.add_argument("--version", action="version", version=f"raylab {raylab.__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for add in SUBCOMMANDS:
+        add(sub)
+    return parser
+
+
+def main(argv=None):
+    """Run the CLI on ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # --help, --version and argument errors (already printed)
+        return e.code if isinstance(e.code, int) else (0 if e.code is None else 2)
+    if getattr(args, "func", None) is None:
+        parser.print_help(sys.stderr)
+        return 2
+    from raylab.scene import SceneError
+    try:
+        return int(args.func(args) or 0)
+    except (CLIError, SceneError, ValueError, OSError) as e:
+        msg = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        if isinstance(e, OSError) and e.filename and str(e.filename) not in msg:
+            msg = f"{msg}: {e.filename}"
+        print(f"raylab {args.command}: error: {msg}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"raylab {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,367 @@
+"""The one path-tracing loop behind ``pt-uniform``, ``pt-cosine``, ``pt-nee`` and ``pt-mis``.
+
+Lecture §8 (Algorithms 2 and 3), §10 (Algorithm 4, shadow rays) and §11 (MIS) are four
+estimators of the same rendering equation that differ in two choices only: how the next
+direction is sampled (uniformly over the hemisphere, or proportionally to the BSDF) and how
+emission is gathered (implicitly, when a sampled ray happens to hit a light; explicitly, by a
+shadow ray to a sampled point on a light; or both, weighted by the power heuristic). pbrt and
+Mitsuba write them as separate integrators; here they are one loop body, ``trace_path``, and a
+small integer ``strategy`` chooses the branches, so a fix reaches all four at once (the
+SmallVCM ``mUseVM``/``mUseVC`` pattern).
+
+Conventions shared with Mitsuba 3's ``path`` integrator (``src/integrators/path.cpp``):
+
+* ``max_depth`` counts path segments: 1 renders only emitters seen directly, 2 adds direct
+  illumination, -1 is unlimited;
+* Russian roulette from ``depth >= rr_depth`` on (depth = segments traced so far), survival
+  probability ``min(max(beta) * eta**2, 0.95)`` where ``eta`` is the product of the relative
+  IORs crossed (undoing the 1/eta² radiance scaling of refraction, so a path inside glass is
+  not killed for being dim);
+* emitters are one-sided and are gathered with the power-heuristic weight against the light
+  sampling pdf (selection pmf included); delta lights and delta BSDF lobes get weight 1;
+* escaping rays return the environment, MIS-weighted against environment NEE.
+
+Sample dimensions (the sampler's ``dim``): 0–1 pixel jitter, 2–3 lens (unused), then
+``DIMS_PER_BOUNCE`` = 7 per bounce: light selection, light (u1, u2), BSDF lobe, BSDF (u1, u2),
+Russian roulette. The layout is the same for every strategy, so QMC samplers see the same
+dimensions whichever estimator uses them.
+
+Specialisation (DESIGN.md "Skip what a scene doesn't need"): ``strategy`` and ``nee`` are
+run-time integers; ``trace_path_mis`` is the same body with the strategy fixed at compile
+time (``inline="always"`` lets LLVM delete the unused branches). ``benchmarks/bench_pt.py
+--specialise`` measures the two against each other; the results are in that file's docstring.
+
+References
+----------
+.. [1] J. T. Kajiya, "The rendering equation", SIGGRAPH 1986.
+.. [2] E. Veach, L. Guibas, "Optimally combining sampling techniques for Monte Carlo
+       rendering", SIGGRAPH 1995 (power heuristic, β = 2).
+.. [3] W. Jakob et al., Mitsuba 3, ``src/integrators/path.cpp`` (depth, roulette, MIS layout).
+"""
+from numba import prange
+from typing import NamedTuple
+
+import numpy as np
+
+from raylab._jit import njit, pjit
+from raylab.accel.bvh import intersect, occluded
+from raylab.core.vec import dot, hadamard, madd, max_comp, mul, neg, to_world
+from raylab.core.frame import onb_duff
+from raylab.geometry.offset import offset_ray_origin
+from raylab.geometry.primitives import surface_at
+from raylab.integrators.common import accumulate, camera_sample, check_opts, scene_features
+from raylab.lights.sample import emitted, env_radiance, light_pdf_w, sample_light
+from raylab.materials.bsdf import bsdf_eval, bsdf_pdf, bsdf_sample, mat_is_delta
+from raylab.sampling.mis import power_heuristic
+from raylab.sampling.sampler import sample_1d, sample_2d
+from raylab.sampling.warp import sample_uniform_hemisphere, uniform_hemisphere_pdf
+from raylab.scene.arrays import (MAT_DIELECTRIC, MAT_DIFFUSE, MAT_LECTURE, MAT_PHONG,
+                                 MAT_ROUGHCONDUCTOR)
+
+STRATEGY_UNIFORM = 0   # Algorithm 2: uniform hemisphere, implicit light hits only
+STRATEGY_COSINE = 1    # Algorithm 3: BSDF (cosine) importance sampling, implicit hits only
+STRATEGY_NEE = 2       # Algorithm 4: shadow rays, implicit hits only where NEE cannot reach
+STRATEGY_MIS = 3       # NEE + BSDF sampling, power heuristic β = 2
+STRATEGY_NAMES = {"uniform": STRATEGY_UNIFORM, "cosine": STRATEGY_COSINE, "nee": STRATEGY_NEE,
+                  "mis": STRATEGY_MIS}
+
+DIMS_PER_BOUNCE = 7
+FIRST_BOUNCE_DIM = 4
+SHADOW_EPS = 1e-4      # shadow rays stop this fraction short of the light sample (Mitsuba's ShadowEpsilon idea)
+
+
+class PathParams(NamedTuple):
+    """Per-render parameters of the path-tracing pass (all plain integers, so one compiled
+    kernel serves every variant).
+
+    max_depth : int   segments per path, -1 unlimited (Mitsuba's convention)
+    rr_depth : int    first depth at which Russian roulette may stop the path
+    strategy : int    one of the ``STRATEGY_*`` codes
+    nee : int         1 if the scene has an emitter next-event estimation can sample, else 0
+                      (then no shadow rays are traced and every emitter hit counts fully)
+    """
+    max_depth: int
+    rr_depth: int
+    strategy: int
+    nee: int
+
+
+def make_path_params(frozen, opts, strategy, name="pt"):
+    """Build ``PathParams`` from the scene settings, overridden by ``opts``.
+
+    ``opts['max_depth']`` / ``opts['rr_depth']`` (when not None) win over ``frozen.settings``;
+    defaults are Mitsuba's (-1 and 5). ``opts['features']`` (``common.scene_features``) decides
+    whether shadow rays are traced at all. Unknown options raise ``ValueError``.
+    """
+    check_opts(opts, (), name)
+    settings = getattr(frozen, "settings", None) or {}
+    max_depth = opts.get("max_depth")
+    if max_depth is None:
+        max_depth = settings.get("max_depth", -1)
+    rr_depth = opts.get("rr_depth")
+    if rr_depth is None:
+        rr_depth = settings.get("rr_depth", 5)
+    for what, v in (("max_depth", max_depth), ("rr_depth", rr_depth)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+            raise ValueError(f"{name}: {what} must be an integer, got {v!r}")
+    max_depth = int(max_depth)
+    rr_depth = int(rr_depth)
+    if max_depth < -1:
+        raise ValueError(f"{name}: max_depth must be -1 (unlimited) or >= 0, got {max_depth}")
+    if rr_depth < 1:
+        raise ValueError(f"{name}: rr_depth must be >= 1, got {rr_depth}")
+    if isinstance(strategy, str):
+        if strategy not in STRATEGY_NAMES:
+            raise ValueError(f"unknown path strategy {strategy!r}; expected one of {sorted(STRATEGY_NAMES)}")
+        strategy = STRATEGY_NAMES[strategy]
+    features = opts.get("features")
+    if features is None:
+        features = scene_features(frozen)
+    nee = 1 if features["has_lights_for_nee"] else 0
+    return PathParams(max_depth, rr_depth, int(strategy), nee)
+
+
+# ---------------------------------------------------------------------------------------------
+# small pieces
+# ---------------------------------------------------------------------------------------------
+
+@njit(inline="always")
+def uniform_sampling_applies(scene, m):
+    """True if uniform hemisphere sampling covers every lobe of material ``m``.
+
+    Only reflection-only, delta-free BSDFs qualify (diffuse, Phong, GGX conductor, the lecture
+    material without mirror or transmission). Mirrors, glass and plastic's specular coat have
+    delta lobes a uniform direction never hits, so ``pt-uniform`` samples those with
+    ``bsdf_sample`` and stays unbiased.
+    """
+    t = scene.mat_type[m]
+    if t == MAT_DIFFUSE or t == MAT_PHONG or t == MAT_ROUGHCONDUCTOR:
+        return True
+    if t == MAT_LECTURE:
+        prm = scene.mat_param[m]
+        mirror = prm[6] <= 0.0 and (prm[3] > 0.0 or prm[4] > 0.0 or prm[5] > 0.0)
+        transmits = prm[7] > 0.0 or prm[8] > 0.0 or prm[9] > 0.0
+        return not mirror and not transmits
+    return False
+
+
+@njit(inline="always")
+def relative_eta(scene, m, wo, wi, ng):
+    """Relative IOR η_t/η_i crossed by a sampled direction (1 for reflection), for the
+    Russian-roulette η² factor. Refraction that scales radiance by 1/η² happens only in
+    smooth dielectrics (thin glass goes straight through without it)."""
+    if scene.mat_type[m] == MAT_DIELECTRIC:
+        co = dot(wo, ng)
+        if co * dot(wi, ng) < 0.0:
+            eta = scene.mat_param[m, 0]
+            return eta if co > 0.0 else 1.0 / eta
+    elif scene.mat_type[m] == MAT_LECTURE:
+        co = dot(wo, ng)
+        if co * dot(wi, ng) < 0.0 and scene.mat_param[m, 10] > 0.0:
+            eta = scene.mat_param[m, 10]
+            return eta if co > 0.0 else 1.0 / eta
+    return 1.0
+
+
+@njit(inline="always")
+def sample_uniform_reflection(wo, ng, u1, u2):
+    """Algorithm 2's ``RandomUnitVectorInHemisphereOf(hit.norm)``: a uniform direction in the
+    hemisphere of the geometric normal on the side of ``wo`` (all reflection directions)."""
+    n = ng if dot(wo, ng) >= 0.0 else neg(ng)
+    s, t = onb_duff(n)
+    return to_world(sample_uniform_hemisphere(u1, u2), s, t, n)
+
+
+# ---------------------------------------------------------------------------------------------
+# the loop
+# ---------------------------------------------------------------------------------------------
+
+@njit(inline="always")
+def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee):
+    """Body of ``trace_path`` (inlined into the specialised entry points)."""
+    do_nee = strategy >= STRATEGY_NEE and nee != 0
+    do_mis = strategy == STRATEGY_MIS and nee != 0
+    r = 0.0
+    g = 0.0
+    b = 0.0
+    beta = (1.0, 1.0, 1.0)
+    eta2 = 1.0
+    depth = 0                 # segments traced so far
+    prev_delta = True         # the camera ray counts emission with weight 1
+    prev_pdf = 0.0            # solid-angle pdf of the direction that led here
+    prev_p = o
+    dim = FIRST_BOUNCE_DIM
+    while True:
+        prim, t, b1, b2 = intersect(scene, o, d, 0.0, np.inf)
+
+        # ---- environment: what an escaping ray sees [Mitsuba: MIS'd with env NEE] ----
+        if prim < 0:
+            env = scene.env_em
+            if env >= 0:
+                w = 1.0
+                if not prev_delta and do_nee and scene.em_pmf[env] > 0.0:
+                    if do_mis:
+                        w = power_heuristic(1.0, prev_pdf, 1.0,
+                                            light_pdf_w(scene, env, prev_p, madd(prev_p, d, 1.0), neg(d), d))
+                    else:
+                        w = 0.0
+                if w > 0.0:
+                    Le = env_radiance(scene, d)
+                    r += beta[0] * Le[0] * w
+                    g += beta[1] * Le[1] * w
+                    b += beta[2] * Le[2] * w
+            break
+
+        p, ng, ns, uv = surface_at(scene, prim, o, d, t, b1, b2)
+        wo = neg(d)
+
+        # ---- emission found by the sampled ray (implicit path) ----
+        e = scene.prim_light[prim]
+        if e >= 0:
+            w = 1.0
+            if not prev_delta and do_nee and scene.em_pmf[e] > 0.0:
+                if do_mis:
+                    w = power_heuristic(1.0, prev_pdf, 1.0, light_pdf_w(scene, e, prev_p, p, ng, d))
+                else:
+                    w = 0.0   # Algorithm 4: this light was already gathered by a shadow ray
+            if w > 0.0:
+                Le = emitted(scene, e, p, ng, wo)
+                r += beta[0] * Le[0] * w
+                g += beta[1] * Le[1] * w
+                b += beta[2] * Le[2] * w
+
+        # ---- stop at max_depth segments ----
+        if max_depth >= 0 and depth + 1 >= max_depth:
+            break
+
+        m = scene.prim_mat[prim]
+
+        # ---- next-event estimation: a shadow ray to a sampled light point [Alg. 4] ----
+        if do_nee and not mat_is_delta(scene, m):
+            u_sel = sample_1d(smp, stream, index, dim)
+            lu1, lu2 = sample_2d(smp, stream, index, dim + 1)
+            ok, el, wi, dist, Le, pdf_l, l_delta = sample_light(scene, p, u_sel, lu1, lu2)
+            if ok and pdf_l > 0.0:
+                f = bsdf_eval(scene, m, wo, wi, ng, ns, 0)
+                if f[0] > 0.0 or f[1] > 0.0 or f[2] > 0.0:
+                    ps = offset_ray_origin(p, ng, wi)
+                    if not occluded(scene, ps, wi, 0.0, dist * (1.0 - SHADOW_EPS)):
+                        w = 1.0 / pdf_l
+                        if do_mis and not l_delta:
+                            w = power_heuristic(1.0, pdf_l, 1.0, bsdf_pdf(scene, m, wo, wi, ng, ns)) / pdf_l
+                        r += beta[0] * f[0] * Le[0] * w
+                        g += beta[1] * f[1] * Le[1] * w
+                        b += beta[2] * f[2] * Le[2] * w
+
+        # ---- sample the next direction [Alg. 2: uniform; Alg. 3: BSDF importance] ----
+        u_lobe = sample_1d(smp, stream, index, dim + 3)
+        u1, u2 = sample_2d(smp, stream, index, dim + 4)
+        if strategy == STRATEGY_UNIFORM and uniform_sampling_applies(scene, m):
+            wi = sample_uniform_reflection(wo, ng, u1, u2)
+            f = bsdf_eval(scene, m, wo, wi, ng, ns, 0)
+            inv = 1.0 / uniform_hemisphere_pdf()
+            weight = (f[0] * inv, f[1] * inv, f[2] * inv)
+            pdf_w = uniform_hemisphere_pdf()
+            s_delta = False
+        else:
+            ok, wi, weight, pdf_w, s_delta = bsdf_sample(scene, m, wo, ng, ns, u_lobe, u1, u2, 0)
+            if not ok:
+                break
+        beta = hadamard(beta, weight)
+        if s_delta:
+            ee = relative_eta(scene, m, wo, wi, ng)
+            eta2 *= ee * ee
+        prev_delta = s_delta
+        prev_pdf = pdf_w
+        prev_p = p
+        o = offset_ray_origin(p, ng, wi)
+        d = wi
+        depth += 1
+
+        # ---- Russian roulette [Mitsuba path.cpp: q = min(max(beta)·eta², 0.95)] ----
+        bmax = max_comp(beta)
+        if not bmax > 0.0:
+            break
+        if depth >= rr_depth:
+            q = min(bmax * eta2, 0.95)
+            if sample_1d(smp, stream, index, dim + 6) >= q:
+                break
+            beta = mul(beta, 1.0 / q)
+        dim += DIMS_PER_BOUNCE
+    return (r, g, b)
+
+
+@njit
+def trace_path(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee):
+    """One path-traced radiance sample L(o, -d) along the camera ray (o, d).
+
+    Parameters
+    ----------
+    scene : SceneArrays
+    smp : Sampler
+    stream, index : int
+        Pixel id and sample index (the sampler's counters).
+    o, d : 3-tuples
+        Camera ray.
+    max_depth, rr_depth : int
+        Mitsuba conventions (see module docstring).
+    strategy : int
+        ``STRATEGY_UNIFORM`` (Alg. 2), ``STRATEGY_COSINE`` (Alg. 3), ``STRATEGY_NEE`` (Alg. 4),
+        ``STRATEGY_MIS`` (§11, power heuristic).
+    nee : int
+        1 when the scene has an emitter that next-event estimation can sample.
+
+    Returns
+    -------
+    (r, g, b) : radiance estimate.
+
+    Notes
+    -----
+    Iterative form of the lecture's recursive ``TracePath``: the recursion
+    ``return BRDF * TracePath(newRay, depth + 1)`` becomes a throughput ``beta`` multiplied by
+    each sampled BSDF weight f·cos/pdf, and the emitted terms are added with the current
+    ``beta`` (Lecture §8, Alg. 2–3; §10, Alg. 4; §11).
+    """
+    return _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee)
+
+
+@njit
+def trace_path_mis(scene, smp, stream, index, o, d, max_depth, rr_depth, nee):
+    """``trace_path`` with the strategy fixed to ``STRATEGY_MIS`` at compile time."""
+    return _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, STRATEGY_MIS, nee)
+
+
+@njit
+def path_sample(scene, cam, smp, params, pixel, index):
+    """Sample ``index`` of flat pixel ``pixel``: camera ray (dims 0, 1) then ``trace_path``."""
+    o, d = camera_sample(cam, smp, pixel, index)
+    return trace_path(scene, smp, pixel, index, o, d, params.max_depth, params.rr_depth,
+                      params.strategy, params.nee)
+
+
+@njit
+def path_sample_mis(scene, cam, smp, params, pixel, index):
+    """``path_sample`` of ``pt-mis`` with the strategy compiled in."""
+    o, d = camera_sample(cam, smp, pixel, index)
+    return trace_path_mis(scene, smp, pixel, index, o, d, params.max_depth, params.rr_depth, params.nee)
+
+
+@pjit
+def path_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad):
+    """Render pass of every PT variant (registry contract): ``n`` samples for each listed pixel,
+    the strategy read from ``params.strategy`` at run time."""
+    for k in prange(pix.shape[0]):
+        pixel = pix[k]
+        for s in range(n):
+            L = path_sample(scene, cam, smp, params, pixel, start[k] + s)
+            accumulate(acc_sum, acc_sq, acc_bad, pixel, L)
+
+
+@pjit
+def path_pass_mis(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad):
+    """Render pass of ``pt-mis`` with the strategy compiled in (see module docstring)."""
+    for k in prange(pix.shape[0]):
+        pixel = pix[k]
+        for s in range(n):
+            L = path_sample_mis(scene, cam, smp, params, pixel, start[k] + s)
+            accumulate(acc_sum, acc_sq, acc_bad, pixel, L)

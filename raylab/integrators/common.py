@@ -1,0 +1,203 @@
+"""Shared per-sample helpers of every integrator, and the pattern of a render pass.
+
+Lecture §9 ("what to accumulate and when to stop"): a pixel keeps the sum of its samples and
+the sum of their squares, so its mean, its sample variance D and its standard error
+σ = sqrt(D / n) can be read at any time. Lecture §17: the pass is parallel over pixels with
+``prange``; because each pixel's samples are numbered by the pixel's own sample count and the
+random numbers depend only on (seed, pixel, sample index, dimension), the image is the same for
+any number of threads.
+
+Writing an integrator pass
+--------------------------
+Numba does not cache a dispatcher passed as an argument, nor a closure made by a factory, so
+there is no generic pass that takes a radiance function. Each integrator module writes its own
+small ``@pjit`` pass around its own module-level radiance function; the body is always::
+
+    @pjit
+    def my_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad):
+        for k in prange(pix.shape[0]):          # one listed pixel per iteration: no write races
+            pixel = pix[k]
+            for j in range(n):
+                index = start[k] + j            # the pixel's own sample counter
+                o, d = camera_sample(cam, smp, pixel, index)        # dims 0, 1
+                L = my_radiance(scene, smp, pixel, index, o, d, params)   # dims 2, 3, ...
+                accumulate(acc_sum, acc_sq, acc_bad, pixel, L)
+
+and the module registers it::
+
+    register(Integrator("my", my_pass, make_my_params, unbiased=True, description="..."))
+
+``raylab/integrators/aov.py`` is the worked example. The renderer decides which pixels a pass
+covers and how many samples each gets; the pass must not keep any other state.
+
+"Skip what a scene doesn't need"
+--------------------------------
+:func:`scene_features` summarises what a frozen scene contains (emitters next-event estimation
+can sample, delta or transmissive BSDFs, an environment, ...). The renderer hands it to
+``make_params`` as ``opts["features"]`` so an integrator can put flags in its parameters (or pick
+a specialised pass) instead of testing per ray for things the scene does not have.
+"""
+import math
+
+import numpy as np
+
+from raylab._jit import njit
+from raylab.camera import generate_ray
+from raylab.sampling.sampler import sample_2d
+from raylab.scene.arrays import (EM_AREA_SPHERE, EM_AREA_TRI, EM_CONSTANT, EM_DIRECTIONAL, EM_POINT,
+                                 EM_SPOT, MAT_CONDUCTOR, MAT_DIELECTRIC, MAT_DIFFUSE, MAT_LECTURE,
+                                 MAT_NAMES, MAT_PHONG, MAT_PLASTIC, MAT_ROUGHCONDUCTOR,
+                                 MAT_THINDIELECTRIC)
+
+STANDARD_OPTS = ("max_depth", "rr_depth", "features")
+"""Keys the renderer always puts into the ``opts`` given to ``make_params``."""
+
+
+@njit(inline="always")
+def camera_sample(cam, smp, pixel, index):
+    """Primary ray of sample ``index`` of flat pixel ``pixel`` (= y·W + x).
+
+    The sub-pixel position comes from the sampler's dimensions 0 and 1 and the film position is
+    (x + u, y + v): a box filter, so a pixel is the plain mean of its samples, as Mitsuba's
+    ``box`` rfilter (and the references in ``shared/refs``) use.
+
+    Parameters
+    ----------
+    cam : Camera
+    smp : Sampler
+    pixel : int
+        Flat pixel id; also the sampler's stream.
+    index : int
+        Sample index within the pixel.
+
+    Returns
+    -------
+    (o, d) : tuple of 3-tuples
+        Ray origin on the near plane and unit direction (``raylab.camera.generate_ray``).
+
+    Notes
+    -----
+    Lecture §1 (eye rays) with the jitter of §9's Monte Carlo pixel estimate.
+    """
+    y = pixel // cam.width
+    x = pixel - y * cam.width
+    u, v = sample_2d(smp, pixel, index, 0)
+    return generate_ray(cam, x + u, y + v)
+
+
+@njit(inline="always")
+def accumulate(acc_sum, acc_sq, acc_bad, pixel, L):
+    """Add one RGB sample ``L`` to pixel ``pixel``'s sum and sum of squares (lecture §9).
+
+    A sample with a NaN or infinite channel is not added: ``acc_bad[pixel]`` is incremented
+    instead, so the renderer can report it (it then counts as a zero sample of that pixel — the
+    convention of Mitsuba, which also zeroes invalid samples — but never silently).
+
+    Parameters
+    ----------
+    acc_sum, acc_sq : float64[H*W, 3]
+    acc_bad : int64[H*W]
+    pixel : int
+    L : 3-tuple of float
+    """
+    r = L[0]
+    g = L[1]
+    b = L[2]
+    if math.isfinite(r) and math.isfinite(g) and math.isfinite(b):
+        acc_sum[pixel, 0] += r
+        acc_sum[pixel, 1] += g
+        acc_sum[pixel, 2] += b
+        acc_sq[pixel, 0] += r * r
+        acc_sq[pixel, 1] += g * g
+        acc_sq[pixel, 2] += b * b
+    else:
+        acc_bad[pixel] += 1
+
+
+def _used_materials(arrays):
+    """Material rows referenced by at least one primitive."""
+    if arrays.prim_mat.shape[0] == 0:
+        return np.zeros(0, dtype=np.int64)
+    used = np.unique(np.asarray(arrays.prim_mat, dtype=np.int64))
+    return used[(used >= 0) & (used < arrays.mat_type.shape[0])]
+
+
+def scene_features(frozen):
+    """What a frozen scene contains, for specialising integrators on it.
+
+    Parameters
+    ----------
+    frozen : FrozenScene or SceneArrays
+
+    Returns
+    -------
+    dict
+        Plain Python values:
+
+        ``n_emitters`` (rows of the emitter table), ``has_lights_for_nee`` (an emitter
+        next-event estimation can sample: any row of the selection CDF with positive
+        probability), ``has_area_lights``, ``has_delta_lights`` (point, spot, directional:
+        reachable only by NEE), ``has_env`` (a constant environment), ``has_delta_bsdfs`` (a
+        used material with a delta lobe: mirror, smooth or thin glass, plastic's coating, the
+        lecture material's mirror/transmission), ``has_transmission`` (a used material that
+        refracts or transmits), ``has_glossy`` (Phong, GGX, the lecture material's lobe),
+        ``all_diffuse`` (every used material is Lambertian), ``material_types`` (sorted names
+        of the used material types), ``n_triangles``, ``n_spheres``, ``n_sdf``.
+
+    Notes
+    -----
+    Computed from the arrays (the ground truth the kernels see) rather than from the loader's
+    description, so it is right for scenes built in Python as well as for loaded ones.
+    """
+    a = getattr(frozen, "arrays", frozen)
+    em_type = np.asarray(a.em_type)
+    pmf = np.asarray(a.em_pmf, dtype=np.float64)
+    used = _used_materials(a)
+    types = np.asarray(a.mat_type)[used]
+    params = np.asarray(a.mat_param)[used] if used.size else np.zeros((0, 16))
+
+    delta = transmission = glossy = False
+    for t, p in zip(types, params):
+        if t in (MAT_CONDUCTOR, MAT_PLASTIC):
+            delta = True
+        elif t in (MAT_DIELECTRIC, MAT_THINDIELECTRIC):
+            delta = transmission = True
+        elif t in (MAT_PHONG, MAT_ROUGHCONDUCTOR):
+            glossy = True
+        elif t == MAT_LECTURE:
+            ks_on = float(np.max(p[3:6])) > 0.0
+            kt_on = float(np.max(p[7:10])) > 0.0
+            if ks_on and p[6] == 0.0:
+                delta = True
+            elif ks_on:
+                glossy = True
+            if kt_on:
+                delta = transmission = True
+    return {
+        "n_emitters": int(em_type.shape[0]),
+        "has_lights_for_nee": bool(em_type.shape[0] > 0 and np.any(pmf > 0.0)),
+        "has_area_lights": bool(np.any((em_type == EM_AREA_TRI) | (em_type == EM_AREA_SPHERE))),
+        "has_delta_lights": bool(np.any((em_type == EM_POINT) | (em_type == EM_SPOT)
+                                        | (em_type == EM_DIRECTIONAL))),
+        "has_env": bool(int(a.env_em) >= 0 or np.any(em_type == EM_CONSTANT)),
+        "has_delta_bsdfs": bool(delta),
+        "has_transmission": bool(transmission),
+        "has_glossy": bool(glossy),
+        "all_diffuse": bool(types.size > 0 and np.all(types == MAT_DIFFUSE)),
+        "material_types": sorted({MAT_NAMES[int(t)] for t in types if 0 <= int(t) < len(MAT_NAMES)}),
+        "n_triangles": int(a.tri_p0.shape[0]),
+        "n_spheres": int(a.sph_c.shape[0]),
+        "n_sdf": int(a.sdf_code.shape[0]),
+    }
+
+
+def check_opts(opts, allowed, integrator):
+    """Raise ``ValueError`` if ``opts`` has a key that is neither standard nor in ``allowed``.
+
+    ``make_params`` functions call this so a mistyped option is an error, not a silent no-op.
+    """
+    unknown = sorted(k for k in opts if k not in STANDARD_OPTS and k not in allowed)
+    if unknown:
+        known = ", ".join(sorted(allowed)) or "none"
+        raise ValueError(f"integrator {integrator!r} has no option {', '.join(map(repr, unknown))} "
+                         f"(its options: {known})")

@@ -1,0 +1,7 @@
+"""Lights (Lecture §3, §10, §12): area (triangle, sphere), point, spot, directional, constant environment.
+
+Kernels in :mod:`raylab.lights.sample`: ``sample_light`` (next-event estimation), ``light_pdf_w``
+(MIS), ``emitted``, ``env_radiance`` and ``sample_emission`` (light-path starts). The emitter rows
+themselves are written by the scene builder (``raylab.scene``) in the ``EM_*`` layouts of
+:mod:`raylab.scene.arrays`.
+"""

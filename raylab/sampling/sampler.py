@@ -1,0 +1,233 @@
+"""One sampler interface for stochastic and deterministic sampling strategies.
+
+Lecture plan: "Стратегии сэмплирования – стохастическая и детерминированная". An integrator
+asks for the number of sample ``index`` of pixel/path ``stream`` in dimension ``dim``;
+``sample_1d`` / ``sample_2d`` answer from one of four strategies chosen by ``Sampler.kind``,
+so integrators swap them without changes. Every value is a pure function of
+(seed, stream, index, dim): bit-identical whatever the thread count or call order.
+
+Dimension convention (INTERFACES.md): dims 0,1 = pixel jitter, 2,3 = lens, then per bounce.
+``sample_2d(smp, stream, index, dim)`` consumes dims ``dim`` and ``dim + 1``.
+
+Strategies
+----------
+``independent``
+    ``uniform01(seed, stream, index, dim)`` -- plain Monte Carlo, RMSE ∝ N^-1/2.
+``stratified``
+    Jittered stratification of the ``spp`` samples of a stream. 1D: ``spp`` strata of
+    [0, 1). 2D: an nx × ny grid with nx·ny = spp (nx the largest divisor of spp not above
+    √spp; a prime spp gives 1 × spp strips). Sample ``index`` goes to stratum
+    π(index mod spp), π a Kensler permutation keyed by (seed, stream, dim, round) with round =
+    index // spp, so different dimensions (pairs) visit the strata in unrelated orders and
+    are decorrelated (the "padding" of pbrt's StratifiedSampler). Indices >= spp start a new,
+    independently shuffled round, so the estimator stays unbiased for any sample count; the
+    stratification gain needs exactly ``spp`` (or a multiple) samples per stream.
+``halton``
+    Halton point ``index`` with base ``PRIMES[dim]``, Owen-scrambled (random nested digit
+    permutations, pbrt-v4's ``OwenScrambledRadicalInverse``) with a key per (seed, stream, dim).
+    **Dimensions >= N_PRIMES (128) fall back to independent numbers.** ``spp`` is unused.
+``sobol``
+    pbrt-v4 "PaddedSobol" / Burley 2020: each call (1D or 2D) uses the first one or two
+    Sobol' dimensions at an index shuffled by a nested uniform scramble keyed by
+    (seed, stream, dim, index >> 32), then Owen-scrambles the coordinates with further keys.
+    The first 2^m samples of each dimension pair form a (0, m, 2)-net, for any number of
+    dimensions. ``spp`` is unused; powers of two give the best nets.
+
+All four are unbiased for every (stream, dim): each single value is uniform on [0, 1)
+(exactly for ``independent``/``stratified``/``halton`` given an ideal hash; Sobol's
+hash-based Owen scramble is Burley's approximation).
+
+References
+----------
+.. [1] M. Pharr, W. Jakob, G. Humphreys, "Physically Based Rendering", 4th ed., §8.5-8.7
+   (Stratified, Halton, PaddedSobol samplers).
+.. [2] B. Burley, "Practical hash-based Owen scrambling", JCGT 9(4), 2020.
+.. [3] A. Kensler, "Correlated multi-jittered sampling", Pixar TM 13-01, 2013.
+"""
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from raylab._jit import njit
+from raylab.core.rng import hash_u64, mix64, permute_index, uniform01, _check_int
+from raylab.sampling.qmc import (N_PRIMES, PRIMES, owen_scrambled_radical_inverse, sobol_1d_owen,
+                                 sobol_2d_owen)
+
+SAMPLER_INDEPENDENT = 0
+SAMPLER_STRATIFIED = 1
+SAMPLER_HALTON = 2
+SAMPLER_SOBOL = 3
+SAMPLER_NAMES = {"independent": SAMPLER_INDEPENDENT, "stratified": SAMPLER_STRATIFIED,
+                 "halton": SAMPLER_HALTON, "sobol": SAMPLER_SOBOL}
+
+# tags that separate the hash domains of the different uses of the seed
+_TAG_STRATA = np.uint64(0xA0761D6478BD642F)
+_TAG_HALTON = np.uint64(0xE7037ED1A0B428DB)
+_TAG_SOBOL = np.uint64(0x8EBC6AF09C88C6E3)
+_MASK32 = np.uint64(0xFFFFFFFF)
+_S32 = np.uint64(32)
+
+
+class Sampler(NamedTuple):
+    """Which strategy (``kind``), its ``seed`` and the planned samples per stream ``spp``."""
+    kind: int
+    seed: int
+    spp: int
+
+
+def make_sampler(name="independent", seed=0, spp=1):
+    """Build a ``Sampler`` by name.
+
+    Parameters
+    ----------
+    name : {"independent", "stratified", "halton", "sobol"}
+    seed : int
+        0 <= seed < 2**63.
+    spp : int
+        Planned samples per stream (pixel), >= 1. ``stratified`` stratifies exactly this many;
+        the others ignore it.
+
+    Returns
+    -------
+    Sampler
+    """
+    if name not in SAMPLER_NAMES:
+        raise ValueError(f"unknown sampler {name!r}; choose one of {sorted(SAMPLER_NAMES)}")
+    seed = _check_int("seed", seed, 0)
+    spp = _check_int("spp", spp, 1)
+    if spp >= 2 ** 31:
+        raise ValueError(f"spp must be < 2**31, got {spp}")
+    return Sampler(SAMPLER_NAMES[name], seed, spp)
+
+
+@njit
+def _grid_nx(n):
+    # largest divisor of n not above sqrt(n): an nx x (n // nx) grid with no empty strata
+    nx = int(math.sqrt(n))
+    while nx * nx > n:
+        nx -= 1
+    while n % nx != 0:
+        nx -= 1
+    return nx
+
+
+@njit
+def _strata_key(seed, stream, rnd, dim):
+    return hash_u64(np.uint64(seed) ^ _TAG_STRATA, stream, rnd, dim)
+
+
+@njit
+def _sobol_keys(seed, stream, index, dim):
+    h = hash_u64(np.uint64(seed) ^ _TAG_SOBOL, stream, np.uint64(index) >> _S32, dim)
+    h2 = mix64(h)
+    return h & _MASK32, h2 & _MASK32, h2 >> _S32
+
+
+@njit
+def sample_1d(smp, stream, index, dim):
+    """One number in [0, 1) for (stream, index, dim) from the sampler ``smp``.
+
+    Parameters
+    ----------
+    smp : Sampler
+    stream : int
+        Pixel / path id.
+    index : int
+        Sample index within the stream (>= 0).
+    dim : int
+        Dimension (>= 0).
+
+    Returns
+    -------
+    float
+    """
+    kind = smp.kind
+    if kind == SAMPLER_STRATIFIED:
+        n = smp.spp
+        rnd = index // n
+        s = permute_index(index - rnd * n, n, _strata_key(smp.seed, stream, rnd, dim))
+        return min((s + uniform01(smp.seed, stream, index, dim)) / n, 1.0 - 2.0 ** -53)
+    if kind == SAMPLER_HALTON:
+        if dim < N_PRIMES:
+            key = hash_u64(np.uint64(smp.seed) ^ _TAG_HALTON, stream, 0, dim)
+            return owen_scrambled_radical_inverse(PRIMES[dim], index, key)
+        return uniform01(smp.seed, stream, index, dim)
+    if kind == SAMPLER_SOBOL:
+        ki, kx, ky = _sobol_keys(smp.seed, stream, index, dim)
+        return sobol_1d_owen(index, ki, kx)
+    return uniform01(smp.seed, stream, index, dim)
+
+
+@njit
+def sample_2d(smp, stream, index, dim):
+    """A pair in [0, 1)² for (stream, index) consuming dimensions ``dim`` and ``dim + 1``.
+
+    Parameters
+    ----------
+    smp : Sampler
+    stream, index, dim : int
+
+    Returns
+    -------
+    (u1, u2) : floats
+    """
+    kind = smp.kind
+    if kind == SAMPLER_STRATIFIED:
+        n = smp.spp
+        nx = _grid_nx(n)
+        ny = n // nx
+        rnd = index // n
+        s = permute_index(index - rnd * n, n, _strata_key(smp.seed, stream, rnd, dim))
+        sy = s // nx
+        sx = s - sy * nx
+        u1 = (sx + uniform01(smp.seed, stream, index, dim)) / nx
+        u2 = (sy + uniform01(smp.seed, stream, index, dim + 1)) / ny
+        return min(u1, 1.0 - 2.0 ** -53), min(u2, 1.0 - 2.0 ** -53)
+    if kind == SAMPLER_SOBOL:
+        ki, kx, ky = _sobol_keys(smp.seed, stream, index, dim)
+        return sobol_2d_owen(index, ki, kx, ky)
+    # independent and Halton: two 1D values (Halton dims d, d+1 form a 2D Halton projection)
+    return sample_1d(smp, stream, index, dim), sample_1d(smp, stream, index, dim + 1)
+
+
+@njit
+def _fill_points(smp, stream, start, out):
+    n, d = out.shape
+    for i in range(n):
+        j = 0
+        while j + 1 < d:
+            u1, u2 = sample_2d(smp, stream, start + i, j)
+            out[i, j] = u1
+            out[i, j + 1] = u2
+            j += 2
+        if j < d:
+            out[i, j] = sample_1d(smp, stream, start + i, j)
+
+
+def sample_points(smp, n, ndim=2, stream=0, start=0):
+    """Samples ``start .. start+n-1`` of one stream as an (n, ndim) array.
+
+    Dimensions are taken in pairs with ``sample_2d`` (0-1, 2-3, ...) and a last odd one with
+    ``sample_1d``, the way an integrator consumes them.
+
+    Parameters
+    ----------
+    smp : Sampler
+    n : int
+    ndim : int
+    stream, start : int
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, ndim), float64 in [0, 1)
+    """
+    if not isinstance(smp, Sampler):
+        raise ValueError(f"smp must be a Sampler (see make_sampler), got {type(smp).__name__}")
+    n = _check_int("n", n, 0)
+    ndim = _check_int("ndim", ndim, 1)
+    stream = _check_int("stream", stream, 0)
+    start = _check_int("start", start, 0)
+    out = np.empty((n, ndim), dtype=np.float64)
+    _fill_points(smp, stream, start, out)
+    return out

@@ -1,0 +1,122 @@
+"""The frozen scene: one NamedTuple of flat arrays that every Numba kernel takes.
+
+This module is the contract between the scene builder / loaders (``raylab.scene``), the
+acceleration structures (``raylab.accel``), the materials and lights (``raylab.materials``,
+``raylab.lights``) and the integrators. It follows pynndescent's ``FlatTree``: structure of
+arrays, float64 for geometry and radiance, int32 for indices, nothing Python-level inside.
+
+Primitive ids
+-------------
+All geometry lives in one id space so a single BVH covers it:
+
+* ``0 <= prim < n_tri``: triangle ``prim``;
+* ``n_tri <= prim < n_tri + n_sph``: sphere ``prim - n_tri``;
+* ``n_tri + n_sph <= prim < n_prim``: signed-distance object ``prim - n_tri - n_sph``.
+
+``prim_mat[prim]`` is the material row and ``prim_light[prim]`` the emitter row (-1 if the
+primitive does not emit).
+
+Materials
+---------
+``mat_type[m]`` is one of the ``MAT_*`` codes below and ``mat_param[m, :]`` holds its parameters
+in the fixed layout documented next to each code (unused slots are 0). ``mat_flags[m]`` is a bit
+set of ``MATF_*``. A one-sided BSDF (``MATF_TWOSIDED`` unset) is black when seen from behind the
+geometric normal, as in Mitsuba; two-sided ones flip the frame to the side of ``wo``.
+
+Emitters
+--------
+``em_type[e]`` is one of ``EM_*``; ``em_param[e, :]`` uses the layout next to each code.
+Every emitter, including the environment, is a row; ``em_cdf`` (length ``n_em + 1``, from 0 to 1)
+is the discrete distribution next-event estimation picks emitters with (proportional to
+power: area × luminance of radiance for area lights, luminance of intensity × 4π for point
+lights, and so on), and ``em_pmf[e]`` its probability. An emissive triangle or sphere is its own
+row, so a mesh light is as many rows as it has triangles.
+"""
+from typing import NamedTuple
+
+import numpy as np
+
+# ---- material codes and parameter layouts (mat_param columns) ----
+MAT_DIFFUSE = 0          # [0:3] reflectance
+MAT_PHONG = 1            # [0:3] kd, [3:6] ks, [6] exponent  (normalised lecture Phong lobe)
+MAT_CONDUCTOR = 2        # [0:3] specular_reflectance (perfect mirror; material="none")
+MAT_DIELECTRIC = 3       # [0] eta = int_ior/ext_ior, [1:4] specular_reflectance, [4:7] specular_transmittance
+MAT_ROUGHCONDUCTOR = 4   # [0:3] specular_reflectance, [3] alpha_u, [4] alpha_v (GGX), [5] sample_visible (1/0)
+MAT_PLASTIC = 5          # [0:3] diffuse_reflectance, [3] eta, [4] fdr_int, [5] nonlinear (1/0), [6:9] specular_reflectance
+MAT_THINDIELECTRIC = 6   # [0] eta, [1:4] specular_reflectance, [4:7] specular_transmittance
+MAT_LECTURE = 7          # [0:3] kd, [3:6] ks, [6] exponent (0 = perfect mirror), [7:10] kt, [10] eta
+MAT_NAMES = ("diffuse", "phong", "conductor", "dielectric", "roughconductor", "plastic",
+             "thindielectric", "lecture")
+MAT_NPARAM = 16
+
+MATF_TWOSIDED = 1
+
+# ---- emitter codes and parameter layouts (em_param columns) ----
+EM_AREA_TRI = 0      # [0:3] radiance; em_prim = triangle prim id; [11] area
+EM_AREA_SPHERE = 1   # [0:3] radiance; em_prim = sphere prim id; [11] area
+EM_POINT = 2         # [0:3] intensity (W/sr), [3:6] position
+EM_SPOT = 3          # [0:3] intensity, [3:6] position, [6:9] axis (unit), [9] cutoff angle (rad), [10] beam width (rad)
+EM_DIRECTIONAL = 4   # [0:3] irradiance, [6:9] direction the light travels (unit)
+EM_CONSTANT = 5      # [0:3] radiance of every escaping ray
+EM_NAMES = ("area", "area", "point", "spot", "directional", "constant")
+EM_NPARAM = 16
+
+
+class SceneArrays(NamedTuple):
+    """A frozen scene. Shapes: T triangles, S spheres, D SDF objects, P = T+S+D prims,
+    M materials, E emitters, N BVH nodes."""
+    # triangles
+    tri_p0: np.ndarray      # (T, 3) first vertex
+    tri_e1: np.ndarray      # (T, 3) p1 - p0
+    tri_e2: np.ndarray      # (T, 3) p2 - p0
+    tri_ng: np.ndarray      # (T, 3) unit geometric normal, normalize(cross(e1, e2)) (negated if flip_normals)
+    tri_n: np.ndarray       # (T, 3, 3) per-vertex unit shading normals (copies of tri_ng when the mesh has none)
+    tri_uv: np.ndarray      # (T, 3, 2) per-vertex uv (0 when absent)
+    # spheres
+    sph_c: np.ndarray       # (S, 3) centre
+    sph_r: np.ndarray       # (S,) radius
+    sph_flip: np.ndarray    # (S,) int8, 1 if normals point inward
+    # signed-distance objects (layout owned by raylab.geometry.sdf)
+    sdf_code: np.ndarray    # (D, K) float64 program / parameters of each SDF object
+    sdf_lo: np.ndarray      # (D, 3) world bounds of each SDF object
+    sdf_hi: np.ndarray      # (D, 3)
+    # per primitive
+    prim_mat: np.ndarray    # (P,) int32
+    prim_light: np.ndarray  # (P,) int32, -1 if not emissive
+    # materials
+    mat_type: np.ndarray    # (M,) int32 MAT_*
+    mat_flags: np.ndarray   # (M,) int32 MATF_*
+    mat_param: np.ndarray   # (M, MAT_NPARAM) float64
+    # emitters
+    em_type: np.ndarray     # (E,) int32 EM_*
+    em_prim: np.ndarray     # (E,) int32 primitive id for area emitters, -1 otherwise
+    em_param: np.ndarray    # (E, EM_NPARAM) float64
+    em_cdf: np.ndarray      # (E + 1,) selection CDF for next-event estimation
+    em_pmf: np.ndarray      # (E,) selection probability
+    env_em: np.int64        # row of the EM_CONSTANT emitter, -1 if none
+    # bounds of all finite geometry (for directional/environment lights and ray offsets)
+    bounds_lo: np.ndarray   # (3,)
+    bounds_hi: np.ndarray   # (3,)
+    # BVH over all primitives (built by raylab.accel.bvh)
+    bvh_lo: np.ndarray      # (N, 3) node box min
+    bvh_hi: np.ndarray      # (N, 3) node box max
+    bvh_offset: np.ndarray  # (N,) int32: leaf -> first index into bvh_prims; interior -> right child (left is i+1)
+    bvh_count: np.ndarray   # (N,) int32: leaf -> number of prims (> 0); interior -> 0
+    bvh_axis: np.ndarray    # (N,) int32 split axis of an interior node (front-to-back order)
+    bvh_prims: np.ndarray   # (P,) int32 prim ids in leaf order
+
+    @property
+    def n_tri(self):
+        return self.tri_p0.shape[0]
+
+    @property
+    def n_sph(self):
+        return self.sph_c.shape[0]
+
+    @property
+    def n_sdf(self):
+        return self.sdf_code.shape[0]
+
+    @property
+    def n_prim(self):
+        return self.prim_mat.shape[0]

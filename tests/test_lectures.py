@@ -1,0 +1,30 @@
+"""Every lecture script runs in its fast mode and writes at least one figure.
+
+Lecture scripts are stories told through raylab calls; running them here keeps them from
+drifting away from the library they import.
+"""
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+LECTURES = sorted((ROOT / "lectures").glob("[0-9][0-9]_*.py"))
+
+
+def test_lectures_exist():
+    assert LECTURES, "no lecture scripts found in lectures/"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("script", LECTURES, ids=[p.stem for p in LECTURES])
+def test_lecture_fast_mode(script, tmp_path):
+    proc = subprocess.run([sys.executable, str(script), "--fast", "--out", str(tmp_path), "--seed", "1"],
+                          capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert proc.returncode == 0, f"{script.name} failed:\n{proc.stdout[-2000:]}\n{proc.stderr[-4000:]}"
+    pngs = list(tmp_path.glob("*.png"))
+    assert pngs, f"{script.name} wrote no figure into --out"
+    prefix = script.stem[:2]
+    assert all(p.name.startswith(prefix + "_") for p in pngs), \
+        f"{script.name} wrote figures not named {prefix}_*.png: {[p.name for p in pngs]}"
