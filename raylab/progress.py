@@ -86,8 +86,8 @@ class Progress:
     def close(self):
         """Finish the bar (it stays on screen)."""
         if self._bar is not None:
-            self._bar.total = max(self.samples, 1) if self.total is None else self._bar.total
-            self._bar.refresh()
+            if self.total is None:          # stopped by time or error: what was done is 100 %
+                self._bar.total = max(self.samples, 1)
             self._bar.close()
             self._bar = None
 

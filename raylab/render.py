@@ -55,9 +55,10 @@ PROBE_SAMPLES = 4096
 MIN_SPP_FOR_ERROR = 8
 """Samples every pixel must have before the relative-error rule may stop a render (below that
 σ itself is too noisy: a pixel whose rare bright paths have not yet been found reports σ = 0)."""
-ADAPTIVE_FLOOR = 0.05
-"""Adaptive sampling adds this fraction of the mean weight to every pixel's weight, so no pixel
-(for instance one whose few samples were all zero) is starved for ever."""
+ADAPTIVE_PRIOR = 1.0
+"""Adaptive sampling adds ``ADAPTIVE_PRIOR × mean(a) / n`` to each pixel's error weight ``a``
+(see :func:`adaptive_allocation`): a pixel whose few samples happened to agree (σ̂ = 0) still
+gets samples until its count makes that agreement meaningful."""
 
 
 class RenderResult(NamedTuple):
@@ -192,7 +193,23 @@ def tile_order(width, height, tile=16):
     return np.argsort(key, kind="stable").astype(np.int64)
 
 
-def adaptive_allocation(acc_sum, acc_sq, counts, budget):
+def neighbour_mean(a, width, height):
+    """Mean of ``a`` (flat, H·W) over each pixel's 8 neighbours, the pixel itself left out."""
+    img = np.asarray(a, dtype=np.float64).reshape(height, width)
+    pad = np.pad(img, 1)
+    ones = np.pad(np.ones_like(img), 1)
+    total = np.zeros_like(img)
+    count = np.zeros_like(img)
+    for dy in (0, 1, 2):
+        for dx in (0, 1, 2):
+            if dy == 1 and dx == 1:
+                continue
+            total += pad[dy:dy + height, dx:dx + width]
+            count += ones[dy:dy + height, dx:dx + width]
+    return (total / np.maximum(count, 1.0)).reshape(-1)
+
+
+def adaptive_allocation(acc_sum, acc_sq, counts, budget, width, height):
     """Split ``budget`` samples among pixels where the relative error is high.
 
     Parameters
@@ -200,6 +217,8 @@ def adaptive_allocation(acc_sum, acc_sq, counts, budget):
     acc_sum, acc_sq : (N, 3) float64
     counts : (N,) int64, all ≥ 2
     budget : int
+    width, height : int
+        N = width · height (the image layout, for the neighbourhoods).
 
     Returns
     -------
@@ -209,20 +228,30 @@ def adaptive_allocation(acc_sum, acc_sq, counts, budget):
     -----
     A pixel with per-sample variance D_c and mean μ_c contributes
     a = Σ_c D_c / (μ_c² + 0.01) / n to the expected relMSE (the error measure of DESIGN.md);
-    for a fixed total, Σ a/n is smallest with n ∝ sqrt(a) (Lagrange). Each pass moves the
-    counts toward that target: pixel p's target is (N_done + budget)·w_p/Σw with
-    w = sqrt(a) + ADAPTIVE_FLOOR·mean(sqrt(a)), and the budget is split in proportion to the
-    shortfalls max(target − n, 0) (largest-remainder rounding, ties in pixel order, so the
-    allocation is deterministic). Each pixel's estimate stays the plain mean of its own samples.
+    for a fixed total, Σ a/n is smallest with n ∝ sqrt(a) (Lagrange).
+
+    *Unbiasedness.* If a pixel's sample count depended on its own samples, its mean would be
+    biased (a stopping-rule effect: a pixel that is 1 with probability 0.95 has 8 agreeing
+    samples 2 times in 3, would look noiseless and keep its too-high value; measured: the AO of
+    a contact shadow summed over 240 pixels came out ≈ 2 standard errors high at 32 spp). So pixel p's weight uses only its
+    neighbours: w_p = sqrt(ā_p + ADAPTIVE_PRIOR·mean(ā)/n_p) with ā_p the mean of a over the
+    8 neighbours (noise is spatially coherent, so this predicts p's error well), and the prior
+    term keeps flat-looking regions from being starved. A pixel's samples are independent of its
+    neighbours' (separate sampler streams), hence of its count, and its mean — the plain mean of
+    its own samples — stays unbiased (up to the O(1/N) coupling through the normalisation).
+
+    Each pass moves the counts toward the target (N_done + budget)·w_p/Σw: the budget is split
+    in proportion to the shortfalls max(target − n, 0), with largest-remainder rounding and ties
+    in pixel order, so the allocation is deterministic.
     """
     n = np.asarray(counts, dtype=np.float64)
     budget = int(budget)
     nn = n[:, None]
     mean = acc_sum / nn
     var = np.maximum((acc_sq - acc_sum * mean) / np.maximum(nn - 1.0, 1.0), 0.0)
-    w = np.sqrt(np.sum(var / (mean * mean + 0.01), axis=1))
-    wmean = float(w.mean())
-    w = w + (ADAPTIVE_FLOOR * wmean if wmean > 0.0 else 1.0)
+    a = neighbour_mean(np.sum(var / (mean * mean + 0.01), axis=1), width, height)
+    amean = float(a.mean())
+    w = np.sqrt(a + ADAPTIVE_PRIOR * amean / n) if amean > 0.0 else np.ones_like(a)
     target = (n.sum() + budget) * w / w.sum()
     short = np.maximum(target - n, 0.0)
     if not short.sum() > 0.0:
@@ -499,7 +528,7 @@ def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed
                         size = adaptive_round
                     if total is not None:
                         size = min(size, total - done)
-                    k = adaptive_allocation(acc_sum, acc_sq, counts, size)
+                    k = adaptive_allocation(acc_sum, acc_sq, counts, size, W, H)
                     tp = _time.perf_counter()
                     kk = k[order]
                     for b in range(int(kk.max()).bit_length()):

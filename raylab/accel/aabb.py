@@ -113,32 +113,44 @@ def ray_box_tuple(blo, bhi, o, inv, tmin, tmax):
 
 
 # ---- fixed-size traversal stacks on the machine stack ------------------------------------------
-# np.empty inside a kernel is a heap allocation through Numba's runtime (about 50-100 ns plus a
-# reference count), which a query of a few hundred nanoseconds cannot afford per ray. These
-# intrinsics emit an LLVM alloca in the entry block instead; numba.carray(ptr, n) turns the pointer
-# into a 1-D array that lives until the function returns. n must be an integer literal.
 
-@intrinsic
-def alloca_i32(typingctx, n):
-    """Pointer to ``n`` int32 slots on the stack (``n`` an integer literal); wrap with ``numba.carray``."""
-    if not isinstance(n, types.IntegerLiteral):
-        return None
-    size = int(n.literal_value)
+def _stack_array_codegen(dtype, size):
+    arrty = types.Array(dtype, 1, "C")
 
     def codegen(context, builder, signature, args):
-        return cgutils.alloca_once(builder, context.get_value_type(types.int32), size=size)
+        from numba.np.arrayobj import make_array, populate_array
+        elty = context.get_value_type(dtype)
+        ptr = cgutils.alloca_once(builder, elty, size=size)
+        ary = make_array(arrty)(context, builder)
+        itemsize = context.get_abi_sizeof(elty)
+        intp = types.intp
+        populate_array(ary, data=ptr, shape=[context.get_constant(intp, size)],
+                       strides=[context.get_constant(intp, itemsize)],
+                       itemsize=context.get_constant(intp, itemsize), meminfo=None)
+        return ary._getvalue()
 
-    return types.CPointer(types.int32)(n), codegen
+    return arrty, codegen
 
 
 @intrinsic
-def alloca_f64(typingctx, n):
-    """Pointer to ``n`` float64 slots on the stack (``n`` an integer literal); wrap with ``numba.carray``."""
+def stack_i32(typingctx, n):
+    """``stack_i32(n)``: an uninitialised 1-D int32 array of ``n`` elements (an integer literal)
+    on the machine stack.
+
+    An LLVM ``alloca`` in the function's entry block, valid until the function returns: no heap
+    allocation and no reference count (the array has no meminfo), so a traversal stack costs
+    nothing per ray and the kernel can be compiled without the Numba runtime (``_nrt=False``).
+    """
     if not isinstance(n, types.IntegerLiteral):
         return None
-    size = int(n.literal_value)
+    arrty, codegen = _stack_array_codegen(types.int32, int(n.literal_value))
+    return arrty(n), codegen
 
-    def codegen(context, builder, signature, args):
-        return cgutils.alloca_once(builder, context.get_value_type(types.float64), size=size)
 
-    return types.CPointer(types.float64)(n), codegen
+@intrinsic
+def stack_f64(typingctx, n):
+    """``stack_f64(n)``: as :func:`stack_i32`, float64."""
+    if not isinstance(n, types.IntegerLiteral):
+        return None
+    arrty, codegen = _stack_array_codegen(types.float64, int(n.literal_value))
+    return arrty(n), codegen

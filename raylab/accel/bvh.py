@@ -53,7 +53,7 @@ import numpy as np
 from numba import prange
 
 from raylab._jit import njit, pjit
-from raylab.accel.aabb import alloca_f64, alloca_i32, ray_box, safe_inv_dir
+from raylab.accel.aabb import ray_box, safe_inv_dir, stack_f64, stack_i32
 from raylab.geometry.primitives import intersect_prim, intersect_prim_watertight, prim_bounds
 from raylab.geometry.triangle import intersect_triangle_mt, intersect_triangle_watertight
 from raylab.scene.arrays import EM_NPARAM, MAT_DIFFUSE, MAT_NPARAM, SceneArrays
@@ -508,10 +508,16 @@ def scene_from_triangles(v, spheres=None, max_leaf=4, n_bins=16, reorder=True, a
 
 
 # ---- traversal -----------------------------------------------------------------------------------
+# The queries are compiled with ``_nrt=False``: a Numba function that takes the SceneArrays tuple
+# increfs each of its ~30 arrays on entry and decrefs them on exit (atomic operations through a
+# non-inlined runtime call), and the refcount pruning pass only removes those pairs when nothing
+# between them can raise or touch the runtime. Measured on the 5k-triangle sphere, this bookkeeping
+# made a closest-hit query 3-5x slower than the traversal itself. Without the runtime the
+# traversal must not allocate, hence the stacks on the machine stack (aabb.stack_i32/stack_f64).
 
-@njit
+@njit(inline="always")
 def _traverse(scene, o, d, tmin, tmax, any_hit, watertight):
-    """Shared stack traversal for the four queries (``any_hit``, ``watertight`` flags)."""
+    """Shared stack traversal, inlined into the four queries (``any_hit``/``watertight`` constants)."""
     lo = scene.bvh_lo
     hi = scene.bvh_hi
     off = scene.bvh_offset
@@ -531,8 +537,8 @@ def _traverse(scene, o, d, tmin, tmax, any_hit, watertight):
     h, t0 = ray_box(lo, hi, 0, o, inv, tmin, tmax)
     if not h:
         return -1, np.inf, 0.0, 0.0
-    stack_n = numba.carray(alloca_i32(64), 64)
-    stack_t = numba.carray(alloca_f64(64), 64)
+    stack_n = stack_i32(64)
+    stack_t = stack_f64(64)
     sp = 0
     node = 0
     while True:
@@ -600,7 +606,7 @@ def _traverse(scene, o, d, tmin, tmax, any_hit, watertight):
     return best_prim, best_t, bb1, bb2
 
 
-@njit
+@njit(_nrt=False)
 def intersect(scene, o, d, tmin, tmax):
     """Closest hit of the ray o + t·d, t in [tmin, tmax], with the scene (BVH traversal, §6).
 
@@ -613,20 +619,20 @@ def intersect(scene, o, d, tmin, tmax):
     return _traverse(scene, o, d, tmin, tmax, False, False)
 
 
-@njit
+@njit(_nrt=False)
 def occluded(scene, o, d, tmin, tmax):
     """True if anything intersects the ray for t in [tmin, tmax] (any hit, early exit; shadow rays)."""
     prim, t, b1, b2 = _traverse(scene, o, d, tmin, tmax, True, False)
     return prim >= 0
 
 
-@njit
+@njit(_nrt=False)
 def intersect_watertight(scene, o, d, tmin, tmax):
     """:func:`intersect` with the watertight triangle test (Woop et al. 2013): no leaks."""
     return _traverse(scene, o, d, tmin, tmax, False, True)
 
 
-@njit
+@njit(_nrt=False)
 def occluded_watertight(scene, o, d, tmin, tmax):
     """:func:`occluded` with the watertight triangle test."""
     prim, t, b1, b2 = _traverse(scene, o, d, tmin, tmax, True, True)

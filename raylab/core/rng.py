@@ -49,7 +49,6 @@ _S30 = np.uint64(30)
 _S27 = np.uint64(27)
 _S31 = np.uint64(31)
 _S11 = np.uint64(11)
-_S32 = np.uint64(32)
 _MASK32 = np.uint64(0xFFFFFFFF)
 _INV53 = 1.0 / 9007199254740992.0     # 2^-53
 

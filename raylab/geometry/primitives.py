@@ -10,6 +10,9 @@
 The BVH stores these ids in its leaves and calls :func:`intersect_prim` on them; integrators call
 :func:`surface_at` once per accepted hit. :func:`prim_bounds` gives the boxes the BVH is built
 over. Triangles come first so the common case is the first branch.
+
+The kernels that take the whole scene are compiled with ``_nrt=False`` (no reference counting of
+the scene's ~30 arrays on every call; see :mod:`raylab.accel.bvh`).
 """
 import math
 
@@ -50,6 +53,18 @@ def intersect_triangle_row_watertight(scene, i, o, d, tmin, tmax):
     return intersect_triangle_watertight(o, d, p0, p1, p2, tmin, tmax)
 
 
+@njit(_nrt=True)
+def _sdf_hit(scene, k, o, d, tmin, tmax):
+    # The SDF interpreter allocates scratch stacks, so it runs with the Numba runtime even when
+    # called from the runtime-free traversal (an explicit _nrt=True is not inherited from callers).
+    return intersect_sdf_prim(scene, k, o, d, tmin, tmax)
+
+
+@njit(_nrt=True)
+def _sdf_normal(scene, k, p):
+    return sdf_prim_normal(scene, k, p)
+
+
 @njit(inline="always")
 def _intersect_other(scene, prim, o, d, tmin, tmax):
     """Spheres and SDF objects (prim >= n_tri)."""
@@ -57,11 +72,11 @@ def _intersect_other(scene, prim, o, d, tmin, tmax):
     if k < scene.sph_c.shape[0]:
         h, t = intersect_sphere(o, d, _row3(scene.sph_c, k), scene.sph_r[k], tmin, tmax)
         return h, t, 0.0, 0.0
-    h, t = intersect_sdf_prim(scene, k - scene.sph_c.shape[0], o, d, tmin, tmax)
+    h, t = _sdf_hit(scene, k - scene.sph_c.shape[0], o, d, tmin, tmax)
     return h, t, 0.0, 0.0
 
 
-@njit
+@njit(_nrt=False)
 def intersect_prim(scene, prim, o, d, tmin, tmax):
     """Intersect the ray o + t·d, t in [tmin, tmax], with primitive ``prim`` of ``scene``.
 
@@ -80,7 +95,7 @@ def intersect_prim(scene, prim, o, d, tmin, tmax):
     return _intersect_other(scene, prim, o, d, tmin, tmax)
 
 
-@njit
+@njit(_nrt=False)
 def intersect_prim_watertight(scene, prim, o, d, tmin, tmax):
     """:func:`intersect_prim` with the watertight triangle test (no leaks through shared edges)."""
     if prim < scene.tri_p0.shape[0]:
@@ -88,7 +103,7 @@ def intersect_prim_watertight(scene, prim, o, d, tmin, tmax):
     return _intersect_other(scene, prim, o, d, tmin, tmax)
 
 
-@njit
+@njit(_nrt=False)
 def surface_at(scene, prim, o, d, t, b1, b2):
     """Surface data at the hit (prim, t, b1, b2) of the ray o + t·d.
 
@@ -139,11 +154,11 @@ def surface_at(scene, prim, o, d, t, b1, b2):
         p, n, uv = sphere_surface(_row3(scene.sph_c, k), scene.sph_r[k], scene.sph_flip[k] != 0, o, d, t)
         return p, n, n, uv
     p = (o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2])
-    n = sdf_prim_normal(scene, k - scene.sph_c.shape[0], p)
+    n = _sdf_normal(scene, k - scene.sph_c.shape[0], p)
     return p, n, n, (0.0, 0.0)
 
 
-@njit
+@njit(_nrt=False)
 def prim_area(scene, prim):
     """Surface area of ``prim``: |e1 × e2|/2 for triangles, 4πr² for spheres.
 

@@ -81,7 +81,8 @@ map, the neighbour-cell bound of a repetition). Parameters per opcode:
 ``OP_PUSH_AFFINE`` inverse linear part (9, row-major), translation (3): q = A^-1 (p - t)
 ``OP_POP_AFFINE``  sigma_min(A): f = sigma_min(A) * f_child(q)
 ``OP_PUSH_REPEAT`` period (3; 0 = no repetition on that axis), half count (3; -1 = infinite)
-``OP_POP_REPEAT``  period (3), half count (3), margin m
+``OP_POP_REPEAT``  period (3), half count (3); jumps back to run the operand for each
+                   neighbour cell (2^k runs for k repeated axes)
 =================  ====================================================================
 
 Stopping rule of the march
@@ -156,7 +157,7 @@ OP_POP_REPEAT = 43
 _NPARAM = {OP_SPHERE: 1, OP_BOX: 3, OP_ROUNDBOX: 4, OP_TORUS: 2, OP_PLANE: 4, OP_CAPSULE: 7,
            OP_MANDELBULB: 3, OP_MENGER: 1, OP_UNION: 0, OP_INTERSECT: 0, OP_SUBTRACT: 0,
            OP_SMOOTH_UNION: 1, OP_ROUND: 1, OP_SHELL: 1, OP_SCALE_DIST: 1, OP_PUSH_AFFINE: 12,
-           OP_POP_AFFINE: 1, OP_PUSH_REPEAT: 6, OP_POP_REPEAT: 7}
+           OP_POP_AFFINE: 1, OP_PUSH_REPEAT: 6, OP_POP_REPEAT: 6}
 _LEAVES = (OP_SPHERE, OP_BOX, OP_ROUNDBOX, OP_TORUS, OP_PLANE, OP_CAPSULE, OP_MANDELBULB, OP_MENGER)
 _BINARY = (OP_UNION, OP_INTERSECT, OP_SUBTRACT, OP_SMOOTH_UNION)
 _UNARY = (OP_ROUND, OP_SHELL, OP_SCALE_DIST)
@@ -372,8 +373,8 @@ def sdf_eval(code, p, vs, ps):
         The point.
     vs : float64[>= code[1]]
         Value-stack scratch.
-    ps : float64[>= code[2] + 1, 3]
-        Point-stack scratch.
+    ps : float64[>= code[2] + 1, 6]
+        Point-stack scratch (:func:`sdf_scratch`).
 
     Returns
     -------
@@ -470,31 +471,61 @@ def sdf_eval(code, p, vs, ps):
             sp -= 1
             pc += 2
         elif op == OP_PUSH_REPEAT:
+            # fold into the own cell; the operand's code then runs once per combination of
+            # "own cell / neighbour on the point's side" over the repeated axes (OP_POP_REPEAT)
             for a in range(3):
                 per = code[pc + 1 + a]
                 if per > 0.0:
                     ps[sp + 1, a] = q[a] - per * repeat_cell(q[a], per, code[pc + 4 + a])
                 else:
                     ps[sp + 1, a] = q[a]
+            ps[sp + 1, 3] = 0.0
+            ps[sp + 1, 4] = math.inf
+            ps[sp + 1, 5] = pc + 7
             sp += 1
             pc += 7
         elif op == OP_POP_REPEAT:
-            # every other copy lies beyond a wall of this cell by at least the margin m,
-            # so min(f_cell, dist_to_wall + m) bounds the distance to all copies
-            b = math.inf
-            for a in range(3):
-                per = code[pc + 1 + a]
-                if per > 0.0:
-                    hc = code[pc + 4 + a]
-                    c = repeat_cell(ps[sp - 1, a], per, hc)
-                    qa = ps[sp, a]
-                    if hc < 0.0 or c < hc:
-                        b = min(b, 0.5 * per - qa)
-                    if hc < 0.0 or c > -hc:
-                        b = min(b, 0.5 * per + qa)
-            vs[sv - 1] = min(vs[sv - 1], b + code[pc + 7])
-            sp -= 1
-            pc += 8
+            # the copy nearest to p is in p's cell or in the neighbour cell on p's side of each
+            # repeated axis (any farther copy has a translate in a nearer cell that is closer),
+            # so the min over these 2^k cells is the distance to all copies: exact and Lipschitz-1
+            sv -= 1
+            run = min(ps[sp, 4], vs[sv])
+            j = int(ps[sp, 3]) + 1
+            while j < 8:
+                ok = True
+                for a in range(3):
+                    if (j >> a) & 1:
+                        per = code[pc + 1 + a]
+                        if not per > 0.0:
+                            ok = False
+                            break
+                        hc = code[pc + 4 + a]
+                        pa = ps[sp - 1, a]
+                        c = repeat_cell(pa, per, hc)
+                        c += 1.0 if pa - per * c >= 0.0 else -1.0
+                        if hc >= 0.0 and (c > hc or c < -hc):
+                            ok = False
+                            break
+                if ok:
+                    break
+                j += 1
+            if j < 8:
+                for a in range(3):
+                    per = code[pc + 1 + a]
+                    pa = ps[sp - 1, a]
+                    if per > 0.0:
+                        c = repeat_cell(pa, per, code[pc + 4 + a])
+                        if (j >> a) & 1:
+                            c += 1.0 if pa - per * c >= 0.0 else -1.0
+                        ps[sp, a] = pa - per * c
+                ps[sp, 3] = j
+                ps[sp, 4] = run
+                pc = int(ps[sp, 5])
+            else:
+                vs[sv] = run
+                sv += 1
+                sp -= 1
+                pc += 7
         else:
             # OP_END (zero padding) or an unknown word: stop
             break
@@ -503,8 +534,9 @@ def sdf_eval(code, p, vs, ps):
 
 @njit
 def sdf_scratch():
-    """Allocate the interpreter's value and point stacks."""
-    return np.empty(SDF_STACK), np.empty((SDF_PSTACK, 3))
+    """Allocate the interpreter's value stack and point stack (columns 0-2 the point, 3-5
+    the loop state of a repetition: neighbour combination, running minimum, operand pc)."""
+    return np.empty(SDF_STACK), np.empty((SDF_PSTACK, 6))
 
 
 @njit
@@ -1201,8 +1233,8 @@ class SDF:
         if self.op == OP_PUSH_AFFINE:
             p = self.params   # 9 inverse matrix, 3 translation, sigma_min
             return [float(OP_PUSH_AFFINE)] + list(p[:12]), [float(OP_POP_AFFINE), p[12]]
-        p = self.params       # 3 period, 3 half count, margin
-        return [float(OP_PUSH_REPEAT)] + list(p[:6]), [float(OP_POP_REPEAT)] + list(p[:7])
+        p = self.params       # 3 period, 3 half count
+        return [float(OP_PUSH_REPEAT)] + list(p[:6]), [float(OP_POP_REPEAT)] + list(p[:6])
 
     def encode(self, eps_rel=1e-4, eps_abs=1e-5, max_steps=256, omega=1.0, normal="central",
                normal_h=None, debug=False, lip_tol=1e-3, slack=None, bounds=None, check=True):
@@ -1579,10 +1611,12 @@ def repeat(a, period, count=None):
     ``period > 0`` (0 = no repetition on that axis), ``2 count + 1`` copies per axis
     (``count=None``: infinitely many; then clip with ``encode(bounds=...)``).
 
-    ``a`` must fit strictly inside its cell ``[-period/2, period/2]``; the value is
-    ``min(f_a(fold(p)), wall + margin)`` where ``wall`` is the distance to the cell walls that
-    have a neighbour behind them and ``margin`` the gap between ``a``'s box and the walls, so
-    it bounds the distance to every copy, not only to the one in the current cell."""
+    ``a`` must fit inside its cell ``[-period/2, period/2]``. The value is the minimum of
+    ``f_a`` over the point's own cell and, on each repeated axis, the neighbour cell on the
+    point's side (2^k evaluations for k repeated axes): a copy farther away always has a
+    translate in one of these cells that is closer, so this is the exact distance to all
+    copies when ``f_a`` is exact, and Lipschitz-1 when ``f_a`` is. The plain fold
+    ``f_a(fold(p))`` alone is not a bound for an operand off the cell's centre."""
     _check_sdf_args("repeat", a)
     P = _vec3(period, "repeat period")
     if np.any(P < 0) or not np.any(P > 0):
@@ -1597,10 +1631,9 @@ def repeat(a, period, count=None):
             raise SDFError(f"repeat count must be a non-negative integer or 3 of them, got {count!r}")
     rep = P > 0
     gaps = np.concatenate([0.5 * P[rep] - a.hi[rep], a.lo[rep] + 0.5 * P[rep]])
-    margin = float(np.min(gaps))
-    if not margin > 0:
-        raise SDFError(f"repeat: the operand's box lo={a.lo.tolist()}, hi={a.hi.tolist()} does not fit strictly "
-                       f"inside the cell +-{(0.5 * P).tolist()} on the repeated axes; the folded distance would "
+    if not np.min(gaps) >= 0:
+        raise SDFError(f"repeat: the operand's box lo={a.lo.tolist()}, hi={a.hi.tolist()} does not fit inside "
+                       f"the cell +-{(0.5 * P).tolist()} on the repeated axes; the folded distance would "
                        f"not be a bound. Increase the period")
     lo, hi = a.lo.copy(), a.hi.copy()
     for ax in range(3):
@@ -1610,7 +1643,7 @@ def repeat(a, period, count=None):
             else:
                 lo[ax] -= N[ax] * P[ax]
                 hi[ax] += N[ax] * P[ax]
-    return SDF(OP_PUSH_REPEAT, (*P, *N, margin), (a,), lo, hi, "repeat")
+    return SDF(OP_PUSH_REPEAT, (*P, *N), (a,), lo, hi, "repeat")
 
 
 def scene_row(obj, **encode_kw):

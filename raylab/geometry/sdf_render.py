@@ -12,8 +12,8 @@ This module renders
   ``min k h / t`` from the same single march, :func:`~raylab.geometry.sdf.soft_shadow`),
   ``"smooth"`` (its two-sided variant, :func:`~raylab.geometry.sdf.soft_shadow_smooth`) and
   ``"area"`` (the true visibility of the spherical light, ``n_area`` shadow rays per pixel
-  distributed uniformly over the light's cone: the reference the cheap estimates are compared
-  with). The cheap estimates get the light's size from the geometry: ``k = 1 / tan(alpha)``
+  distributed uniformly, and stratified, over the light's cone: the reference the cheap
+  estimates are compared with). The cheap estimates get the light's size from the geometry: ``k = 1 / tan(alpha)``
   and ``w = tan(alpha)`` with ``alpha = asin(R / d)`` the light's angular radius at the
   shaded point, so all five describe the same light.
 
@@ -204,10 +204,16 @@ def _shade_pixel(code, lo, hi, cam, light_p, light_r, intensity, albedo, ambient
     elif mode == 4:
         s_ax, t_ax = onb_duff(wl)
         n_vis = 0
+        side = int(math.sqrt(n_area) + 0.5)
+        strat = side * side == n_area
         for j in range(n_area):
-            # uniform over the cone of directions toward the spherical light [PBRT4 §6.2.3]
+            # uniform over the cone of directions toward the spherical light [PBRT4 §6.2.3],
+            # jittered on a side x side grid when n_area is a square
             u1 = uniform01(seed, i, j, 0)
             u2 = uniform01(seed, i, j, 1)
+            if strat:
+                u1 = (j % side + u1) / side
+                u2 = (j // side + u2) / side
             ct = 1.0 - u1 * (1.0 - cos_a)
             st_ = math.sqrt(max(0.0, 1.0 - ct * ct))
             ph = 2.0 * math.pi * u2
@@ -263,7 +269,7 @@ def shade(obj, cam, light_pos=(3.0, 6.0, -2.0), light_radius=0.5, intensity=40.0
     k : float, optional
         Fixed penumbra factor of ``"soft"`` (default: ``1 / tan(alpha)`` per point).
     n_area : int
-        Shadow rays per pixel of ``"area"``.
+        Shadow rays per pixel of ``"area"`` (stratified on a square grid when it is a square).
     seed : int
         Seed of the ``"area"`` light samples (counter-based, thread-count independent).
 
@@ -297,6 +303,82 @@ def shade(obj, cam, light_pos=(3.0, 6.0, -2.0), light_radius=0.5, intensity=40.0
     return ShadeResult(img.reshape(H, W, 3), vis.reshape(H, W), hitmask.reshape(H, W), steps.reshape(H, W), el)
 
 
+def march_points(obj, o, d, omega=1.0, max_points=200, lo=None, hi=None):
+    """The sequence of points one march visits (for drawing Hart's unbounding spheres).
+
+    Re-runs :func:`~raylab.geometry.sdf.sphere_trace` with step bounds 2, 3, ... and records
+    where each stops, so the drawing shows exactly what the kernel does (including the
+    over-relaxation fallback when ``omega > 1``).
+
+    Returns
+    -------
+    ts : (K,) float64
+        Ray parameters of the visited points (the last is the hit, or the exit when it misses).
+    radii : (K,) float64
+        ``|f|`` at those points (the radii of the unbounding spheres).
+    status : int
+        Final ``STATUS_*``.
+    """
+    row, lo, hi = _row_box(obj, lo, hi)
+    o = tuple(float(x) for x in o)
+    dn = np.asarray(d, float)
+    d = tuple(dn / np.linalg.norm(dn))
+    ok, t0, t1 = ray_box(o, d, tuple(lo), tuple(hi), 0.0, math.inf)
+    if not ok:
+        return np.zeros(0), np.zeros(0), sdf.STATUS_MISS
+    vs, ps = sdf_scratch()
+    info = np.zeros(8)
+    ts = []
+    status = sdf.STATUS_MAX_STEPS
+    for k in range(2, max_points + 2):
+        status, t, _ = sphere_trace(row, o, d, t0, t1, 0.0, row[H_EPS_REL], row[H_EPS_ABS], k, float(omega),
+                                    False, 0.0, 0.0, vs, ps, info)
+        ts.append(t)
+        if status != sdf.STATUS_MAX_STEPS:
+            break
+    ts = np.array(ts)
+    pts = np.asarray(o) + ts[:, None] * np.asarray(d)
+    return ts, np.abs(sdf.sdf_eval_points(row, pts)), status
+
+
+def sweep_stopping_rule(obj, cam, eps_rels=(0.0, 1e-4, 1e-3, 1e-2), max_steps=(32, 64, 128, 256, 1024),
+                        omegas=(1.0,), eps_abs=None, repeats=1, lo=None, hi=None):
+    """Marching cost against the stopping rule: one :func:`march_image` per combination.
+
+    Parameters
+    ----------
+    eps_rels, max_steps, omegas : sequences
+        Values of the relative epsilon, the step bound and the over-relaxation factor.
+    repeats : int
+        Timing repeats per combination (the minimum is kept).
+
+    Returns
+    -------
+    list of dict
+        One row per combination: ``eps_rel``, ``max_steps``, ``omega``, ``mean_steps`` (per
+        pixel), ``hit_fraction``, ``max_steps_fraction`` (pixels that ran out of steps),
+        ``ns_per_pixel`` and ``ns_per_step`` (wall time of the parallel kernel).
+    """
+    row, lo, hi = _row_box(obj, lo, hi)
+    march_image(row, cam, lo, hi, max_steps=2)          # compile outside the timings
+    out = []
+    for er in eps_rels:
+        for ms in max_steps:
+            for om in omegas:
+                best = math.inf
+                for _ in range(max(1, int(repeats))):
+                    r = march_image(row, cam, lo, hi, eps_rel=er, eps_abs=eps_abs, max_steps=ms, omega=om)
+                    best = min(best, r.elapsed)
+                npx = r.steps.size
+                out.append({"eps_rel": float(er), "max_steps": int(ms), "omega": float(om),
+                            "mean_steps": float(r.steps.mean()),
+                            "hit_fraction": float(np.mean(r.status == STATUS_HIT)),
+                            "max_steps_fraction": float(np.mean(r.status == sdf.STATUS_MAX_STEPS)),
+                            "ns_per_pixel": 1e9 * best / npx,
+                            "ns_per_step": 1e9 * best / max(1, int(r.steps.sum()))})
+    return out
+
+
 def demo_scene():
     """The lecture's little SDF scene: a floor, a torus, a rounded box smoothly merged with a
     sphere, a capsule and a row of repeated spheres; all in one union program."""
@@ -321,5 +403,5 @@ def mandelbulb_camera(width=256, height=256):
     return look_at((1.7, 1.3, -2.2), (0.0, -0.05, 0.0), (0.0, 1.0, 0.0), 40.0, width, height)
 
 
-__all__ = ["MarchResult", "ShadeResult", "SHADOW_MODES", "march_image", "shade", "demo_scene",
+__all__ = ["MarchResult", "ShadeResult", "SHADOW_MODES", "march_image", "march_points", "shade", "sweep_stopping_rule", "demo_scene",
            "demo_camera", "mandelbulb_camera"]

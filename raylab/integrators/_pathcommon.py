@@ -27,9 +27,21 @@ Russian roulette. The layout is the same for every strategy, so QMC samplers see
 dimensions whichever estimator uses them.
 
 Specialisation (DESIGN.md "Skip what a scene doesn't need"): ``strategy`` and ``nee`` are
-run-time integers; ``trace_path_mis`` is the same body with the strategy fixed at compile
-time (``inline="always"`` lets LLVM delete the unused branches). ``benchmarks/bench_pt.py
---specialise`` measures the two against each other; the results are in that file's docstring.
+run-time integers, so one compiled pass serves all four variants (one Numba compile instead of
+four). ``path_pass_mis`` is the same body with the strategy fixed at compile time
+(``inline="always"`` lets LLVM delete the unused branches); measured on cbox 256², 1 thread,
+CPU time per sample: 3.006 µs (run-time flag) vs 3.013 µs (compiled in), and 1.869 vs 1.848 µs
+with every kernel compiled without reference counting (see below): no gain worth a second
+compile, so the registry uses ``path_pass`` for every variant and ``path_pass_mis`` stays only
+for ``benchmarks/bench_pt.py --specialise`` to repeat the measurement. A scene without an
+emitter that next-event estimation can sample (``nee = 0``) traces no shadow rays at all.
+
+Reference counting: the kernels here are compiled with ``_nrt=False``. Numba increments and
+decrements the reference count of every array inside ``scene`` (a NamedTuple of ~30 arrays) at
+every call boundary and local copy; those atomic operations were 80 % of the run time of a
+BVH query (gdb sampling: 10 of 12 samples in ``NRT_incref``/``NRT_decref``). None of these
+kernels allocates, so they do not need the runtime: ``_nrt=False`` took the path tracer from
+5.2 to 3.0 µs per sample on cbox (the callees in other modules still count references).
 
 References
 ----------
@@ -291,7 +303,7 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee):
     return (r, g, b)
 
 
-@njit
+@njit(_nrt=False)
 def trace_path(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee):
     """One path-traced radiance sample L(o, -d) along the camera ray (o, d).
 
@@ -325,13 +337,13 @@ def trace_path(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, n
     return _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee)
 
 
-@njit
+@njit(_nrt=False)
 def trace_path_mis(scene, smp, stream, index, o, d, max_depth, rr_depth, nee):
     """``trace_path`` with the strategy fixed to ``STRATEGY_MIS`` at compile time."""
     return _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, STRATEGY_MIS, nee)
 
 
-@njit
+@njit(_nrt=False)
 def path_sample(scene, cam, smp, params, pixel, index):
     """Sample ``index`` of flat pixel ``pixel``: camera ray (dims 0, 1) then ``trace_path``."""
     o, d = camera_sample(cam, smp, pixel, index)
@@ -339,7 +351,7 @@ def path_sample(scene, cam, smp, params, pixel, index):
                       params.strategy, params.nee)
 
 
-@njit
+@njit(_nrt=False)
 def path_sample_mis(scene, cam, smp, params, pixel, index):
     """``path_sample`` of ``pt-mis`` with the strategy compiled in."""
     o, d = camera_sample(cam, smp, pixel, index)

@@ -9,6 +9,10 @@ any number of threads.
 
 Writing an integrator pass
 --------------------------
+(``camera_sample`` and ``accumulate`` are plain ``@njit`` functions, not ``inline="always"``:
+Numba's parfor array analysis fails with "Dimension mismatch" when tuple-returning functions
+are inlined at the IR level into a ``prange`` body; LLVM still inlines them.)
+
 Numba does not cache a dispatcher passed as an argument, nor a closure made by a factory, so
 there is no generic pass that takes a radiance function. Each integrator module writes its own
 small ``@pjit`` pass around its own module-level radiance function; the body is always::
@@ -53,7 +57,7 @@ STANDARD_OPTS = ("max_depth", "rr_depth", "features")
 """Keys the renderer always puts into the ``opts`` given to ``make_params``."""
 
 
-@njit(inline="always")
+@njit
 def camera_sample(cam, smp, pixel, index):
     """Primary ray of sample ``index`` of flat pixel ``pixel`` (= y·W + x).
 
@@ -85,7 +89,7 @@ def camera_sample(cam, smp, pixel, index):
     return generate_ray(cam, x + u, y + v)
 
 
-@njit(inline="always")
+@njit
 def accumulate(acc_sum, acc_sq, acc_bad, pixel, L):
     """Add one RGB sample ``L`` to pixel ``pixel``'s sum and sum of squares (lecture §9).
 

@@ -67,8 +67,8 @@ def _make_params(name, strategy, frozen, opts):
 for _name, (_strategy, _desc) in PT_VARIANTS.items():
     registry.register(registry.Integrator(
         name=_name,
-        # pt-mis gets the pass with the strategy compiled in; the others share the run-time one
-        render_pass=path_pass_mis if _strategy == STRATEGY_MIS else path_pass,
+        # one pass for all four (strategy is a run-time flag: measured as fast as compiling it in)
+        render_pass=path_pass,
         make_params=partial(_make_params, _name, _strategy),
         unbiased=True,
         description=_desc,

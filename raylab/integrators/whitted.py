@@ -84,7 +84,7 @@ def _is_delta_light(scene, e):
     return t == EM_POINT or t == EM_SPOT or t == EM_DIRECTIONAL
 
 
-@njit
+@njit(_nrt=False)
 def _shadow_sample(scene, m, p, ng, ns, wo, u_sel, u1, u2, want):
     """f·Le/pdf_w of one light sample (0 if occluded); ``want`` >= 0 rejects other emitters."""
     ok, e, wi, dist, Le, pdf_l, l_delta = sample_light(scene, p, u_sel, u1, u2)
@@ -99,7 +99,7 @@ def _shadow_sample(scene, m, p, ng, ns, wo, u_sel, u1, u2, want):
     return (f[0] * Le[0] * k, f[1] * Le[1] * k, f[2] * Le[2] * k)
 
 
-@njit
+@njit(_nrt=False)
 def whitted_direct(scene, smp, stream, index, dim, m, p, ng, ns, wo, shadow_rays, per_light):
     """Direct light at a surface point through the non-delta BSDF lobes, with shadow rays.
 
@@ -166,7 +166,7 @@ def _push(so, sd, sw, sdep, top, o, d, w, depth):
     return top + 1
 
 
-@njit
+@njit(_nrt=False)
 def whitted_radiance(scene, smp, stream, index, o, d, params, so, sd, sw, sdep):
     """Radiance along the camera ray (o, d) by Whitted ray tracing (see the module docstring).
 

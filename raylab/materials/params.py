@@ -95,7 +95,10 @@ def fresnel_diffuse_reflectance(eta):
 
 def _rgb(value, what, lo=0.0, hi=None):
     """A scalar or 3-sequence as a float64 RGB triple, checked to lie in [lo, hi]."""
-    a = np.asarray(value, dtype=np.float64).reshape(-1) if not isinstance(value, str) else None
+    try:
+        a = np.asarray(value, dtype=np.float64).reshape(-1) if not isinstance(value, str) else None
+    except (TypeError, ValueError):
+        a = None
     if a is None or a.size not in (1, 3):
         raise ValueError(f"{what}: expected a number or 3 RGB values, got {value!r}")
     if a.size == 1:

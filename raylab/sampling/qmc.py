@@ -8,11 +8,9 @@
 * ``owen_scrambled_radical_inverse(base, a, seed)`` -- Φ_b(a) with nested uniform (Owen)
   scrambling: the digit at position k goes through a random permutation of {0..b-1} chosen by
   a hash of (seed, k, all more significant digits), as pbrt-v4's
-  ``OwenScrambledRadicalInverse``. Below the last digit of ``a`` every digit would be a
-  permuted zero with its own random permutation, i.e. i.i.d. uniform digits; their sum is a
-  uniform number, so the tail is drawn as one hashed uniform of the remaining width (same
-  distribution, fewer hashes). Every single point is then exactly uniform on [0, 1) and the
-  net structure of the sequence is kept.
+  ``OwenScrambledRadicalInverse``, down to the depth where b^K >= 2³²; the digits below are
+  i.i.d. uniform under Owen scrambling and are drawn as one hashed uniform. Every single
+  point is uniform on [0, 1) and the stratification of the first b^m points is kept.
 * ``sobol_u32(a, dim)`` for dims 0 and 1 of Sobol's sequence (dim 0 = van der Corput in base
   2, dim 1 = the Pascal-matrix generator, v_{k+1} = v_k ⊕ (v_k >> 1)); together they form a
   (0, 2)-sequence in base 2: every aligned block of 2^m points is a (0, m, 2)-net.
@@ -44,8 +42,6 @@ _MASK32 = np.uint64(0xFFFFFFFF)
 _G1 = np.uint64(0x9E3779B97F4A7C15)
 _G2 = np.uint64(0xD6E8FEB86659FD93)
 _S11 = np.uint64(11)
-_S32 = np.uint64(32)
-_INV32 = 1.0 / 4294967296.0
 _INV53 = 1.0 / 9007199254740992.0
 ONE_MINUS_EPSILON = 1.0 - 2.0 ** -53
 """Largest float64 below 1; QMC values are clamped to it so they stay in [0, 1)."""
@@ -109,51 +105,6 @@ def radical_inverse(base, a):
 def halton(index, dim):
     """Unscrambled Halton point coordinate: Φ_{PRIMES[dim]}(index), dim < N_PRIMES."""
     return radical_inverse(PRIMES[dim], index)
-
-
-@njit
-def owen_scrambled_radical_inverse(base, a, seed):
-    """Owen-scrambled radical inverse (nested uniform digit permutations).
-
-    Notes
-    -----
-    Digit k (least significant digit of ``a`` first, i.e. the most significant digit of the
-    result first) is replaced by π_{k, prefix}(d_k), a Kensler hash permutation keyed by
-    (seed, k, the already output digits). After the last non-zero digit of ``a`` the rest is
-    one hashed uniform number scaled to the remaining width, which has the distribution of
-    infinitely many further scrambled zero digits. Each single output is exactly uniform on
-    [0, 1) (for an ideal hash) and the point set keeps the (t, s) stratification.
-
-    Parameters
-    ----------
-    base : int
-        >= 2.
-    a : int
-        Non-negative index.
-    seed : int
-        Scramble key (e.g. from ``hash_u64(seed, stream, 0, dim)``).
-
-    Returns
-    -------
-    float in [0, 1)
-    """
-    inv_base = 1.0 / base
-    inv_bm = 1.0
-    rev = 0
-    key = mix64(np.uint64(seed))
-    k = 0
-    while a > 0:
-        nxt = a // base
-        digit = a - nxt * base
-        digit = permute_index(digit, base, key)
-        rev = rev * base + digit
-        inv_bm *= inv_base
-        a = nxt
-        k += 1
-        # next node of the scramble tree: (seed, depth, prefix of output digits)
-        key = mix64(np.uint64(seed) ^ (np.uint64(rev) * _G1) ^ (np.uint64(k) * _G2))
-    tail = float(mix64(key ^ _G2) >> _S11) * _INV53
-    return min((rev + tail) * inv_bm, ONE_MINUS_EPSILON)
 
 
 @njit
@@ -235,3 +186,56 @@ def sobol_1d_owen(index, seed_index, seed_x):
     i = nested_uniform_scramble(np.uint64(index) & _MASK32, seed_index)
     x = nested_uniform_scramble(sobol_u32(i, 0), seed_x)
     return _u32_to_unit(x, seed_x)
+
+
+@njit
+def owen_scrambled_radical_inverse(base, a, seed):
+    """Owen-scrambled radical inverse (nested uniform digit permutations).
+
+    Notes
+    -----
+    Digit k (least significant digit of ``a`` first, i.e. the most significant digit of the
+    result first) is replaced by π_{k, prefix}(d_k), a Kensler hash permutation keyed by
+    (seed, k, the already output digits) [Owen 1995; pbrt-v4]. Leading zero digits are
+    permuted too, down to the depth K with base^K >= 2³², so every prefix of up to 2³² points
+    keeps the stratification of the unscrambled sequence. Below that depth the remaining
+    digits would be scrambled zeros with their own random permutations, i.e. i.i.d. uniform
+    digits, and are drawn as one hashed uniform of the remaining width (same distribution,
+    fewer hashes). Each single output is then uniform on [0, 1) (for an ideal hash).
+    Base 2 (a < 2³²) takes the fast path of ``nested_uniform_scramble`` on the reversed bits
+    (Burley 2020), the same scramble as the Sobol' sampler's first dimension.
+
+    Parameters
+    ----------
+    base : int
+        >= 2.
+    a : int
+        Non-negative index.
+    seed : int
+        Scramble key (e.g. from ``hash_u64(seed, stream, 0, dim)``).
+
+    Returns
+    -------
+    float in [0, 1)
+    """
+    if base == 2 and a < 4294967296:
+        k32 = mix64(np.uint64(seed)) & _MASK32
+        x = nested_uniform_scramble(reverse_bits32(np.uint64(a)), k32)
+        return _u32_to_unit(x, k32)
+    inv_base = 1.0 / base
+    inv_bm = 1.0
+    rev = 0
+    key = mix64(np.uint64(seed))
+    k = 0
+    while a > 0 or inv_bm * 4294967296.0 > 1.0:
+        nxt = a // base
+        digit = a - nxt * base
+        digit = permute_index(digit, base, key)
+        rev = rev * base + digit
+        inv_bm *= inv_base
+        a = nxt
+        k += 1
+        # next node of the scramble tree: (seed, depth, prefix of output digits)
+        key = mix64(np.uint64(seed) ^ (np.uint64(rev) * _G1) ^ (np.uint64(k) * _G2))
+    tail = float(mix64(key ^ _G2) >> _S11) * _INV53
+    return min((rev + tail) * inv_bm, ONE_MINUS_EPSILON)

@@ -187,8 +187,17 @@ def sample_2d(smp, stream, index, dim):
     if kind == SAMPLER_SOBOL:
         ki, kx, ky = _sobol_keys(smp.seed, stream, index, dim)
         return sobol_2d_owen(index, ki, kx, ky)
-    # independent and Halton: two 1D values (Halton dims d, d+1 form a 2D Halton projection)
-    return sample_1d(smp, stream, index, dim), sample_1d(smp, stream, index, dim + 1)
+    # independent and Halton: two 1D values (Halton dims d, d+1 form a 2D Halton projection);
+    # a loop rather than two calls keeps one inlined copy of sample_1d (compile time)
+    u1 = 0.0
+    u2 = 0.0
+    for k in range(2):
+        v = sample_1d(smp, stream, index, dim + k)
+        if k == 0:
+            u1 = v
+        else:
+            u2 = v
+    return u1, u2
 
 
 @njit

@@ -5,19 +5,16 @@ Directions are in a local frame with +z the normal (or lobe axis) unless stated;
 the world with ``raylab.core.vec.to_world(v, s, t, n)`` and a frame from
 ``raylab.core.frame``. Solid-angle pdfs (per steradian) unless stated.
 
-=========================  ============================================  =====================
-warp                       lecture / source                              pdf
-=========================  ============================================  =====================
-uniform sphere             ``MapSamplesToSphere`` (§8)                    1/(4π)
-uniform hemisphere         ``MapSampleToCosineDistribution`` with e = 0  1/(2π)
-cosine hemisphere          ``MapSampleToCosineDistribution``, e = 1       cos θ/π
-Phong power-cosine lobe    the same map with exponent e                  (e+1)/(2π) cos^e α
-lecture Phong + fix        the non-diffuse ``MapSampleToCosineDistribution(r1, r2, direction, hit_norm, power)``  see below
-spherical cap / cone       cone of half-angle θmax (sphere lights)       1/(2π(1-cos θmax))
-uniform triangle           Heitz 2019 low-distortion map (pbrt-v4)       1/area
-uniform disk               Shirley-Chiu concentric map                   1/(π r²)
-uniform rectangle          p0 + u1·e1 + u2·e2                            1/|e1 × e2|
-=========================  ============================================  =====================
+* uniform sphere -- the lecture's ``MapSamplesToSphere`` (§8); pdf 1/(4π)
+* uniform hemisphere -- ``MapSampleToCosineDistribution`` with e = 0; pdf 1/(2π)
+* cosine hemisphere -- ``MapSampleToCosineDistribution``, e = 1; pdf cos θ/π
+* Phong power-cosine lobe -- the same map with exponent e; pdf (e+1)/(2π)·cos^e α
+* the lecture's Phong sampler with its below-the-surface fix -- the non-diffuse
+  ``MapSampleToCosineDistribution(r1, r2, direction, hit_norm, power)``; pdf below
+* spherical cap / cone subtended by a sphere (sphere lights); pdf 1/(2π(1 - cos θmax))
+* uniform triangle -- Heitz 2019 low-distortion map (pbrt-v4); area pdf 1/area
+* uniform disk -- Shirley-Chiu concentric map; area pdf 1/(π r²)
+* uniform rectangle / parallelogram p0 + u1·e1 + u2·e2; area pdf 1/|e1 × e2|
 
 The lecture's below-the-surface fix
 -----------------------------------

@@ -21,6 +21,13 @@ Shapes follow Mitsuba 3's local frames (``shared/refs/README.md`` items 1, 5, 14
 the unit disk at z = 0 facing +z, a ``sphere`` a centre and radius with outward normals. A shape
 without a material gets Mitsuba's default ``diffuse(0.5)``.
 
+Normals: vertex normals are transformed by the inverse transpose of ``to_world`` and
+renormalised; the geometric normal is the face normal normalize(cross(p1 − p0, p2 − p0)).
+Under a mirroring ``to_world`` (det < 0) Mitsuba's mesh geometric normal follows the reversed
+winding while its shading normal -- the side its one-sided BSDFs and emitters use -- does not;
+raylab reverses such triangles so both normals lie on Mitsuba's shading side (the same image,
+consistent normals). A mesh without uvs stores uv = 0 (Mitsuba reports the barycentrics).
+
 The disk is the one shape raylab tessellates: a fan of ``segments`` (default 128) triangles around
 the centre whose rim vertices lie at radius r·sqrt(2π / (N·sin(2π/N))), so the polygon has exactly
 the disk's area π r² (an emitting disk keeps its power); the rim deviates from the circle by at
@@ -51,7 +58,7 @@ from raylab.materials.params import DEFAULT_MATERIAL, MaterialSpec
 from raylab.scene import arrays as A
 from raylab.scene import transform as T
 from raylab.scene.errors import SceneError, scene_warn
-from raylab.scene.mesh import MeshData, angle_weighted_normals, load_mesh
+from raylab.scene.mesh import angle_weighted_normals, load_mesh
 
 __all__ = ["Scene", "FrozenScene", "ShapeRecord", "perspective_camera", "resize_camera",
            "default_camera", "emitter_power", "DEFAULT_SETTINGS", "DISK_SEGMENTS", "freeze"]

@@ -10,6 +10,8 @@ degenerate triangles, a camera inside a closed object) the loaders issue a :clas
 with the same prefix instead. Nothing here ever lets a Numba traceback reach the user: the builder
 validates every array before it is frozen.
 """
+import os
+import sys
 import warnings
 
 __all__ = ["SceneError", "SceneWarning", "where", "scene_warn"]
@@ -52,6 +54,14 @@ class SceneWarning(UserWarning):
     """Something raylab renders differently from the file's intent (named, never silent)."""
 
 
-def scene_warn(message, file=None, line=None, element=None, stacklevel=3):
-    """Issue a :class:`SceneWarning` with the same ``file:line: <element>:`` prefix as errors."""
-    warnings.warn(where(file, line, element) + str(message), SceneWarning, stacklevel=stacklevel)
+def scene_warn(message, file=None, line=None, element=None):
+    """Issue a :class:`SceneWarning` with the same ``file:line: <element>:`` prefix as errors.
+
+    The warning is attributed to the first caller outside ``raylab.scene`` (the user's
+    ``load(...)`` or ``freeze()`` line), not to the loader's internals.
+    """
+    here = os.path.dirname(os.path.abspath(__file__))
+    frame, level = sys._getframe(0), 1
+    while frame is not None and os.path.dirname(os.path.abspath(frame.f_code.co_filename)) == here:
+        frame, level = frame.f_back, level + 1
+    warnings.warn(where(file, line, element) + str(message), SceneWarning, stacklevel=level)

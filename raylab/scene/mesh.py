@@ -67,8 +67,89 @@ def _fail(path, msg, line=None):
 # OBJ
 # ---------------------------------------------------------------------------------------------
 
+def _obj_fast(text, path, flip_tex_coords):
+    """Vectorised OBJ parse for the common case (3-number ``v``/``vn``, 2-number ``vt``, triangle
+    faces with one corner format); returns ``None`` to fall back to :func:`_obj_general`."""
+    lines = [ln.strip() for ln in text.splitlines()]
+    vl = [ln[2:] for ln in lines if ln[:2] in ("v ", "v\t")]
+    nl = [ln[3:] for ln in lines if ln[:3] in ("vn ", "vn\t")]
+    tl = [ln[3:] for ln in lines if ln[:3] in ("vt ", "vt\t")]
+    fl = [ln[2:] for ln in lines if ln[:2] in ("f ", "f\t")]
+    if not fl:
+        return None
+    try:
+        def floats(rows, k):
+            a = np.array(" ".join(rows).split(), dtype=np.float64)
+            if a.size != k * len(rows):
+                raise ValueError
+            return a.reshape(-1, k)
+        pos = floats(vl, 3)
+        nrm = floats(nl, 3) if nl else np.zeros((0, 3))
+        tex = floats(tl, 2) if tl else np.zeros((0, 2))
+        corners = " ".join(fl).split()
+        if len(corners) != 3 * len(fl):
+            return None                                  # polygons: the general parser
+        k = corners[0].count("/")
+        dbl = "//" in corners[0]
+        if any(c.count("/") != k or ("//" in c) != dbl for c in corners):
+            return None
+        joined = " ".join(corners)
+        if dbl:
+            joined = joined.replace("//", " 0 ")
+        toks = joined.replace("/", " ").split()
+        if len(toks) != len(corners) * (k + 1):
+            return None                                  # e.g. "1/" corners
+        idx = np.array(toks, dtype=np.int64).reshape(len(corners), k + 1)
+    except ValueError:
+        return None
+    if np.any(idx < 0):
+        return None        # relative indices count from the lines read so far: the line parser
+    keys = np.zeros((len(corners), 3), dtype=np.int64)
+    keys[:, :idx.shape[1]] = idx
+    for c, count in enumerate((len(pos), len(tex), len(nrm))):
+        col = keys[:, c]
+        present = c < idx.shape[1] and not (dbl and c == 1)
+        if present and np.any((col < 1) | (col > count)):
+            return None                                  # let the general parser name the line
+    # Mitsuba numbers vertices by first use of each distinct (v, vt, vn) triple
+    m1, m2 = len(tex) + 1, len(nrm) + 1
+    flat = (keys[:, 0] * m1 + keys[:, 1]) * m2 + keys[:, 2]
+    uniq, first, inv = np.unique(flat, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    vid = rank[inv.reshape(-1)]
+    ukeys = keys[first[order]]
+    vertices = pos[ukeys[:, 0] - 1]
+    uvs = None
+    if len(tex):
+        uvs = np.zeros((len(ukeys), 2))
+        has = ukeys[:, 1] > 0
+        uvs[has] = tex[ukeys[has, 1] - 1]
+        if flip_tex_coords:
+            uvs[has, 1] = 1.0 - uvs[has, 1]
+    normals = None
+    if len(nrm):
+        normals = np.full((len(ukeys), 3), np.nan)
+        has = ukeys[:, 2] > 0
+        normals[has] = nrm[ukeys[has, 2] - 1]
+    return MeshData(vertices, vid.reshape(-1, 3), normals, uvs, os.path.basename(str(path)), str(path))
+
+
 def parse_obj(text, path="<string>", flip_tex_coords=True):
-    """Parse OBJ source text with Mitsuba's vertex semantics (see the module docstring)."""
+    """Parse OBJ source text with Mitsuba's vertex semantics (see the module docstring).
+
+    A vectorised path handles the common layout (triangles, one corner format); anything else
+    (polygons, mixed corner formats, extra vertex components, errors) goes through a line-by-line
+    parser that reports the offending line.
+    """
+    fast = _obj_fast(text, path, flip_tex_coords)
+    if fast is not None:
+        return fast
+    return _obj_general(text, path, flip_tex_coords)
+
+
+def _obj_general(text, path, flip_tex_coords):
     pos, tex, nrm = [], [], []
     key_to_id = {}
     keys = []
@@ -495,7 +576,9 @@ def angle_weighted_normals(vertices, faces):
         good = ok & (l0 > 0) & (l1 > 0)
         cosang = np.einsum("ij,ij->i", d0, d1) / np.where(good, l0 * l1, 1.0)
         ang = np.where(good, np.arccos(np.clip(cosang, -1.0, 1.0)), 0.0)
-        np.add.at(acc, f[:, j], n * ang[:, None])
+        w = n * ang[:, None]
+        for c in range(3):
+            acc[:, c] += np.bincount(f[:, j], weights=w[:, c], minlength=len(v))
     la = np.linalg.norm(acc, axis=1)
     out = np.full_like(acc, np.nan)
     nz = la > 0

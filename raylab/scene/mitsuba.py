@@ -529,6 +529,13 @@ class _Loader:
                         ops.append(T.op_matrix(ch.tag, ch.attrs))
                     except ValueError as e:
                         raise SceneError(str(e), *ch.where) from None
+                    if ch.tag == "rotate":
+                        axis = np.asarray(T._xyz({k: v for k, v in ch.attrs.items() if k != "angle"}, 0.0, "rotate"))
+                        if abs(np.linalg.norm(axis) - 1.0) > 1e-6:
+                            scene_warn(f"rotation axis {axis.tolist()} is not a unit vector: like Mitsuba, raylab "
+                                       "does not normalise it, so this rotation also scales (positions match "
+                                       "Mitsuba; shading normals use the exact inverse transpose, which Mitsuba "
+                                       "does not for such a rotation)", *ch.where)
                 m = np.eye(4)
                 for op in ops:
                     m = op @ m
@@ -635,7 +642,10 @@ class _Loader:
             P.finish({"max_depth", "rr_depth", "hide_emitters"})
         elif t == "direct":
             s["max_depth"] = 2
-            P.ignore("shading_samples", "emitter_samples", "bsdf_samples", "hide_emitters")
+            if P.bool("hide_emitters", False):
+                scene_warn("hide_emitters is not supported: directly visible emitters are rendered",
+                           *P.where_of("hide_emitters"))
+            P.ignore("shading_samples", "emitter_samples", "bsdf_samples")
             scene_warn("integrator 'direct': raylab renders direct illumination as max_depth=2 "
                        "(emitter/bsdf sample counts are not used)", *node.where)
             P.finish({"shading_samples", "emitter_samples", "bsdf_samples", "hide_emitters"})

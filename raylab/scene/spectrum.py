@@ -8,10 +8,11 @@ RGB triple at load time:
 * a constant ``c`` is the grey ``(c, c, c)`` -- except inside an ``<emitter>``, where a uniform
   spectrum is not white in sRGB (whose white point is D65) and becomes ``c · xyz_to_srgb(1, 1, 1)``
   ``= c · (1.20479, 0.948291, 0.908916)``;
-* pairs are scaled by ``MI_CIE_Y_NORMALIZATION`` and integrated against the CIE 1931 colour
-  matching functions (1000 points over 360–830 nm, the spectrum linearly interpolated between
-  the given points and zero outside them), *times the D65 illuminant* for reflectances but not for
-  emitters, then converted with Mitsuba's XYZ → linear sRGB (Rec. 709) matrix; reflectances are
+* pairs are integrated against the CIE 1931 colour matching functions scaled by
+  ``MI_CIE_Y_NORMALIZATION`` (1000 points over 360–830 nm, the spectrum linearly interpolated
+  between the given points and zero outside them), *times the D65 illuminant* for reflectances
+  but not for emitters, then converted with Mitsuba's XYZ → linear sRGB (Rec. 709) matrix
+  (``spectrum_list_to_srgb`` of Mitsuba 3.9, which applies the normalisation itself); reflectances are
   clamped to [0, 1], emitters and unbounded quantities (``eta``, ``k``, ``int_ior``, ``ext_ior``,
   ``sigma_t``) only to ≥ 0 (with a warning naming the out-of-gamut colour, as Mitsuba does);
 * ``<rgb>`` values are linear RGB as given (inside an emitter too: Mitsuba's ``d65`` plugin is
@@ -169,8 +170,9 @@ def spectrum_list_to_srgb(wavelengths, values, bounded=True, d65=False, context=
 
     Notes
     -----
-    XYZ = Σᵢ x̄ȳz̄(λᵢ) · s(λᵢ) · [D65(λᵢ)] · (830 − 360)/1000 over λᵢ = 360 + i·470/999,
-    i = 0..999 (Mitsuba divides by the number of points, not of intervals; kept for exactness).
+    XYZ = N_Y · Σᵢ x̄ȳz̄(λᵢ) · s(λᵢ) · [D65(λᵢ)] · (830 − 360)/1000 over λᵢ = 360 + i·470/999,
+    i = 0..999, N_Y = ``CIE_Y_NORMALIZATION`` (so a unit spectrum has luminance ≈ 1; Mitsuba
+    divides by the number of points, not of intervals; kept for exactness).
     """
     wl = np.asarray(wavelengths, dtype=np.float64).ravel()
     val = np.asarray(values, dtype=np.float64).ravel()
@@ -189,7 +191,7 @@ def spectrum_list_to_srgb(wavelengths, values, bounded=True, d65=False, context=
         v = ((w - w1) * v0 + (w0 - w) * v1) / (w0 - w1)
     v = np.where(w0 == w1, v0, v)
     weight = v * (cie_d65(w) if d65 else 1.0)
-    xyz = (cie1931_xyz(w) * weight[:, None]).sum(axis=0) * ((CIE_MAX - CIE_MIN) / steps)
+    xyz = (cie1931_xyz(w) * weight[:, None]).sum(axis=0) * ((CIE_MAX - CIE_MIN) / steps) * CIE_Y_NORMALIZATION
     rgb = xyz_to_srgb(xyz)
     ctx = context or (None, None, None)
     if bounded and np.any((rgb < 0.0) | (rgb > 1.0)):
@@ -260,6 +262,6 @@ def spectrum_to_rgb(value=None, wavelengths=None, values=None, within_emitter=Fa
         if within_emitter and not unbounded:
             return c * xyz_to_srgb(np.ones(3))
         return np.full(3, c)
-    vals = np.asarray(values, dtype=np.float64) * CIE_Y_NORMALIZATION
+    vals = np.asarray(values, dtype=np.float64)
     return spectrum_list_to_srgb(wavelengths, vals, bounded=not (within_emitter or unbounded),
                                  d65=not (within_emitter and not unbounded), context=context)

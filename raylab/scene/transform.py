@@ -6,7 +6,8 @@ order, each one *pre*-multiplied: ``scale``, then ``rotate``, then ``translate``
 
 * ``translate`` ``x, y, z`` (default 0) or ``value="x y z"``;
 * ``scale`` ``x, y, z`` (default 1) or ``value="s"`` / ``value="x y z"``;
-* ``rotate`` by ``angle`` degrees about the axis ``(x, y, z)``, right-handed (Rodrigues);
+* ``rotate`` by ``angle`` degrees about the axis ``(x, y, z)``, right-handed (Rodrigues; the axis
+  is used as given, not normalised, exactly as Mitsuba 3 does);
 * ``matrix`` ``value`` = 16 numbers row-major (or 9 for the linear part);
 * ``lookat`` ``origin``, ``target``, ``up``: the camera-to-world matrix whose columns are
   ``left = normalize(cross(up, dir))``, ``cross(dir, left)``, ``dir``, ``origin`` (item 2). Without
@@ -40,12 +41,18 @@ def scale(v):
 
 
 def rotate(axis, angle_deg):
-    """Right-handed rotation by ``angle_deg`` degrees about ``axis`` (Mitsuba's ``Transform4f::rotate``)."""
+    """Right-handed rotation by ``angle_deg`` degrees about ``axis`` (Mitsuba's ``Transform4f::rotate``).
+
+    Notes
+    -----
+    R = cos θ · I + sin θ · [a]ₓ + (1 − cos θ) · a aᵀ (Rodrigues) with ``a`` as given: like
+    Mitsuba 3 (checked against 3.9.1) the axis is *not* normalised, so a non-unit axis also
+    scales; the XML loader warns about it.
+    """
     a = np.asarray(axis, dtype=np.float64).reshape(3)
     n = np.linalg.norm(a)
     if not np.isfinite(n) or n == 0.0:
         raise ValueError(f"rotation axis must be a non-zero vector, got {a.tolist()}")
-    a = a / n
     th = math.radians(float(angle_deg))
     c, s = math.cos(th), math.sin(th)
     x, y, z = a

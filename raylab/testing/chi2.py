@@ -21,7 +21,8 @@ Steps (``run``):
    ``raylab.core.rng.uniform_array(seed, ...)``; rows with a NaN/inf, or outside the domain,
    are counted as *missing* (a sampler signals a failed sample with a NaN row).
 2. ``tabulate_pdf``: each cell's probability by adaptive composite Gauss-Legendre quadrature
-   (2×2 nodes on each of ``ires``² sub-cells), sub-cells doubled per axis for the cells whose estimate still changes by
+   (2×2 nodes on each of ``ires``² sub-cells; a rank-1 lattice of as many nodes in cells a
+   discontinuity crosses), sub-cells doubled per axis for the cells whose estimate still changes by
    more than ``quad_tol`` standard deviations of their count, up to ``max_levels`` times, so
    pdfs with discontinuities (hemisphere edges, triangle edges, the lecture Phong fold) are
    integrated accurately where they are cut. Cells whose observed count disagrees with the
@@ -229,22 +230,36 @@ class ChiSquareTest:
         return self.histogram
 
     # ---- step 2
-    def _cell_integrals(self, cells, k):
-        """Composite 2-point Gauss-Legendre rule on k×k sub-cells of the listed flat cell ids.
+    def _cell_integrals(self, cells, k, lattice=False):
+        """Integrate the pdf over the listed flat cell ids with 4k² nodes per cell.
 
-        Returns (probabilities, rough) where ``rough`` marks cells whose point values jump:
-        zero and non-zero values mixed (a support boundary) or max/min > ``rough_ratio``.
+        ``lattice=False``: composite 2-point Gauss-Legendre rule on k×k sub-cells (order h⁴,
+        for smooth cells). ``lattice=True``: a rank-1 (Fibonacci-type) lattice of the same
+        size with equal weights, whose nodes all have distinct coordinates, so an edge
+        parallel to a cell side is resolved to 1/(4k²) of the cell instead of 1/(4k) (for
+        cells a discontinuity crosses). Returns (probabilities, rough) where ``rough``
+        marks cells whose values jump: zero and non-zero values mixed (a support boundary)
+        or max/min > ``rough_ratio``.
         """
         (a0, a1), (b0, b1) = self.domain.bounds
         na, nb = self.res
         ha = (a1 - a0) / na
         hb = (b1 - b0) / nb
-        # composite Gauss-Legendre: k sub-intervals per axis, 2 nodes each (order h^4)
-        g = 0.5 / np.sqrt(3.0)
-        offs = ((np.arange(k)[:, None] + 0.5 + np.array([-g, g])[None, :]) / k).ravel()
-        oa, ob = np.meshgrid(offs, offs, indexing="ij")
-        oa = oa.ravel()
-        ob = ob.ravel()
+        if lattice:
+            m = 4 * k * k
+            gen = int(round(m / 1.6180339887498949))
+            while np.gcd(gen, m) != 1:
+                gen += 1
+            i = np.arange(m)
+            oa = (i + 0.5) / m
+            ob = ((i * gen) % m + 0.5) / m
+        else:
+            # composite Gauss-Legendre: k sub-intervals per axis, 2 nodes each (order h^4)
+            g = 0.5 / np.sqrt(3.0)
+            offs = ((np.arange(k)[:, None] + 0.5 + np.array([-g, g])[None, :]) / k).ravel()
+            oa, ob = np.meshgrid(offs, offs, indexing="ij")
+            oa = oa.ravel()
+            ob = ob.ravel()
         m = oa.size
         out = np.empty(cells.size)
         rough = np.empty(cells.size, dtype=bool)
@@ -281,7 +296,7 @@ class ChiSquareTest:
         more than ``quad_tol`` standard deviations of its count, or while it is ``rough``
         (its values mix zero and non-zero, i.e. the edge of the support crosses it: two node
         grids alone can agree by coincidence for a step edge parallel to the cells), up to
-        ``max_levels`` times.
+        ``max_levels`` times; rough cells switch to lattice nodes (see ``_cell_integrals``).
 
         Then, if the histogram exists, cells whose count disagrees with the estimate by more
         than 3 sigma, or that got samples where the estimate is 0 (a discontinuity cutting a
@@ -298,12 +313,20 @@ class ChiSquareTest:
         n = self.sample_count
         for _ in range(self.max_levels):
             k = 2 * int(kcell[todo[0]])
-            new, rough = self._cell_integrals(todo, k)
+            new = np.empty(todo.size)
+            was_rough = rough
+            rough = np.empty(todo.size, dtype=bool)
+            for lat in (False, True):
+                sel = was_rough == lat
+                if np.any(sel):
+                    new[sel], rough[sel] = self._cell_integrals(todo[sel], k, lattice=lat)
             kcell[todo] = k
             change = np.abs(new - prob[todo]) * n
             tol = self.quad_tol * np.sqrt(np.maximum(new * n, 1.0))
             prob[todo] = new
-            todo = todo[(change > tol) | rough]
+            keep = (change > tol) | rough
+            todo = todo[keep]
+            rough = rough[keep]
             if todo.size == 0:
                 break
         if self.histogram is not None:
@@ -329,7 +352,7 @@ class ChiSquareTest:
                     if sel.size == 0:
                         continue
                     budget -= cost * sel.size
-                    new, _ = self._cell_integrals(sel, 2 * int(k))
+                    new, _ = self._cell_integrals(sel, 2 * int(k), lattice=True)
                     change = np.abs(new - prob[sel]) * n
                     prob[sel] = new
                     kcell[sel] = 2 * k

@@ -194,14 +194,14 @@ def test10_repetition_bounds_the_distance_to_all_copies(np_rng):
     centres = np.array([[0.15 + i, 0.0, k] for i in range(-2, 3) for k in range(-1, 2)])
     p = np_rng.uniform(-3, 3, (5000, 3))
     exact = np.min(np.linalg.norm(p[:, None, :] - centres[None], axis=2), axis=1) - 0.2
-    f = rep.evaluate(p)
-    assert np.all(f <= exact + 1e-12)                 # a bound ...
-    assert np.all(np.sign(f) == np.sign(exact))       # ... of the same solid
-    # near a copy the value is the exact distance
-    near = exact < 0.1
-    np.testing.assert_allclose(f[near], exact[near], atol=1e-12)
+    # own cell + the neighbour on the point's side: the exact distance to all 15 copies
+    np.testing.assert_allclose(rep.evaluate(p), exact, atol=1e-12)
+    # the plain fold (no neighbour) would overestimate it for this off-centre operand
+    cell = np.clip(np.floor(p / [1.0, 1.0, 1.0] + 0.5), [-2, 0, -1], [2, 0, 1]) * [1, 0, 1]
+    fold = np.linalg.norm(p - cell - [0.15, 0, 0], axis=1) - 0.2
+    assert np.max(fold - exact) > 0.1
     assert np.allclose(rep.lo, [-2.05, -0.2, -1.2]) and np.allclose(rep.hi, [2.35, 0.2, 1.2])
-    with pytest.raises(sdf.SDFError, match="fit strictly inside the cell"):
+    with pytest.raises(sdf.SDFError, match="fit inside the cell"):
         sdf.repeat(sdf.sphere(0.6), 1.0)
     inf = sdf.repeat(sdf.sphere(0.2), (1.0, 0, 0))
     with pytest.raises(sdf.SDFError, match="unbounded"):
@@ -266,7 +266,7 @@ def test13_interpreter_matches_its_python_twin(np_rng):
                           sdf.repeat(sdf.sphere(0.1), 0.5, count=2))
     obj = sdf.union(obj, sdf.translate(sdf.menger(2), (3, 0, 0)), sdf.plane((0, 1, 0), -1.5) & sdf.box(4))
     row = obj.encode(check=False)[0]
-    vs, ps = np.empty(sdf.SDF_STACK), np.empty((sdf.SDF_PSTACK, 3))
+    vs, ps = sdf.sdf_scratch()
     for p in _rand_pts(np_rng, 50, -3, 3):
         p = tuple(p)
         assert sdf.sdf_eval(row, p, vs, ps) == sdf.sdf_eval.py_func(row, p, vs, ps)

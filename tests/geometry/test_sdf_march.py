@@ -450,3 +450,61 @@ def test12_path_tracer_renders_sdf_sphere_like_the_analytic_sphere():
         lit = (va + vs) > 0
         chi = np.mean((ia - is_)[lit] ** 2 / (va + vs)[lit])
         assert chi < 1.5
+
+
+def test13_two_sided_soft_shadow_is_half_on_the_shadow_boundary():
+    row, lo, hi = sdf.sphere(1.0).encode()
+    vs, ps = sdf.sdf_scratch()
+    w = 0.05                                   # light of angular radius ~0.05 rad
+    xs = np.linspace(0.8, 1.3, 51)
+    vis = np.array([sdf.soft_shadow_smooth(row, (x, -3.0, 0.0), (0.0, 1.0, 0.0), 1e-3, 10.0, w, 1e-3, 0.5, 512, vs, ps)[0]
+                    for x in xs])
+    assert np.all(np.diff(vis) >= -1e-9)                     # brighter the farther the ray passes
+    assert vis[0] == 0.0 and vis[-1] == 1.0
+    # the ray through x = 1 touches the sphere: half the light is hidden
+    assert sdf.soft_shadow_smooth(row, (1.0, -3.0, 0.0), (0.0, 1.0, 0.0), 1e-3, 10.0, w, 1e-4, 0.5, 4096, vs, ps)[0] \
+        == pytest.approx(0.5, abs=0.05)
+
+
+def test14_march_image_agrees_with_single_ray_intersections():
+    from raylab.camera import generate_ray
+    from raylab.geometry import sdf_render as R
+    scene = R.demo_scene()
+    row, lo, hi = scene.encode()
+    cam = R.demo_camera(24, 16)
+    m = R.march_image(row, cam, lo, hi)
+    assert m.status.shape == (16, 24) and m.steps.dtype == np.int64
+    vs, ps = sdf.sdf_scratch()
+    info = np.zeros(8)
+    for y in range(0, 16, 3):
+        for x in range(0, 24, 5):
+            o, d = generate_ray(cam, x + 0.5, y + 0.5)
+            st, t, k = sdf.sdf_intersect(row, tuple(lo), tuple(hi), o, d, 0.0, np.inf, vs, ps, info)
+            assert st == m.status[y, x] and k == m.steps[y, x]
+            if st == sdf.STATUS_HIT:
+                assert t == pytest.approx(m.t[y, x], rel=1e-13)   # intersect renormalises d
+    with pytest.raises(ValueError, match="omega"):
+        R.march_image(row, cam, lo, hi, omega=2.0)
+
+
+def test15_shadow_models_against_the_area_light_reference():
+    from raylab.geometry import sdf_render as R
+    scene = R.demo_scene()
+    row, lo, hi = scene.encode()
+    cam = R.demo_camera(48, 30)
+    light = dict(light_pos=(3.0, 6.0, -2.0), light_radius=0.6, intensity=40.0)
+    res = {m: R.shade(row, cam, lo=lo, hi=hi, shadow=m, n_area=64, seed=3, **light) for m in ("none", "hard", "smooth", "area")}
+    hit = res["area"].hit
+    assert hit.mean() > 0.5 and np.all(np.isnan(res["area"].visibility[~hit]))
+    ref = res["area"].visibility[hit]
+    assert np.all((ref >= 0) & (ref <= 1))
+    rmse = {m: np.sqrt(np.mean((res[m].visibility[hit] - ref) ** 2)) for m in ("none", "hard", "smooth")}
+    # a penumbra estimate from one march beats the hard shadow, which beats no shadow at all
+    assert rmse["smooth"] < rmse["hard"] < rmse["none"]
+    # the area light is seeded by counters: the same seed gives the same image
+    again = R.shade(row, cam, lo=lo, hi=hi, shadow="area", n_area=64, seed=3, **light)
+    np.testing.assert_array_equal(again.image, res["area"].image)
+    with pytest.raises(ValueError, match="shadow must be"):
+        R.shade(row, cam, lo=lo, hi=hi, shadow="penumbra")
+    with pytest.raises(ValueError, match="light_radius"):
+        R.shade(row, cam, lo=lo, hi=hi, shadow="soft", light_radius=0.0)

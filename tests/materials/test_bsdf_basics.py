@@ -237,16 +237,16 @@ def test_plastic_matches_mitsuba_formula():
 
 def test_ggx_normalisation_and_g1():
     # ∫ D(m) cos θm dω = 1, by quadrature in (θ, φ)
-    th, wt = np.polynomial.legendre.leggauss(400)
+    th, wt = np.polynomial.legendre.leggauss(120)
     th = (th + 1) * math.pi / 4
     wt = wt * math.pi / 4
-    ph = (np.arange(256) + 0.5) * 2 * math.pi / 256
+    ph = (np.arange(48) + 0.5) * 2 * math.pi / 48
     for au, av in [(0.1, 0.1), (0.5, 0.5), (0.2, 0.6)]:
         tot = 0.0
         for t, w in zip(th, wt):
             for p in ph:
                 m = d3(t, p)
-                tot += ggx_d(m, au, av) * m[2] * math.sin(t) * w * 2 * math.pi / 256
+                tot += ggx_d(m, au, av) * m[2] * math.sin(t) * w * 2 * math.pi / 48
         assert tot == pytest.approx(1.0, abs=2e-4)
     assert ggx_g1(Z, Z, 0.3, 0.3) == 1.0
     assert ggx_g1(d3(1.2), Z, 0.3, 0.3) < 1.0

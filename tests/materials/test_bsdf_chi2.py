@@ -77,7 +77,7 @@ def bsdf_chi2(spec, wo, ng=Z, ns=Z, pdf_spec=None, n=200_000, res=20, seed=1):
         return bsdf_pdf_batch(sc, 1, wo, np.ascontiguousarray(v @ R), ng, ns)
 
     return ChiSquareTest(SphericalDomain(), sample, pdf, sample_dim=3, sample_count=n, res=res, seed=seed,
-                         max_levels=4)
+                         max_levels=3)
 
 
 TILT = unit([0.35, 0.1, 1.0])

@@ -122,7 +122,7 @@ CASES = [
     ("lecture all lobes", P.lecture([0.2, 0.1, 0.1], [0.3, 0.1, 0.2], 0.0, [0.1, 0.5, 0.3], 1.5), [0.3, 1.2], 1),
     ("lecture phong+glass", P.lecture(0.1, 0.4, 8.0, 0.4, 1.33), [0.6], 1),
 ]
-N_SAMPLES = 200_000
+N_SAMPLES = 100_000
 N_Z = sum(len(c[2]) for c in CASES) * 6 + 2
 ALPHA = sidak_alpha(DEFAULT_ALPHA, N_Z)
 

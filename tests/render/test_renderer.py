@@ -18,7 +18,7 @@ from raylab.materials.params import conductor, diffuse
 from raylab.progress import Progress
 from raylab.render import (adaptive_allocation, bad_sample_message, finish_accumulators,
                            mean_relative_error, prepare_scene, render, tile_order)
-from raylab.scene import Scene
+from raylab.scene import Scene, SceneWarning
 from raylab.scene.transform import rotate, scale
 
 W = H = 32
@@ -31,7 +31,9 @@ def make_scene(width=W, height=H, mirror=False):
     s.add_rectangle(rotate((1, 0, 0), -90) @ scale(3.0), material=diffuse(0.25))
     s.add_sphere((0.0, 1.0, 0.0), 1.0, material=conductor() if mirror else diffuse((0.8, 0.4, 0.2)))
     s.set_camera(look_at((0.0, 2.0, 6.0), (0.0, 0.8, 0.0), (0.0, 1.0, 0.0), 45.0, width, height))
-    return s.freeze()
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "scene .* has no emitters", SceneWarning)  # AOVs need none
+        return s.freeze()
 
 
 @pytest.fixture(scope="module")
@@ -116,10 +118,18 @@ def test_adaptive_allocation_is_exact_and_prefers_noisy_pixels(np_rng):
         x = 1.0 + sigma * np_rng.standard_normal((8, 3))
         acc_sum[p] = x.sum(0)
         acc_sq[p] = (x * x).sum(0)
-    k = adaptive_allocation(acc_sum, acc_sq, counts, 1000)
+    k = adaptive_allocation(acc_sum, acc_sq, counts, 1000, 10, 10)   # rows 0 (noisy) ... 9
     assert k.sum() == 1000 and k.min() >= 0
-    assert k[:10].mean() > 10 * k[10:].mean()
-    assert np.array_equal(k, adaptive_allocation(acc_sum, acc_sq, counts, 1000))
+    assert k[10:20].mean() > 5 * k[30:].mean()      # the noisy row's neighbours (row 1) ...
+    assert k[:10].sum() > 0                          # ... and, through row 1, row 0 itself
+    assert np.array_equal(k, adaptive_allocation(acc_sum, acc_sq, counts, 1000, 10, 10))
+    # a pixel's own samples do not earn it samples (that would bias its mean); they earn its
+    # neighbours samples
+    acc_sq2 = acc_sq.copy()
+    acc_sq2[55] *= 3.0
+    k2 = adaptive_allocation(acc_sum, acc_sq2, counts, 1000, 10, 10)
+    ring = [44, 45, 46, 54, 56, 64, 65, 66]
+    assert k2[55] <= k[55] and k2[ring].sum() > k[ring].sum() + 50
 
 
 def test_registry_and_option_checks():
@@ -189,7 +199,9 @@ def test_bad_arguments_are_clear_errors(scene):
 def test_aov_values(scene):
     """Closed forms: the floor's normal is +y, its albedo 0.25, the sphere's (0.8, 0.4, 0.2);
     depth matches the ray–plane distance; open floor far from the sphere is unoccluded."""
-    n = render(scene, "normals", spp=1, progress=False).image
+    # same seed: sample k of a pixel is the same camera ray in every render, so a pixel whose 4
+    # normal samples all hit the floor has all its AO samples on the floor as well
+    n = render(scene, "normals", spp=4, progress=False).image
     a = render(scene, "albedo", spp=1, progress=False).image
     d = render(scene, "depth", spp=1, progress=False).image
     ao = render(scene, "ao", spp=4, progress=False, distance=0.2).image
@@ -248,21 +260,22 @@ def test_stop_at_relative_error(scene):
     assert tight.samples > 2 * loose.samples                      # error ∝ 1/sqrt(N)
 
 
+@pytest.mark.statistical
 def test_adaptive_spends_samples_on_noisy_pixels(scene):
+    """More samples where σ/mean is high, the same total, and no bias: the noisy region's sum
+    agrees with a uniform render's within 5 combined standard errors (z is N(0, 1) for an
+    unbiased estimator: false failure 6e-7; a pixel count depending on the pixel's own samples
+    shifted it by ≈ 2 here, and a wrong weighting of the pixel mean by far more)."""
+    ref = render(scene, "ao", spp=64, seed=999, progress=False, distance=1.0)   # independent mask
+    noisy = ref.stderr[..., 0] > 0.0
+    quiet = ref.stderr[..., 0] == 0.0        # sky, unoccluded floor and sphere top
+    assert quiet.sum() > 300 and noisy.sum() > 100
     r = render(scene, "ao", spp=32, adaptive=True, progress=False, distance=1.0)
-    assert r.samples == 32 * W * H
-    base = min(32, max(2, min(8, 32 // 4)))
-    assert r.spp.min() >= base
-    var = r.stderr.max(axis=2)
-    quiet = var == 0.0                       # sky and unoccluded floor: every sample equal
-    noisy = var > 0.0
-    assert quiet.sum() > 50 and noisy.sum() > 50
+    assert r.samples == 32 * W * H and r.spp.min() >= 8
     assert r.spp[noisy].mean() > 2.0 * r.spp[quiet].mean()
-    # each pixel is still the mean of its own samples: the noisy region's total agrees with a
-    # uniform render's within 5 combined standard errors
     u = render(scene, "ao", spp=32, seed=11, progress=False, distance=1.0)
-    diff = (r.image[noisy] - u.image[noisy]).sum()
-    se = math.sqrt((r.stderr[noisy] ** 2).sum() + (u.stderr[noisy] ** 2).sum())
+    diff = (r.image[noisy, 0] - u.image[noisy, 0]).sum()      # AO is grey: one channel
+    se = math.sqrt((r.stderr[noisy, 0] ** 2).sum() + (u.stderr[noisy, 0] ** 2).sum())
     assert abs(diff) < 5 * se, (diff, se)
 
 

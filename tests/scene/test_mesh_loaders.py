@@ -187,3 +187,45 @@ def test_nan_vertex_in_a_file(tmp_path):
         warnings.simplefilter("error")
         with pytest.raises(SceneError, match=r"'nan.obj': 1 of 3 vertices are NaN"):
             s.add_mesh_file(p)
+
+
+@pytest.mark.parametrize("fmt", ["{v}", "{v}/{t}", "{v}//{n}", "{v}/{t}/{n}"])
+def test_obj_vectorised_and_line_parsers_agree(fmt):
+    from raylab.scene.mesh import _obj_fast, _obj_general
+    rng = np.random.default_rng(2)
+    nv, nt, nn, nf = 30, 12, 9, 60
+    lines = [f"v {x} {y} {z}" for x, y, z in rng.random((nv, 3))]
+    lines += [f"vt {u} {v}" for u, v in rng.random((nt, 2))]
+    lines += [f"vn {x} {y} {z}" for x, y, z in rng.normal(size=(nn, 3))]
+    lines.insert(5, "o part")
+    for _ in range(nf):
+        corner = []
+        for _ in range(3):
+            v = int(rng.integers(1, nv + 1))
+            corner.append(fmt.format(v=v, t=rng.integers(1, nt + 1), n=rng.integers(1, nn + 1)))
+        lines.append("f " + " ".join(corner))
+    text = "\n".join(lines) + "\n"
+    fast = _obj_fast(text, "r.obj", True)
+    slow = _obj_general(text, "r.obj", True)
+    assert fast is not None
+    for a, b in zip(fast[:4], slow[:4]):
+        if a is None:
+            assert b is None
+        else:
+            np.testing.assert_array_equal(a, b)
+
+
+def test_obj_relative_indices_count_from_the_lines_read_so_far():
+    # two objects, each indexing its own vertices with -3 -2 -1 (the second must not see the first)
+    m = parse_obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf -3 -2 -1\nv 5 0 0\nv 6 0 0\nv 5 1 0\nf -3 -2 -1\n")
+    np.testing.assert_array_equal(m.vertices[m.faces[1]], [[5, 0, 0], [6, 0, 0], [5, 1, 0]])
+
+
+def test_gltf_uvs_are_kept(tmp_path):
+    box = trimesh.creation.box()
+    uv = np.random.default_rng(0).random((len(box.vertices), 2))
+    box.visual = trimesh.visual.TextureVisuals(uv=uv)
+    (tmp_path / "uv.glb").write_bytes(box.export(file_type="glb"))
+    m = load_mesh(tmp_path / "uv.glb")
+    idx = [int(np.argmin(np.linalg.norm(box.vertices - v, axis=1))) for v in m.vertices]
+    np.testing.assert_allclose(m.uvs, uv[idx], atol=1e-6)

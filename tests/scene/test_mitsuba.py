@@ -329,3 +329,108 @@ def test_parse_only_returns_an_editable_scene(tmp_path):
     s.add_point_light((0, 3, 0), 1.0)
     f = s.freeze()
     assert f.settings["spp"] == 2 and f.arrays.em_type.tolist() == [A.EM_POINT, A.EM_CONSTANT]
+
+
+def test_ply_and_spectrum_file_from_xml(tmp_path):
+    (tmp_path / "refl.spd").write_text("# reflectance\n400 0.5\n500 0.8\n600 0.2\n700 0.3\n")
+    (tmp_path / "quad.ply").write_text("ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+                                       "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+                                       "end_header\n-1 -1 0\n1 -1 0\n1 1 0\n-1 1 0\n4 0 1 2 3\n")
+    f = _load(tmp_path, SENSOR + """
+      <shape type="ply"><string name="filename" value="quad.ply"/>
+        <bsdf type="diffuse"><spectrum name="reflectance" filename="refl.spd"/></bsdf></shape>
+      <emitter type="constant"/>""")
+    a = f.arrays
+    assert a.n_tri == 2
+    np.testing.assert_allclose(a.tri_ng, [[0, 0, 1]] * 2)
+    np.testing.assert_allclose(a.mat_param[0, :3], spectrum_to_rgb(wavelengths=[400, 500, 600, 700],
+                                                                     values=[0.5, 0.8, 0.2, 0.3]))
+
+
+# ---- pixel alignment with Mitsuba's reference images -----------------------------------------
+
+def _camera_rays(cam, fx, fy):
+    """The camera contract's rays (raylab.camera.generate_ray) for arrays of film positions."""
+    x = (2 * fx / cam.width - 1) * cam.tan_half_x
+    y = (1 - 2 * fy / cam.height) * cam.tan_half_y
+    c = x[:, None] * cam.right + y[:, None] * cam.up + cam.forward
+    return cam.origin + c * cam.near, c / np.linalg.norm(c, axis=1, keepdims=True)
+
+
+def _first_prim(a, o, d, chunk=8192):
+    out = np.full(len(o), -1)
+    for s in range(0, len(o), chunk):
+        oo, dd = o[s:s + chunk], d[s:s + chunk]
+        best = np.full(len(oo), np.inf)
+        pv = np.cross(dd[:, None], a.tri_e2[None])
+        det = np.einsum("ti,nti->nt", a.tri_e1, pv)
+        inv = 1 / np.where(np.abs(det) > 1e-14, det, np.nan)
+        tv = oo[:, None] - a.tri_p0[None]
+        u = np.einsum("nti,nti->nt", tv, pv) * inv
+        qv = np.cross(tv, a.tri_e1[None])
+        v = np.einsum("ni,nti->nt", dd, qv) * inv
+        t = np.einsum("ti,nti->nt", a.tri_e2, qv) * inv
+        t = np.where((u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0), t, np.inf)
+        j = np.argmin(t, axis=1)
+        best = t[np.arange(len(oo)), j]
+        res = np.where(np.isfinite(best), j, -1)
+        for k in range(a.n_sph):
+            oc = oo - a.sph_c[k]
+            b = np.einsum("ni,ni->n", oc, dd)
+            disc = b * b - (np.einsum("ni,ni->n", oc, oc) - a.sph_r[k] ** 2)
+            ts = -b - np.sqrt(np.maximum(disc, 0))
+            hit = (disc >= 0) & (ts > 0) & (ts < best)
+            best = np.where(hit, ts, best)
+            res = np.where(hit, a.n_tri + k, res)
+        out[s:s + chunk] = res
+    return out
+
+
+def _covered(f):
+    """Per pixel: the primitive seen by the centre and four inner corners, or -2 if they differ."""
+    cam = f.camera
+    jy, jx = np.mgrid[0:cam.height, 0:cam.width]
+    ids = []
+    for ox, oy in ((0.5, 0.5), (0.02, 0.02), (0.98, 0.02), (0.02, 0.98), (0.98, 0.98)):
+        o, d = _camera_rays(cam, (jx + ox).ravel().astype(float), (jy + oy).ravel().astype(float))
+        ids.append(_first_prim(f.arrays, o, d))
+    ids = np.array(ids)
+    same = np.all(ids == ids[0], axis=0)
+    return np.where(same, ids[0], -2).reshape(cam.height, cam.width)
+
+
+def test_cbox_pixels_line_up_with_the_reference(shared_dir):
+    f = load_mitsuba(shared_dir / "scenes" / "cbox.xml")
+    ref = np.load(shared_dir / "refs" / "cbox_ref.npy")
+    cov = _covered(f)
+    owner = np.full(f.arrays.n_prim + 2, "", dtype=object)
+    for r in f.shapes:
+        owner[r.first_prim:r.first_prim + r.n_prims] = r.name
+    light = f.shapes[7]
+    on_light = (cov >= light.first_prim) & (cov < light.first_prim + 2)
+    assert on_light.sum() > 50
+    np.testing.assert_allclose(ref[on_light], np.broadcast_to([18.387, 13.9873, 6.75357], ref[on_light].shape),
+                               rtol=2e-3)
+    # every pixel Mitsuba shows at the light's radiance is one raylab's camera sees the light in
+    bright = ref[..., 0] > 18.0
+    assert np.all(on_light | ~bright | (cov == -2))
+    left = (cov >= f.shapes[3].first_prim) & (cov < f.shapes[3].first_prim + 2)       # red wall, x = -1
+    right = (cov >= f.shapes[4].first_prim) & (cov < f.shapes[4].first_prim + 2)      # green wall, x = +1
+    assert left.sum() > 1000 and right.sum() > 1000
+    assert np.all(np.nonzero(left)[1] < 128) and np.all(np.nonzero(right)[1] >= 128)  # not mirrored
+    assert np.all(ref[left][:, 0] > 2 * ref[left][:, 1]) and np.all(ref[right][:, 1] > 1.5 * ref[right][:, 0])
+
+
+def test_veach_sphere_lights_line_up_with_the_reference(shared_dir):
+    f = load_mitsuba(shared_dir / "scenes" / "veach_mis.xml")
+    ref = np.load(shared_dir / "refs" / "veach_mis_ref.npy")
+    cov = _covered(f)
+    a = f.arrays
+    for k in range(a.n_sph):
+        seen = cov == a.n_tri + k
+        le = a.em_param[a.prim_light[a.n_tri + k], :3]
+        if k > 0:
+            assert seen.sum() > 3, k
+        # a covered pixel shows the light's radiance (a sliver the five probe rays miss may not be covered)
+        rel = np.abs(ref[seen] / le - 1).max(axis=1)
+        assert np.all(rel < 1e-2) and np.mean(rel < 2e-3) > 0.9, k

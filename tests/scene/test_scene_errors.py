@@ -168,3 +168,13 @@ def test_messages_are_one_line(tmp_path):
         e = _error(tmp_path, body, name=f"c{i}.xml")
         assert "\n" not in str(e)
         assert re.match(r".*c\d.xml(:\d+)?: ", str(e))
+
+
+def test_spectral_only_plugins_are_refused(tmp_path):
+    e = _error(tmp_path, SENSOR + '\n<shape type="sphere"><emitter type="area">'
+                                  '<spectrum type="blackbody" name="radiance"><float name="temperature" value="5000"/>'
+                                  '</spectrum></emitter></shape>')
+    assert "'radiance' given as a <spectrum type=\"blackbody\"" in str(e)
+    e = _error(tmp_path, SENSOR + '\n<shape type="sphere"><bsdf type="diffuse"><spectrum name="reflectance" '
+                                  'value="400:0.5, 300:0.2"/></bsdf></shape>')
+    assert "increasing order" in str(e) and e.line == 7
