@@ -118,7 +118,7 @@ def main(argv=None):
           f"over-relaxed {m2.steps.mean():.1f}; {1e9 * m1.elapsed / m1.steps.size:.0f} ns/pixel")
 
     # 3. fractals
-    Wf = 64 if args.fast else 320
+    Wf = 64 if args.fast else 256
     mb_row, mb_lo, mb_hi = sdf.mandelbulb(power=8, iterations=8).encode(eps_rel=2e-3, normal_h=1.5e-3, normal="tetra")
     fcam = R.mandelbulb_camera(Wf, Wf)
     mb = R.shade(mb_row, fcam, lo=mb_lo, hi=mb_hi, shadow="smooth", light_pos=(3, 4, -3), light_radius=0.3,
@@ -140,7 +140,7 @@ def main(argv=None):
     for ax in axes:
         ax.axis("off")
     fig.tight_layout()
-    fig.savefig(out / "05_fractals.png", dpi=80)
+    fig.savefig(out / "05_fractals.png", dpi=64)
     plt.close(fig)
     print(f"  Mandelbulb {Wf}x{Wf}: {mb.elapsed:.2f} s with shadows, mean primary steps {mbm.steps.mean():.1f}; "
           f"Menger sponge {mg.elapsed:.2f} s")
@@ -184,8 +184,9 @@ def main(argv=None):
     # 5. the cost of the stopping rule
     ers = (0.0, 1e-4, 1e-3, 1e-2) if args.fast else (0.0, 3e-5, 1e-4, 3e-4, 1e-3, 3e-3, 1e-2)
     mss = (32, 128, 512) if args.fast else (16, 32, 64, 128, 256, 1024)
-    table = R.sweep_stopping_rule(row, cam, eps_rels=ers, max_steps=mss, omegas=(1.0, 1.6),
-                                  repeats=1 if args.fast else 3, lo=lo, hi=hi)
+    bcam = R.demo_camera(*((80, 50) if args.fast else (160, 100)))   # time per pixel does not need many pixels
+    table = R.sweep_stopping_rule(row, bcam, eps_rels=ers, max_steps=mss, omegas=(1.0, 1.6),
+                                  repeats=1 if args.fast else 2, lo=lo, hi=hi)
     fig, axes = plt.subplots(1, 3, figsize=(15, 3.8))
     for om, ls in ((1.0, "-"), (1.6, "--")):
         for ms in mss:
@@ -264,8 +265,8 @@ def scene_figure(plt, out, fast, seed):
     """Path-trace the same spheres as analytic spheres and as SDF objects (plus an SDF blob)."""
     from raylab.image import tonemap_srgb
     from raylab.render import render
-    size = (64, 40) if fast else (320, 200)
-    spp = 8 if fast else 256
+    size = (64, 40) if fast else (240, 150)
+    spp = 8 if fast else 64
     imgs = {}
     for use_sdf in (False, True):
         frozen = _sdf_or_sphere_scene(use_sdf, size)
@@ -279,7 +280,7 @@ def scene_figure(plt, out, fast, seed):
         ax.set_title(("SDF objects (sphere tracing)" if use_sdf else "analytic spheres") + f", pt-mis {spp} spp, {el:.1f} s")
         ax.axis("off")
     fig.tight_layout()
-    fig.savefig(out / "05_sdf_scene.png", dpi=80)
+    fig.savefig(out / "05_sdf_scene.png", dpi=64)
     plt.close(fig)
     ra, rs = imgs[False][0], imgs[True][0]
     print(f"  path-traced scene {size[0]}x{size[1]} at {spp} spp: analytic spheres {imgs[False][1]:.1f} s, "

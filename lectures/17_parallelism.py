@@ -56,7 +56,7 @@ def main(argv=None):
 
     from raylab.render import prepare_scene
 
-    size, spp, repeat = (32, 4, 1) if args.fast else (128, 16, 3)
+    size, spp, repeat = (32, 16, 1) if args.fast else (128, 16, 3)
     tiles = (4, 16) if args.fast else (1, 4, 8, 16, 32, 64)
     threads2 = min(2, numba.config.NUMBA_NUM_THREADS)
     scene = prepare_scene(args.scene, width=size, height=size)

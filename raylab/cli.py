@@ -118,6 +118,25 @@ def _check_writable(path, what):
                        f"use one of {', '.join(SUFFIXES)}")
 
 
+class _one_line_warnings(warnings.catch_warnings):
+    """Collect the warnings of a block (scene loader, non-finite samples) and print each as one
+    ``raylab: warning: ...`` line on stderr when the block ends."""
+
+    def __init__(self):
+        super().__init__(record=True)
+
+    def __enter__(self):
+        self._caught = super().__enter__()
+        warnings.simplefilter("always")
+        return self._caught
+
+    def __exit__(self, *exc):
+        super().__exit__(*exc)
+        for w in self._caught:
+            print(f"raylab: warning: {str(w.message).splitlines()[0]}", file=sys.stderr)
+        return False
+
+
 # ---- render ----
 
 def add_render_parser(subparsers):
@@ -158,14 +177,11 @@ def cmd_render(args):
     if args.stderr_out:
         _check_writable(args.stderr_out, "stderr image")
     opts = dict(args.opt)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
+    with _one_line_warnings():
         result = render(args.scene, integrator=args.integrator, spp=args.spp, time=args.time,
                         rel_error=args.rel_error, seed=args.seed, threads=args.threads, width=args.width,
                         height=args.height, max_depth=args.max_depth, rr_depth=args.rr_depth,
                         sampler=args.sampler, adaptive=args.adaptive, progress=not args.quiet, **opts)
-    for w in caught:
-        print(f"raylab: warning: {w.message}", file=sys.stderr)
     write_image(args.output, result.image)
     if args.stderr_out:
         write_image(args.stderr_out, result.stderr)
@@ -210,7 +226,8 @@ def add_info_parser(subparsers):
 def cmd_info(args):
     from raylab.integrators.common import scene_features
     from raylab.scene import format_info, load, scene_info
-    frozen = load(args.scene)
+    with _one_line_warnings():
+        frozen = load(args.scene)
     print(format_info(scene_info(frozen)))
     feats = scene_features(frozen)
     flags = [k for k, v in feats.items() if isinstance(v, bool) and v]

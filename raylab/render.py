@@ -27,8 +27,9 @@ numbers depend on (seed, pixel, sample index, dimension) only, so the image is b
 whatever the thread count, tile size or pass schedule (for adaptive sampling: as long as the
 schedule is fixed, i.e. when it stops at a sample count alone).
 
-Memory: per-pixel accumulators (6 float64 + 2 int64 per pixel) and a per-pass list of pixel
-ids; the scene arrays are the integrator's.
+Memory: per-pixel state only — sums and squares (6 float64), the bad-sample and sample counts
+and the tile order (3 int64), 72 bytes a pixel, plus a pass's list of pixel ids and their start
+indices; nothing per sample.
 """
 import dataclasses
 import math

@@ -8,10 +8,10 @@ Two details make it robust:
 
 * **No NaN for zero direction components.** ``1/d_k`` is inf when d_k = 0, and
   (lo_k − o_k)·inf is NaN when the origin lies on the plane. :func:`safe_inv_dir` replaces a
-  zero (or subnormal) component by ±1e-300 before inverting, so the inverse is a huge *finite*
-  number, every product is finite or ±inf, and never 0·inf. An axis-parallel ray inside the slab
-  gets (−huge, +huge), outside it gets an empty interval, on a plane it gets [0, huge]: the
-  boundary counts as inside, so boxes are closed sets.
+  zero (or subnormal) component by ±1e-300 before inverting, so the inverse is finite and no
+  product is 0·inf; and a ray parallel to axis k's slabs (:func:`zero_mask`) is decided by
+  comparing o_k with the slab — inside (boundary included) for all t, or for none. Taking
+  (b − o)·inv there instead would make a ray that runs *along* a box face leave the box at t = 0.
 * **No false misses from rounding.** Each t computed as (b − o)·inv carries a relative error of
   at most γ₃ (three rounded operations including the inverse); Ize's fix scales the far
   distance by 1 + 2γ₃ so that the computed interval always contains the exact one, and a ray
@@ -50,15 +50,40 @@ def safe_inv_dir(d):
 
     Notes
     -----
-    With a finite inverse, (b − o)·inv is never 0·inf, so the slab test below cannot produce NaN
-    (Williams et al. 2005 use IEEE inf instead and rely on min/max ordering, which breaks when
-    the origin lies exactly on a slab plane).
+    With a finite inverse, (b − o)·inv is never 0·inf, so the slab tests below cannot produce NaN.
+    The zero components themselves are handled by :func:`zero_mask` (an origin *on* a slab plane
+    would otherwise get the exit distance (b − o)·inv = 0).
     """
     return (_safe_inv(d[0]), _safe_inv(d[1]), _safe_inv(d[2]))
 
 
 @njit(inline="always")
-def ray_box(lo, hi, i, o, inv, tmin, tmax):
+def zero_mask(d):
+    """Bit k set when |d_k| < 1e-300 (the ray is parallel to the slabs of axis k)."""
+    m = 0
+    if abs(d[0]) < 1e-300:
+        m |= 1
+    if abs(d[1]) < 1e-300:
+        m |= 2
+    if abs(d[2]) < 1e-300:
+        m |= 4
+    return m
+
+
+@njit(inline="always")
+def _slab(lo, hi, ok, ik, zero):
+    """(t_near, t_far) of one slab; a parallel ray is inside for all t or for none."""
+    if zero:
+        if ok >= lo and ok <= hi:
+            return -math.inf, math.inf
+        return math.inf, -math.inf
+    a = (lo - ok) * ik
+    b = (hi - ok) * ik
+    return min(a, b), max(a, b)
+
+
+@njit(inline="always")
+def ray_box(lo, hi, i, o, inv, zmask, tmin, tmax):
     """Slab test of the ray against box ``i`` of the (N, 3) arrays ``lo``/``hi``.
 
     Parameters
@@ -69,6 +94,8 @@ def ray_box(lo, hi, i, o, inv, tmin, tmax):
         Row.
     o, inv : 3-tuples
         Ray origin and :func:`safe_inv_dir` of its direction.
+    zmask : int
+        :func:`zero_mask` of the direction (0 for almost every ray: the fast path).
     tmin, tmax : float
         Parametric range of the ray.
 
@@ -79,36 +106,40 @@ def ray_box(lo, hi, i, o, inv, tmin, tmax):
 
     Notes
     -----
-    Robust (Ize 2013): the far distances are scaled by 1 + 2γ₃, so every box the exact ray meets
-    is reported; NaN-free because ``inv`` is finite (:func:`safe_inv_dir`).
+    Boxes are closed: a ray on a face counts as inside. Robust (Ize 2013): the far distances
+    are scaled by 1 + 2γ₃, so every box the exact ray meets is reported; NaN-free because ``inv``
+    is finite and zero direction components are decided by comparing the origin with the slab.
     """
-    ax = (lo[i, 0] - o[0]) * inv[0]
-    bx = (hi[i, 0] - o[0]) * inv[0]
-    ay = (lo[i, 1] - o[1]) * inv[1]
-    by = (hi[i, 1] - o[1]) * inv[1]
-    az = (lo[i, 2] - o[2]) * inv[2]
-    bz = (hi[i, 2] - o[2]) * inv[2]
-    t0 = max(max(min(ax, bx), min(ay, by)), max(min(az, bz), tmin))
-    t1 = min(min(max(ax, bx), max(ay, by)), max(az, bz)) * FAR_SCALE
-    t1 = min(t1, tmax)
+    if zmask == 0:
+        ax = (lo[i, 0] - o[0]) * inv[0]
+        bx = (hi[i, 0] - o[0]) * inv[0]
+        ay = (lo[i, 1] - o[1]) * inv[1]
+        by = (hi[i, 1] - o[1]) * inv[1]
+        az = (lo[i, 2] - o[2]) * inv[2]
+        bz = (hi[i, 2] - o[2]) * inv[2]
+        t0 = max(max(min(ax, bx), min(ay, by)), max(min(az, bz), tmin))
+        t1 = min(min(max(ax, bx), max(ay, by)), max(az, bz)) * FAR_SCALE
+        t1 = min(t1, tmax)
+        return t0 <= t1, t0
+    nx, fx = _slab(lo[i, 0], hi[i, 0], o[0], inv[0], zmask & 1)
+    ny, fy = _slab(lo[i, 1], hi[i, 1], o[1], inv[1], zmask & 2)
+    nz, fz = _slab(lo[i, 2], hi[i, 2], o[2], inv[2], zmask & 4)
+    t0 = max(max(nx, ny), max(nz, tmin))
+    t1 = min(min(min(fx, fy), fz) * FAR_SCALE, tmax)
     return t0 <= t1, t0
 
 
 @njit(inline="always")
-def ray_box_tuple(blo, bhi, o, inv, tmin, tmax):
+def ray_box_tuple(blo, bhi, o, inv, zmask, tmin, tmax):
     """:func:`ray_box` for a single box given as two 3-tuples; returns (hit, t_near, t_far).
 
     ``t_far`` is the robustly enlarged exit distance clamped to ``tmax``.
     """
-    ax = (blo[0] - o[0]) * inv[0]
-    bx = (bhi[0] - o[0]) * inv[0]
-    ay = (blo[1] - o[1]) * inv[1]
-    by = (bhi[1] - o[1]) * inv[1]
-    az = (blo[2] - o[2]) * inv[2]
-    bz = (bhi[2] - o[2]) * inv[2]
-    t0 = max(max(min(ax, bx), min(ay, by)), max(min(az, bz), tmin))
-    t1 = min(min(max(ax, bx), max(ay, by)), max(az, bz)) * FAR_SCALE
-    t1 = min(t1, tmax)
+    nx, fx = _slab(blo[0], bhi[0], o[0], inv[0], zmask & 1)
+    ny, fy = _slab(blo[1], bhi[1], o[1], inv[1], zmask & 2)
+    nz, fz = _slab(blo[2], bhi[2], o[2], inv[2], zmask & 4)
+    t0 = max(max(nx, ny), max(nz, tmin))
+    t1 = min(min(min(fx, fy), fz) * FAR_SCALE, tmax)
     return t0 <= t1, t0, t1
 
 

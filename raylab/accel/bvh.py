@@ -53,7 +53,7 @@ import numpy as np
 from numba import prange
 
 from raylab._jit import njit, pjit
-from raylab.accel.aabb import ray_box, safe_inv_dir, stack_f64, stack_i32
+from raylab.accel.aabb import ray_box, safe_inv_dir, stack_f64, stack_i32, zero_mask
 from raylab.geometry.primitives import intersect_prim, intersect_prim_watertight, prim_bounds
 from raylab.geometry.triangle import intersect_triangle_mt, intersect_triangle_watertight
 from raylab.scene.arrays import EM_NPARAM, MAT_DIFFUSE, MAT_NPARAM, SceneArrays
@@ -435,8 +435,8 @@ def attach_bvh(scene, bvh):
                           bvh_axis=bvh.axis, bvh_prims=bvh.prims)
 
 
-def scene_from_triangles(v, spheres=None, max_leaf=4, n_bins=16, reorder=True, albedo=0.5):
-    """A minimal :class:`SceneArrays` holding only triangles (and optional spheres), with its BVH.
+def scene_from_triangles(v, spheres=None, max_leaf=4, n_bins=16, reorder=True, albedo=0.5, sdfs=None):
+    """A minimal :class:`SceneArrays` holding only triangles (and optional spheres / SDFs), with its BVH.
 
     For tests, benchmarks and lecture experiments on bare geometry: one diffuse material, no
     emitters, flat shading normals, zero uvs. Scenes with materials and lights come from
@@ -447,6 +447,8 @@ def scene_from_triangles(v, spheres=None, max_leaf=4, n_bins=16, reorder=True, a
     v : (T, 3, 3) array_like
         Triangle vertices.
     spheres : sequence of (centre (3,), radius), optional
+    sdfs : sequence of encoded SDF objects ``(row, lo, hi)``, optional
+        As returned by ``raylab.geometry.sdf.<shape>(...).encode()``.
     max_leaf, n_bins : int
         Passed to :func:`build_bvh`.
     reorder : bool
@@ -467,20 +469,30 @@ def scene_from_triangles(v, spheres=None, max_leaf=4, n_bins=16, reorder=True, a
     sph_r = np.array([float(r) for _, r in spheres], np.float64)
     n_tri = v.shape[0]
     n_sph = sph_c.shape[0]
-    P = n_tri + n_sph
+    if sdfs:
+        from raylab.geometry.sdf import stack_rows
+        sdf_code = stack_rows([r for r, _, _ in sdfs])
+        sdf_lo = np.array([np.asarray(a, np.float64) for _, a, _ in sdfs]).reshape(-1, 3)
+        sdf_hi = np.array([np.asarray(b, np.float64) for _, _, b in sdfs]).reshape(-1, 3)
+    else:
+        sdf_code, sdf_lo, sdf_hi = np.zeros((0, 1)), np.zeros((0, 3)), np.zeros((0, 3))
+    n_sdf = sdf_code.shape[0]
+    P = n_tri + n_sph + n_sdf
     if P == 0:
         raise ValueError("scene_from_triangles: no primitives")
     p0 = np.ascontiguousarray(v[:, 0])
     e1 = np.ascontiguousarray(v[:, 1] - v[:, 0])
     e2 = np.ascontiguousarray(v[:, 2] - v[:, 0])
-    lo, hi = prim_bounds(p0, e1, e2, sph_c, sph_r)
+    lo, hi = prim_bounds(p0, e1, e2, sph_c, sph_r, sdf_lo, sdf_hi)
     bvh = build_bvh(lo, hi, max_leaf=max_leaf, n_bins=n_bins)
     if reorder:
-        perm, bvh = reorder_prims(bvh, n_tri, n_sph)
+        perm, bvh = reorder_prims(bvh, n_tri, n_sph, n_sdf)
         tp = perm[:n_tri]
         p0, e1, e2 = p0[tp], e1[tp], e2[tp]
-        sp_ = perm[n_tri:] - n_tri
+        sp_ = perm[n_tri:n_tri + n_sph] - n_tri
         sph_c, sph_r = sph_c[sp_], sph_r[sp_]
+        sd_ = perm[n_tri + n_sph:] - n_tri - n_sph
+        sdf_code, sdf_lo, sdf_hi = sdf_code[sd_], sdf_lo[sd_], sdf_hi[sd_]
     n = np.cross(e1, e2)
     ln = np.linalg.norm(n, axis=1, keepdims=True)
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -488,15 +500,15 @@ def scene_from_triangles(v, spheres=None, max_leaf=4, n_bins=16, reorder=True, a
     ng = np.ascontiguousarray(ng)
     mat_param = np.zeros((1, MAT_NPARAM))
     mat_param[0, 0:3] = albedo
-    if P:
-        blo = lo.min(axis=0)
-        bhi = hi.max(axis=0)
+    blo = lo.min(axis=0)
+    bhi = hi.max(axis=0)
     scene = SceneArrays(
         tri_p0=np.ascontiguousarray(p0), tri_e1=np.ascontiguousarray(e1), tri_e2=np.ascontiguousarray(e2),
         tri_ng=ng, tri_n=np.ascontiguousarray(np.repeat(ng[:, None, :], 3, axis=1)),
         tri_uv=np.zeros((n_tri, 3, 2)),
         sph_c=np.ascontiguousarray(sph_c), sph_r=np.ascontiguousarray(sph_r), sph_flip=np.zeros(n_sph, np.int8),
-        sdf_code=np.zeros((0, 1)), sdf_lo=np.zeros((0, 3)), sdf_hi=np.zeros((0, 3)),
+        sdf_code=np.ascontiguousarray(sdf_code), sdf_lo=np.ascontiguousarray(sdf_lo),
+        sdf_hi=np.ascontiguousarray(sdf_hi),
         prim_mat=np.zeros(P, np.int32), prim_light=np.full(P, -1, np.int32),
         mat_type=np.array([MAT_DIFFUSE], np.int32), mat_flags=np.zeros(1, np.int32), mat_param=mat_param,
         em_type=np.zeros(0, np.int32), em_prim=np.zeros(0, np.int32), em_param=np.zeros((0, EM_NPARAM)),
@@ -534,7 +546,8 @@ def _traverse(scene, o, d, tmin, tmax, any_hit, watertight):
     if lo.shape[0] == 0:
         return -1, np.inf, 0.0, 0.0
     inv = safe_inv_dir(d)
-    h, t0 = ray_box(lo, hi, 0, o, inv, tmin, tmax)
+    zm = zero_mask(d)
+    h, t0 = ray_box(lo, hi, 0, o, inv, zm, tmin, tmax)
     if not h:
         return -1, np.inf, 0.0, 0.0
     stack_n = stack_i32(64)
@@ -572,8 +585,8 @@ def _traverse(scene, o, d, tmin, tmax, any_hit, watertight):
         else:
             left = node + 1
             right = off[node]
-            hl, tl = ray_box(lo, hi, left, o, inv, tmin, best_t)
-            hr, tr = ray_box(lo, hi, right, o, inv, tmin, best_t)
+            hl, tl = ray_box(lo, hi, left, o, inv, zm, tmin, best_t)
+            hr, tr = ray_box(lo, hi, right, o, inv, zm, tmin, best_t)
             if hl:
                 if hr:
                     # visit the nearer child first, remember the other with its entry distance

@@ -28,7 +28,7 @@ import numpy as np
 from numba import prange
 
 from raylab._jit import njit, pjit
-from raylab.accel.aabb import ray_box_tuple, safe_inv_dir
+from raylab.accel.aabb import ray_box_tuple, safe_inv_dir, zero_mask
 from raylab.accel.bvh import _as_boxes, as_rays
 from raylab.accel.kdtree import _tri_arrays
 from raylab.geometry.triangle import intersect_triangle_mt
@@ -160,7 +160,8 @@ def intersect_grid(g, p0, e1, e2, o, d, tmin, tmax):
     Returns ``(prim, t, b1, b2)``, ``prim = -1`` and ``t = inf`` on a miss.
     """
     inv = safe_inv_dir(d)
-    hit, t0, t1 = ray_box_tuple((g.lo[0], g.lo[1], g.lo[2]), (g.hi[0], g.hi[1], g.hi[2]), o, inv, tmin, tmax)
+    hit, t0, t1 = ray_box_tuple((g.lo[0], g.lo[1], g.lo[2]), (g.hi[0], g.hi[1], g.hi[2]), o, inv, zero_mask(d),
+                                tmin, tmax)
     if not hit:
         return -1, np.inf, 0.0, 0.0
     rx = g.res[0]

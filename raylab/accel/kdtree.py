@@ -38,7 +38,7 @@ import numpy as np
 from numba import prange
 
 from raylab._jit import njit, pjit
-from raylab.accel.aabb import ray_box_tuple, safe_inv_dir, stack_f64, stack_i32
+from raylab.accel.aabb import ray_box_tuple, safe_inv_dir, zero_mask, stack_f64, stack_i32
 from raylab.accel.bvh import _as_boxes, as_rays
 from raylab.geometry.triangle import intersect_triangle_mt
 
@@ -270,7 +270,7 @@ def intersect_kdtree(kd, p0, e1, e2, o, d, tmin, tmax):
     """
     inv = safe_inv_dir(d)
     hit, t0, t1 = ray_box_tuple((kd.lo[0], kd.lo[1], kd.lo[2]), (kd.hi[0], kd.hi[1], kd.hi[2]),
-                                o, inv, tmin, tmax)
+                                o, inv, zero_mask(d), tmin, tmax)
     if not hit:
         return -1, np.inf, 0.0, 0.0
     st_n = stack_i32(128)

@@ -60,7 +60,8 @@ Program semantics. Leaves push the distance of a shape at the *current point* (t
 point stack); binary operators pop two values and push one; ``OP_PUSH_AFFINE`` /
 ``OP_PUSH_REPEAT`` push a transformed point before the operand's code, and the matching
 ``OP_POP_*`` after it pops the point and corrects the value (the Lipschitz factor of an affine
-map, the neighbour-cell bound of a repetition). Parameters per opcode:
+map; a repetition jumps back and reruns its operand in the neighbour cells, keeping the
+minimum). Parameters per opcode:
 
 =================  ====================================================================
 ``OP_SPHERE``      r

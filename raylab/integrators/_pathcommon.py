@@ -200,6 +200,7 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee):
     eta2 = 1.0
     depth = 0                 # segments traced so far
     prev_delta = True         # the camera ray counts emission with weight 1
+    all_delta = True          # every sampled lobe so far was delta (camera, mirrors, glass)
     prev_pdf = 0.0            # solid-angle pdf of the direction that led here
     prev_p = o
     dim = FIRST_BOUNCE_DIM
@@ -211,11 +212,12 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee):
             env = scene.env_em
             if env >= 0:
                 w = 1.0
-                if not prev_delta and do_nee and scene.em_pmf[env] > 0.0:
+                if do_nee and scene.em_pmf[env] > 0.0:
                     if do_mis:
-                        w = power_heuristic(1.0, prev_pdf, 1.0,
-                                            light_pdf_w(scene, env, prev_p, madd(prev_p, d, 1.0), neg(d), d))
-                    else:
+                        if not prev_delta:
+                            w = power_heuristic(1.0, prev_pdf, 1.0,
+                                                light_pdf_w(scene, env, prev_p, madd(prev_p, d, 1.0), neg(d), d))
+                    elif not all_delta:
                         w = 0.0
                 if w > 0.0:
                     Le = env_radiance(scene, d)
@@ -231,11 +233,14 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee):
         e = scene.prim_light[prim]
         if e >= 0:
             w = 1.0
-            if not prev_delta and do_nee and scene.em_pmf[e] > 0.0:
+            if do_nee and scene.em_pmf[e] > 0.0:
                 if do_mis:
-                    w = power_heuristic(1.0, prev_pdf, 1.0, light_pdf_w(scene, e, prev_p, p, ng, d))
-                else:
-                    w = 0.0   # Algorithm 4: this light was already gathered by a shadow ray
+                    if not prev_delta:
+                        w = power_heuristic(1.0, prev_pdf, 1.0, light_pdf_w(scene, e, prev_p, p, ng, d))
+                elif not all_delta:
+                    # Algorithm 4: after the first non-delta vertex light comes from shadow rays only,
+                    # so caustics (diffuse -> specular -> light) are lost
+                    w = 0.0
             if w > 0.0:
                 Le = emitted(scene, e, p, ng, wo)
                 r += beta[0] * Le[0] * w
@@ -284,6 +289,7 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee):
             ee = relative_eta(scene, m, wo, wi, ng)
             eta2 *= ee * ee
         prev_delta = s_delta
+        all_delta = all_delta and s_delta
         prev_pdf = pdf_w
         prev_p = p
         o = offset_ray_origin(p, ng, wi)

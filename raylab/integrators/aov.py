@@ -3,8 +3,9 @@
 Arbitrary output variables show what the first camera hit sees, so a scene's geometry,
 normals and materials can be checked before any light transport runs. They are also the worked
 example of the render-pass pattern in :mod:`raylab.integrators.common`: a module-level
-radiance-like function (:func:`aov_sample`) and one ``@pjit`` pass (:func:`aov_pass`) that loops
-``prange`` over the listed pixels.
+radiance-like function (:func:`aov_sample`, ``inline="always"``), a per-pixel sample loop
+(:func:`aov_pixel`) and one ``@pjit`` pass (:func:`aov_pass`) that loops ``prange`` over the
+listed pixels.
 
 The four share one pass and one parameter tuple (``AOVParams.mode`` picks the quantity), so all
 four cost a single Numba compile; the branch is uniform over a pass, which costs nothing
@@ -64,7 +65,7 @@ class AOVParams(NamedTuple):
     remap: int
 
 
-@njit
+@njit(inline="always")
 def aov_sample(scene, cam, smp, params, pixel, index, o, d):
     """The AOV selected by ``params.mode`` for one camera ray (o, d); RGB 3-tuple."""
     prim, t, b1, b2 = intersect(scene, o, d, 0.0, camera_tmax(cam, d))
@@ -96,6 +97,16 @@ def aov_sample(scene, cam, smp, params, pixel, index, o, d):
     return (1.0, 1.0, 1.0)
 
 
+@njit
+def aov_pixel(scene, cam, smp, params, pixel, start, n, acc_sum, acc_sq, acc_bad):
+    """Samples ``start`` … ``start + n − 1`` of one pixel (``aov_sample`` is inlined here)."""
+    for j in range(n):
+        index = start + j
+        o, d = camera_sample(cam, smp, pixel, index)
+        L = aov_sample(scene, cam, smp, params, pixel, index, o, d)
+        accumulate(acc_sum, acc_sq, acc_bad, pixel, L)
+
+
 @pjit
 def aov_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad):
     """Render pass of the AOV integrators (contract: ``raylab.integrators.registry``).
@@ -103,12 +114,7 @@ def aov_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad):
     Adds ``n`` samples to each pixel in ``pix``; sample ``start[k] + j`` of pixel ``pix[k]``.
     """
     for k in prange(pix.shape[0]):
-        pixel = pix[k]
-        for j in range(n):
-            index = start[k] + j
-            o, d = camera_sample(cam, smp, pixel, index)
-            L = aov_sample(scene, cam, smp, params, pixel, index, o, d)
-            accumulate(acc_sum, acc_sq, acc_bad, pixel, L)
+        aov_pixel(scene, cam, smp, params, pix[k], start[k], n, acc_sum, acc_sq, acc_bad)
 
 
 def _default_ao_distance(arrays):

@@ -9,27 +9,39 @@ any number of threads.
 
 Writing an integrator pass
 --------------------------
-(``camera_sample`` and ``accumulate`` are plain ``@njit`` functions, not ``inline="always"``:
-Numba's parfor array analysis fails with "Dimension mismatch" when tuple-returning functions
-are inlined at the IR level into a ``prange`` body; LLVM still inlines them.)
-
 Numba does not cache a dispatcher passed as an argument, nor a closure made by a factory, so
 there is no generic pass that takes a radiance function. Each integrator module writes its own
-small ``@pjit`` pass around its own module-level radiance function; the body is always::
+small ``@pjit`` pass and per-pixel loop around its own module-level radiance function::
+
+    @njit(inline="always")
+    def my_radiance(scene, smp, pixel, index, o, d, params):   # dims 2, 3, ... -> RGB 3-tuple
+        ...
+
+    @njit
+    def my_pixel(scene, cam, smp, params, pixel, start, n, acc_sum, acc_sq, acc_bad):
+        for j in range(n):
+            index = start + j                   # the pixel's own sample counter
+            o, d = camera_sample(cam, smp, pixel, index)        # dims 0, 1
+            L = my_radiance(scene, smp, pixel, index, o, d, params)
+            accumulate(acc_sum, acc_sq, acc_bad, pixel, L)
 
     @pjit
     def my_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad):
         for k in prange(pix.shape[0]):          # one listed pixel per iteration: no write races
-            pixel = pix[k]
-            for j in range(n):
-                index = start[k] + j            # the pixel's own sample counter
-                o, d = camera_sample(cam, smp, pixel, index)        # dims 0, 1
-                L = my_radiance(scene, smp, pixel, index, o, d, params)   # dims 2, 3, ...
-                accumulate(acc_sum, acc_sq, acc_bad, pixel, L)
+            my_pixel(scene, cam, smp, params, pix[k], start[k], n, acc_sum, acc_sq, acc_bad)
 
 and the module registers it::
 
     register(Integrator("my", my_pass, make_my_params, unbiased=True, description="..."))
+
+Why three levels (measured on the AOVs, cornell 128², 1 thread): with the radiance function
+called, not inlined, a ``normals`` sample took twice as long (1.5 vs 3.0 M samples/s) — a
+Numba call passes the ``SceneArrays`` tuple (≈ 30 arrays, hundreds of scalars) as flattened
+arguments, and LLVM does not inline a function that big. ``inline="always"`` inlines at Numba's IR level, and IR-inlining a tuple-returning
+function straight into a ``prange`` body trips Numba's parfor array analysis ("Dimension
+mismatch"), so the inlining happens in the serial per-pixel function, which the parallel loop
+calls once per pixel. For the same reason ``camera_sample`` and ``accumulate`` are plain
+``@njit`` (small arguments: LLVM inlines them).
 
 ``raylab/integrators/aov.py`` is the worked example. The renderer decides which pixels a pass
 covers and how many samples each gets; the pass must not keep any other state.

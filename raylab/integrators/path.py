@@ -13,12 +13,13 @@ Four integrators, one loop (:mod:`raylab.integrators._pathcommon`):
     implicit light hits only. Small lights are found rarely, point lights never.
 ``pt-nee``
     Algorithm 4: at every non-delta vertex a shadow ray goes to a point sampled on a light
-    (next-event estimation), and an emitter hit by a BSDF-sampled ray is not counted again —
-    except where no shadow ray could have found it: seen directly from the camera, or after a
-    delta (mirror/glass) bounce. Unbiased on diffuse scenes; what it loses are exactly the
-    caustic paths diffuse → specular → light, which a shadow ray blocked by glass cannot reach
-    and which the implicit hit no longer counts ("where did the caustics go?", Lecture §10,
-    ``lectures/10_shadow_rays.py``).
+    (next-event estimation), and once the path has met its first non-delta vertex, emitters that
+    BSDF-sampled rays run into are no longer counted (the shadow rays already gathered them).
+    Emission is still counted where no shadow ray could have found it: seen directly from the
+    camera or through mirrors and glass only (camera → specular* → light). Unbiased on diffuse
+    scenes; what it loses are exactly the caustic paths diffuse → specular → light, which a
+    shadow ray blocked by glass cannot reach ("where did the caustics go?", Lecture §10,
+    ``lectures/10_shadow_rays.py``, ``tests/integrators/test_caustics_lost.py``).
 ``pt-mis`` (the default)
     NEE and BSDF sampling combined with the power heuristic β = 2 [Veach & Guibas 1995]: both
     strategies are counted, each weighted by p²/(p_light² + p_bsdf²) with pdfs in solid angle.

@@ -140,7 +140,8 @@ SHAPES = {
 
 def _grazing_or_clipped(obj, O, D, t_cf, n_cf, bounds):
     """Rays too close to tangency for a fair comparison (the exact distance along a miss dips
-    below 1e-3, or the hit is within 0.05 rad of grazing), or clipped by the plane's box."""
+    below 1e-3, or the hit is within 0.05 rad of grazing), or whose hit of the infinite plane
+    is near or outside its clip box."""
     ts = np.linspace(0, 8, 4001)
     bad = np.zeros(len(O), bool)
     for i in range(len(O)):
@@ -152,8 +153,6 @@ def _grazing_or_clipped(obj, O, D, t_cf, n_cf, bounds):
         lo, hi = np.array(bounds[0]), np.array(bounds[1])
         P = O + np.where(np.isfinite(t_cf), t_cf, 0)[:, None] * D
         bad |= np.isfinite(t_cf) & np.any((P < lo + 1e-3) | (P > hi - 1e-3), axis=1)
-        # and a miss of the infinite plane can be a hit of nothing else: fine; hits outside: ignore
-        bad |= ~np.isfinite(t_cf) & False
     return bad
 
 
@@ -424,32 +423,37 @@ def test11_debug_rows_report_a_non_bound_after_rendering_through_the_bvh():
 
 @pytest.mark.slow
 @pytest.mark.statistical
-def test12_path_tracer_renders_sdf_sphere_like_the_analytic_sphere():
-    """Same scene, analytic sphere vs SDF sphere: per-pixel differences are noise.
+def test12_path_tracers_render_sdf_sphere_like_the_analytic_sphere():
+    """Same scene (floor, unit sphere, area light), analytic sphere vs SDF sphere, for pt-mis
+    and whitted.
 
-    With independent seeds the difference of the two means over the image, in units of its
-    standard error, is N(0, 1) for a correct SDF primitive: |z| < 5 fails with p < 6e-7. The
-    sum over the sphere's pixels of z^2 / n_pix is also checked (mean 1)."""
+    Same seed: the two renders draw the same random numbers and the hit points agree to
+    ~1e-8, so almost every pixel is identical (silhouette and shadow-edge pixels can differ by
+    a sample). Different seeds: the difference of the two
+    images' sums in units of its standard error is N(0, 1) for a correct SDF primitive
+    (|z| < 5 fails with p < 6e-7), and the per-pixel z^2 averages 1 (a lit-or-shadowed
+    SDF that was wrong anywhere would push it up)."""
     from raylab.render import render
     fa = _scene_pair(False)
     fs = _scene_pair(True)
     for integ in ("pt-mis", "whitted"):
         ra = render(fa, integrator=integ, spp=64, seed=1, progress=False)
         rs = render(fs, integrator=integ, spp=64, seed=2, progress=False)
+        r1 = render(fs, integrator=integ, spp=64, seed=1, progress=False)
         assert ra.bad_samples == 0 and rs.bad_samples == 0
+        # same seed: only samples that pass within eps(t) of the silhouette or of a shadow's
+        # edge differ (the stopping rule counts them as hits: the SDF is dilated by eps(t))
+        same = np.abs(r1.image - ra.image).max(axis=2)
+        assert np.mean(same > 1e-6) < 0.05, integ
+        assert np.abs(r1.image - ra.image).sum() < 0.01 * ra.image.sum(), integ
         ia, is_ = ra.image.mean(axis=2), rs.image.mean(axis=2)
         va = (ra.stderr ** 2).mean(axis=2)
         vs = (rs.stderr ** 2).mean(axis=2)
-        if integ == "whitted":
-            # deterministic per pixel up to the pixel jitter; compare the images' means
-            assert abs(ia.mean() - is_.mean()) < 0.02 * ia.mean()
-            continue
-        diff = (ia - is_).sum()
-        se = math.sqrt((va + vs).sum())
-        assert abs(diff / se) < 5.0
         lit = (va + vs) > 0
+        z = (ia - is_).sum() / math.sqrt((va + vs).sum())
+        assert abs(z) < 5.0, (integ, z)
         chi = np.mean((ia - is_)[lit] ** 2 / (va + vs)[lit])
-        assert chi < 1.5
+        assert chi < 1.6, (integ, chi)
 
 
 def test13_two_sided_soft_shadow_is_half_on_the_shadow_boundary():

@@ -196,6 +196,31 @@ def test_bad_arguments_are_clear_errors(scene):
 
 # ---- renders -----------------------------------------------------------------------------------
 
+def _nan_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad):
+    """A plain-Python pass (the registry takes any callable): every even-numbered sample of
+    every fifth pixel is NaN, the others are 1."""
+    for k in range(pix.shape[0]):
+        for j in range(n):
+            bad = pix[k] % 5 == 0 and (start[k] + j) % 2 == 0
+            accumulate(acc_sum, acc_sq, acc_bad, pix[k], (math.nan, 1.0, 1.0) if bad else (1.0, 1.0, 1.0))
+
+
+def test_nonfinite_samples_are_counted_and_reported(monkeypatch):
+    """End to end through the renderer with a test-only integrator (monkeypatched into the
+    registry for this test only): the warning, the per-pixel counts and a NaN-free image."""
+    monkeypatch.setitem(registry._REGISTRY, "nan-test", registry.Integrator(
+        "nan-test", _nan_pass, lambda frozen, opts: None, False, "test only"))
+    small = make_scene(8, 8)
+    with pytest.warns(RuntimeWarning, match=r"26 non-finite samples in 13 pixels"):
+        r = render(small, "nan-test", spp=4, progress=False)
+    flat = np.arange(64)
+    assert r.bad_samples == 26 and np.array_equal(r.bad.reshape(-1), np.where(flat % 5 == 0, 2, 0))
+    assert np.all(np.isfinite(r.image)) and np.all(np.isfinite(r.stderr))
+    # a sample with a NaN channel counts as a zero sample of its pixel (all channels): 2/4
+    np.testing.assert_array_equal(r.image.reshape(-1, 3)[flat % 5 == 0], 0.5)
+    np.testing.assert_array_equal(r.image.reshape(-1, 3)[flat % 5 != 0], 1.0)
+    assert np.all(r.spp == 4)
+
 def test_aov_values(scene):
     """Closed forms: the floor's normal is +y, its albedo 0.25, the sphere's (0.8, 0.4, 0.2);
     depth matches the ray–plane distance; open floor far from the sphere is unoccluded."""

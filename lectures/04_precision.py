@@ -1,0 +1,98 @@
+"""Lecture §4, "Проблема точности": shadow acne, why a fixed ε does not cure it, and the fix.
+
+A hit point computed in floating point lies a few ulps off the surface, on a random side. A
+shadow ray started there (tmin = 0) hits the surface it leaves for about half of the shading
+points: black speckles, "shadow acne". Moving the origin by a fixed ε along the normal only works
+at one scale: at 1e5 from the origin the error of the hit point (~1e-11) is larger than an ε
+tuned for small scenes (1e-12), and in a 1e-3-sized scene an ε that suits unit scenes (1e-4) is
+larger than the gap under an object, so its contact shadow leaks away. Wächter & Binder's offset
+(``raylab.geometry.offset.offset_ray_origin``) moves the origin by a fixed number of *ulps* of each
+coordinate and so scales with the error itself: no acne and no leaks at either scale.
+
+The scene (``acne_scene``): a tilted, tessellated plane with a sphere resting on it and a point
+light, once at ~1e5 from the origin (unit size) and once at 1e-3 size near the origin. Every
+shading point's shadow-ray answer is checked against the analytic visibility (``acne_fraction``).
+
+Run: ``python lectures/04_precision.py [--fast] [--out DIR] [--seed S]``.
+Writes ``04_acne.png`` (images for each spawning method and scale, with the measured acne and
+leak fractions) and ``04_offset_scale.png`` (offset size against |p| for the robust offset and
+for fixed ε).
+"""
+import argparse
+import pathlib
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+METHODS = [("none", 0.0, "no offset (tmin = 0)"), ("epsilon", 1e-12, "fixed ε = 1e-12"),
+           ("epsilon", 1e-4, "fixed ε = 1e-4"), ("robust", 0.0, "Wächter & Binder")]
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description="Lecture §4: self-intersection and ray offsets")
+    ap.add_argument("--out", default=str(ROOT / "figures"), help="output folder (default figures/)")
+    ap.add_argument("--seed", type=int, default=0, help="tilt of the test plane")
+    ap.add_argument("--fast", action="store_true", help="small images (seconds)")
+    args = ap.parse_args(argv)
+
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from raylab.geometry.offset import acne_fraction, acne_scene, offset_origins
+
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    w, h = (96, 72) if args.fast else (320, 240)
+    rng = np.random.default_rng(args.seed)
+    tilt = tuple(rng.uniform(0.2, 0.6, 2))
+    scenes = [("unit scene at 1e5 from the origin", acne_scene(1.0, (1e5, -7e4, 3e4), width=w, height=h, tilt=tilt)),
+              ("1e-3-sized scene at the origin", acne_scene(1e-3, (0.0, 0.0, 0.0), width=w, height=h, tilt=tilt))]
+
+    print("§4 shadow acne: fraction of lit points reported in shadow (acne) and of shadowed points "
+          "reported lit (leak)")
+    fig, axes = plt.subplots(len(scenes), len(METHODS), figsize=(3.2 * len(METHODS), 3.0 * len(scenes)))
+    for r, (title, a) in enumerate(scenes):
+        print(f"  {title}:")
+        for c, (mode, eps, label) in enumerate(METHODS):
+            res = acne_fraction(a, mode, eps)
+            print(f"    {label:22s} acne {100 * res['acne']:6.2f} %   leak {100 * res['leak']:6.2f} %"
+                  f"   ({res['n_lit']} lit, {res['n_shadow']} shadowed points)")
+            img = res["image"]
+            ax = axes[r, c]
+            ax.imshow(np.clip(img / np.percentile(img[img > 0], 99), 0, 1) ** (1 / 2.2), cmap="gray", vmin=0, vmax=1)
+            ax.set_xticks([])
+            ax.set_yticks([])
+            ax.set_title(f"{label}\nacne {100 * res['acne']:.1f}%, leak {100 * res['leak']:.1f}%", fontsize=8)
+            if c == 0:
+                ax.set_ylabel(title, fontsize=8)
+    fig.suptitle("Shadow rays from computed hit points (Lecture §4)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out / "04_acne.png", dpi=90)
+    plt.close(fig)
+
+    # how far each method moves the origin, against the size of the coordinates
+    mags = np.logspace(-6, 7, 14 if args.fast else 60)
+    n = np.array([0.36, 0.48, 0.8])
+    P = mags[:, None] * np.array([0.8, -0.6, 0.3])
+    d_robust = np.linalg.norm(offset_origins(P, n, n) - P, axis=1)
+    ulp = np.spacing(mags)
+    fig, ax = plt.subplots(figsize=(5.5, 3.6))
+    ax.loglog(mags, d_robust, "o-", ms=3, label="Wächter & Binder offset")
+    ax.loglog(mags, 8 * ulp, "--", label="≈ error of a computed hit point (8 ulp)")
+    for eps in (1e-12, 1e-4):
+        ax.axhline(eps, color="gray", lw=0.8, ls=":")
+        ax.text(mags[0], eps * 1.4, f"fixed ε = {eps:g}", fontsize=7, color="gray")
+    ax.set_xlabel("|p| (coordinate magnitude)")
+    ax.set_ylabel("origin offset along the normal")
+    ax.set_title("The robust offset follows the rounding error", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "04_offset_scale.png", dpi=90)
+    plt.close(fig)
+    print(f"  wrote {out / '04_acne.png'} and {out / '04_offset_scale.png'}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,275 @@
+"""Acceleration-structure benchmarks and test scenes (Lecture §6): ``raylab bench accel``.
+
+Scenes
+    :func:`sphere_mesh` (icosphere, 1 280 … 1 310 720 triangles), :func:`random_soup`,
+    :func:`clustered_soup`, :func:`teapot_in_stadium` (a dense small object inside a large sparse
+    one: the case where a uniform grid collapses), :func:`lattice_soup` (axis-aligned triangles on
+    an integer lattice, for rays that graze boxes and planes exactly).
+Rays
+    :func:`pinhole_rays` (coherent camera rays through every pixel), :func:`box_rays` (random
+    origins inside a box, uniform directions: incoherent).
+Measurements
+    :func:`bench_bvh` — BVH build rate (triangles/s) and closest-hit throughput (Mrays/s) on 1 and
+    more threads, with ``embreex`` (Embree 4 through Python, single rays) on the same rays when it
+    is installed; :func:`compare_structures` — build and query time of grid, kd-tree and BVH on the
+    same rays (``lectures/06_acceleration.py``); :func:`format_table`.
+
+Timings are the best of ``reps`` wall-clock runs after a warm-up (compilation excluded).
+"""
+import math
+import time
+
+import numpy as np
+
+from raylab._jit import set_threads
+
+
+# ---- scenes ---------------------------------------------------------------------------------------
+
+def sphere_mesh(n_tri=20480, radius=1.0):
+    """Icosphere triangles (T, 3, 3) with 20·4^s ≥ ``n_tri`` faces (the closest level at or above)."""
+    import trimesh
+    s = max(0, int(math.ceil(math.log(max(n_tri, 20) / 20.0, 4) - 1e-9)))
+    m = trimesh.creation.icosphere(subdivisions=s, radius=radius)
+    return np.ascontiguousarray(m.vertices[m.faces], dtype=np.float64)
+
+
+def snap_dyadic(v, bits=32):
+    """Round coordinates to multiples of 2^-bits.
+
+    Scenes store triangles as p0, e1 = p1 − p0, e2 = p2 − p0; the watertight test rebuilds the
+    vertices as p0 + e1, which equals p1 only when the subtraction is exact. On a dyadic grid
+    (|coordinates| < 2^(52 − bits)) it is, so a closed mesh stays exactly closed for the
+    watertight traversal (shared vertices stay bitwise shared).
+    """
+    s = float(2 ** bits)
+    return np.round(np.asarray(v, np.float64) * s) / s
+
+
+def random_soup(n=2000, size=0.15, seed=0, lo=-1.0, hi=1.0):
+    """``n`` random triangles: centres uniform in the cube [lo, hi]³, vertices ``size``·N(0, 1) around them."""
+    rng = np.random.default_rng(seed)
+    c = rng.uniform(lo, hi, (n, 1, 3))
+    return c + size * rng.normal(size=(n, 3, 3))
+
+
+def clustered_soup(n=2000, frac=0.8, cluster=0.02, size=0.15, seed=0):
+    """A soup where ``frac`` of the triangles sit in a few tiny clusters and the rest are spread out."""
+    rng = np.random.default_rng(seed)
+    nc = int(n * frac)
+    centres = rng.uniform(-1, 1, (5, 3))
+    which = rng.integers(0, 5, nc)
+    a = centres[which][:, None, :] + cluster * rng.normal(size=(nc, 1, 3)) + 0.3 * cluster * rng.normal(size=(nc, 3, 3))
+    b = random_soup(n - nc, size, seed + 1)
+    return np.concatenate([a, b])
+
+
+def teapot_in_stadium(n_object=20000, stadium=100.0, n_stadium=2000, seed=0):
+    """A dense small object (an icosphere of radius 1 with ``n_object`` triangles) in a large,
+    sparse "stadium": a ground quad and ``n_stadium`` large triangles ("stands") on a ring of radius
+    ``stadium``. Returns (T, 3, 3) vertices; the object's triangles come first.
+    """
+    rng = np.random.default_rng(seed)
+    obj = sphere_mesh(n_object)
+    g = stadium * 1.2
+    ground = np.array([[[-g, -g, -1.5], [g, -g, -1.5], [g, g, -1.5]], [[-g, -g, -1.5], [g, g, -1.5], [-g, g, -1.5]]])
+    ang = rng.uniform(0, 2 * np.pi, n_stadium)
+    r = stadium * rng.uniform(0.9, 1.0, n_stadium)
+    c = np.stack([r * np.cos(ang), r * np.sin(ang), rng.uniform(0, 0.3 * stadium, n_stadium)], 1)
+    stands = c[:, None, :] + 0.05 * stadium * rng.normal(size=(n_stadium, 3, 3))
+    return np.concatenate([obj, ground, stands])
+
+
+def lattice_soup(n=400, extent=6, seed=0):
+    """Axis-aligned right triangles with integer vertices (planes x/y/z = const): every box and
+    triangle edge lies on the lattice, so lattice-aligned rays graze them exactly."""
+    rng = np.random.default_rng(seed)
+    tris = np.empty((n, 3, 3))
+    for i in range(n):
+        ax = rng.integers(0, 3)
+        o = rng.integers(-extent, extent, 3).astype(np.float64)
+        u, w = [k for k in range(3) if k != ax]
+        a, b = rng.integers(1, 3, 2)
+        p1 = o.copy()
+        p1[u] += a
+        p2 = o.copy()
+        p2[w] += b
+        tris[i] = (o, p1, p2)
+    return tris
+
+
+# ---- rays -----------------------------------------------------------------------------------------
+
+def pinhole_rays(v, width=1024, height=None, fov=45.0, distance=2.6, direction=(0.3, 0.4, 1.0)):
+    """Coherent camera rays: a pinhole at ``distance``·(scene radius) from the centre of ``v``'s
+    bounding box along ``direction``, looking at the centre, one ray per pixel centre."""
+    from raylab.camera import camera_rays, look_at
+    height = width if height is None else height
+    v = np.asarray(v).reshape(-1, 3)
+    lo, hi = v.min(0), v.max(0)
+    c = 0.5 * (lo + hi)
+    r = 0.5 * float(np.linalg.norm(hi - lo))
+    dv = np.asarray(direction, np.float64)
+    dv = dv / np.linalg.norm(dv)
+    up = np.array([0.0, 1.0, 0.0]) if abs(dv[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    cam = look_at(c + dv * distance * r, c, up, fov, width, height, near=1e-3 * r, far=1e3 * r)
+    fx, fy = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)
+    O, D = camera_rays(cam, fx.ravel(), fy.ravel())
+    return np.ascontiguousarray(O.reshape(-1, 3)), np.ascontiguousarray(D.reshape(-1, 3))
+
+
+def box_rays(lo, hi, n=1 << 20, seed=1):
+    """Incoherent rays: origins uniform in the box [lo, hi], directions uniform on the sphere."""
+    rng = np.random.default_rng(seed)
+    O = rng.uniform(np.asarray(lo, np.float64), np.asarray(hi, np.float64), (n, 3))
+    D = rng.normal(size=(n, 3))
+    D /= np.linalg.norm(D, axis=1, keepdims=True)
+    return O, D
+
+
+# ---- timing ---------------------------------------------------------------------------------------
+
+def _best(f, reps):
+    best = math.inf
+    out = None
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        out = f()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def _embree_tracer(v):
+    """(build seconds, trace function) through embreex, or None when it is not installed."""
+    try:
+        from embreex import rtcore_scene as rtcs
+        from embreex.mesh_construction import TriangleMesh
+    except ImportError:
+        return None
+    v32 = np.ascontiguousarray(v, dtype=np.float32)
+    t0 = time.perf_counter()
+    scene = rtcs.EmbreeScene()
+    TriangleMesh(scene, v32)
+    probe = np.zeros((1, 3), np.float32)
+    scene.run(probe, np.array([[0, 0, 1]], np.float32))  # commit (build) happens on the first query
+    build = time.perf_counter() - t0
+
+    def trace(O, D):
+        return scene.run(np.ascontiguousarray(O, np.float32), np.ascontiguousarray(D, np.float32))
+    return build, trace
+
+
+def bench_bvh(n_tris=(1280, 20480, 327680, 1310720), threads=(1, 2), width=1024, n_random=1 << 20, reps=3,
+              embree=True, max_leaf=4, progress=print):
+    """Build rate and closest-hit throughput of the BVH on icospheres of growing size.
+
+    Rays: ``width``² coherent camera rays (:func:`pinhole_rays`, the sphere fills most of the image)
+    and ``n_random`` incoherent rays from inside the bounding box (:func:`box_rays`). Each row:
+    ``tris``, ``build_s``, ``build_mtris_s``, per thread count ``coherent_<k>t`` and ``random_<k>t``
+    in Mrays/s, hit fractions, and — when embreex is installed — ``embree_*`` build time and
+    single-thread throughput on the same rays and the ratios raylab/embree.
+    """
+    from raylab.accel.bvh import build_bvh, bvh_stats, scene_from_triangles, trace
+    from raylab.geometry.primitives import prim_bounds
+    rows = []
+    warm = scene_from_triangles(sphere_mesh(80))
+    trace(warm, np.zeros((4, 3)), np.ones((4, 3)))
+    for nt in n_tris:
+        v = sphere_mesh(nt)
+        p0 = np.ascontiguousarray(v[:, 0])
+        lo, hi = prim_bounds(p0, v[:, 1] - p0, v[:, 2] - p0)
+        build_bvh(lo[:64], hi[:64])
+        set_threads(1)
+        t_build, bvh = _best(lambda: build_bvh(lo, hi, max_leaf=max_leaf), reps)
+        scene = scene_from_triangles(v, max_leaf=max_leaf)
+        row = {"tris": int(v.shape[0]), "build_s": t_build, "build_mtris_s": v.shape[0] / t_build / 1e6}
+        row.update({f"bvh_{k}": x for k, x in bvh_stats(bvh).items() if k in ("nodes", "depth", "mean_leaf")})
+        rays = {"coherent": pinhole_rays(v, width), "random": box_rays(v.reshape(-1, 3).min(0), v.reshape(-1, 3).max(0),
+                                                                      n_random)}
+        for k in threads:
+            set_threads(k)
+            for name, (O, D) in rays.items():
+                t, (prim, *_) = _best(lambda: trace(scene, O, D), reps)
+                row[f"{name}_{k}t"] = O.shape[0] / t / 1e6
+                row[f"{name}_hit"] = float((prim >= 0).mean())
+        set_threads(None)
+        if embree:
+            em = _embree_tracer(v)
+            if em is not None:
+                row["embree_build_s"] = em[0]
+                for name, (O, D) in rays.items():
+                    t, ids = _best(lambda: em[1](O, D), reps)
+                    row[f"embree_{name}"] = O.shape[0] / t / 1e6
+                    row[f"ratio_{name}"] = row[f"{name}_1t"] / row[f"embree_{name}"]
+                    row[f"embree_{name}_hit"] = float((np.asarray(ids) >= 0).mean())
+        rows.append(row)
+        if progress:
+            progress(format_table([row], header=len(rows) == 1))
+    return rows
+
+
+def compare_structures(v, O, D, kinds=("grid", "kdtree", "bvh"), reps=2, grid_density=2.0):
+    """Build and query time of each structure over the triangles ``v`` for the rays (O, D).
+
+    Returns ``{kind: {"build_s", "query_s", "mrays_s", "hits"}}``; the hits of all kinds are
+    checked to agree (same ``t`` for every ray), so the comparison is between equal answers.
+    """
+    from raylab.accel.bvh import build_bvh, scene_from_triangles, trace
+    from raylab.accel.grid import build_grid, trace_grid
+    from raylab.accel.kdtree import build_kdtree, trace_kdtree
+    from raylab.geometry.primitives import prim_bounds
+    v = np.ascontiguousarray(v, dtype=np.float64)
+    p0 = np.ascontiguousarray(v[:, 0])
+    e1 = np.ascontiguousarray(v[:, 1] - p0)
+    e2 = np.ascontiguousarray(v[:, 2] - p0)
+    lo, hi = prim_bounds(p0, e1, e2)
+    out = {}
+    ref_t = None
+    for kind in kinds:
+        if kind == "grid":
+            build = lambda: build_grid(lo, hi, density=grid_density)  # noqa: E731
+            query = lambda s: trace_grid(s, p0, e1, e2, O, D)  # noqa: E731
+        elif kind == "kdtree":
+            build = lambda: build_kdtree(lo, hi)  # noqa: E731
+            query = lambda s: trace_kdtree(s, p0, e1, e2, O, D)  # noqa: E731
+        elif kind == "bvh":
+            build = lambda: scene_from_triangles(v, reorder=False)  # noqa: E731
+            query = lambda s: trace(s, O, D)  # noqa: E731
+        else:
+            raise ValueError(f"compare_structures: unknown structure {kind!r}")
+        s = build()          # warm-up / compile
+        query(s)
+        tb, s = _best(build, reps)
+        if kind == "bvh":
+            lo_b, hi_b = lo, hi
+            tb, _ = _best(lambda: build_bvh(lo_b, hi_b), reps)
+        tq, (prim, t, _, _) = _best(lambda: query(s), reps)
+        if ref_t is None:
+            ref_t = t
+        elif not np.array_equal(t, ref_t):
+            raise AssertionError(f"compare_structures: {kind} disagrees with {kinds[0]} on "
+                                 f"{int((t != ref_t).sum())} rays")
+        out[kind] = {"build_s": tb, "query_s": tq, "mrays_s": O.shape[0] / tq / 1e6, "hits": int((prim >= 0).sum())}
+    return out
+
+
+def format_table(rows, header=True):
+    """Plain-text table of :func:`bench_bvh` rows."""
+    cols = [("tris", "{:>9d}"), ("build_s", "{:>8.3f}"), ("build_mtris_s", "{:>8.2f}"),
+            ("coherent_1t", "{:>7.2f}"), ("coherent_2t", "{:>7.2f}"), ("random_1t", "{:>7.2f}"),
+            ("random_2t", "{:>7.2f}"), ("embree_build_s", "{:>8.3f}"), ("embree_coherent", "{:>7.2f}"),
+            ("embree_random", "{:>7.2f}"), ("ratio_coherent", "{:>6.2f}"), ("ratio_random", "{:>6.2f}")]
+    names = {"tris": "tris", "build_s": "build s", "build_mtris_s": "Mtri/s", "coherent_1t": "coh 1t",
+             "coherent_2t": "coh 2t", "random_1t": "rnd 1t", "random_2t": "rnd 2t", "embree_build_s": "emb bld",
+             "embree_coherent": "emb coh", "embree_random": "emb rnd", "ratio_coherent": "r coh",
+             "ratio_random": "r rnd"}
+    lines = []
+    if header:
+        lines.append(" ".join(f"{names[c]:>{len(f.format(0) if 'd' in f else f.format(0.0))}}" for c, f in cols))
+    for r in rows:
+        cells = []
+        for c, f in cols:
+            w = len(f.format(0) if "d" in f else f.format(0.0))
+            cells.append(f.format(r[c]) if c in r else " " * (w - 1) + "-")
+        lines.append(" ".join(cells))
+    return "\n".join(lines)

@@ -1,0 +1,103 @@
+"""All unbiased path tracers agree with each other and with Mitsuba 3's cbox reference.
+
+The renders are small (the reference's k×k block mean is what a W/k × H/k box-filtered render
+estimates, shared/refs/README.md) and compared at 8×8 blocks: per block and channel
+z = (x − ref) / sqrt(se_x² + se_ref²) with both standard errors, where se_x comes from the
+render's own sum of squares. A block pools 1024–32768 samples, so the block means are close to
+normal even for the heavy-tailed estimators (pt-uniform, pt-cosine find the small light rarely);
+single pixels at 64 spp are not (a pixel whose few lucky samples are missing has a tiny estimated
+se and an absurd z), which is why the test does not use per-pixel z.
+
+Thresholds: |z| <= Z_MAX = 5.5 for each of the 8·8·3 block z-scores and each of the 3 global
+(whole-image) z-scores of every comparison. For normal z the false-failure probability of one
+comparison is below 192 · 3.8e-8 ≈ 7e-6; the mean of z² over the 192 blocks must lie in
+[0.4, 2.2] (a 192-dof χ²/192 leaves that range with probability < 1e-9). A missing 1/π, a wrong
+pdf or dropped MIS weights move the global z by tens of standard errors.
+"""
+import warnings
+
+import numpy as np
+import pytest
+
+from raylab.bench.metrics import block_mean, block_se
+from raylab.render import render
+from raylab.scene import load
+
+Z_MAX = 5.5
+MEAN_Z2 = (0.4, 2.2)
+BLOCKS = 8                       # compare on an 8×8 grid of blocks
+# (resolution, spp): about 1, 1, 16 and 32 samples·1024 per block; the implicit-only tracers need
+# more because they find the small light rarely (their block means are heavy-tailed below that)
+BUDGET = {"pt-mis": (32, 64), "pt-nee": (32, 64), "pt-cosine": (8, 16384), "pt-uniform": (8, 32768)}
+
+
+@pytest.fixture(scope="module")
+def cbox(shared_dir):
+    return load(str(shared_dir / "scenes" / "cbox.xml"))
+
+
+@pytest.fixture(scope="module")
+def reference(shared_dir):
+    ref = np.load(shared_dir / "refs" / "cbox_ref.npy").astype(np.float64)
+    se = np.load(shared_dir / "refs" / "cbox_ref_se.npy").astype(np.float64)
+    k = ref.shape[0] // BLOCKS
+    return block_mean(ref, k), block_se(se, k)
+
+
+SEEDS = {"pt-mis": 11, "pt-nee": 12, "pt-cosine": 13, "pt-uniform": 14}   # independent renders
+
+
+@pytest.fixture(scope="module")
+def renders(cbox):
+    out = {}
+    for name, (res, spp) in BUDGET.items():
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", RuntimeWarning)     # no non-finite samples
+            r = render(cbox, integrator=name, spp=spp, width=res, height=res, seed=SEEDS[name], progress=False)
+        k = res // BLOCKS
+        out[name] = (block_mean(r.image, k), block_se(r.stderr, k), r)
+    return out
+
+
+def _zscores(x, se_x, y, se_y):
+    return (x - y) / np.sqrt(se_x ** 2 + se_y ** 2)
+
+
+def _check(name, x, se_x, y, se_y):
+    z = _zscores(x, se_x, y, se_y)
+    zg = (x.sum((0, 1)) - y.sum((0, 1))) / np.sqrt((se_x ** 2).sum((0, 1)) + (se_y ** 2).sum((0, 1)))
+    msg = (f"{name}: block z mean {z.mean():+.3f}, mean z² {np.mean(z * z):.3f}, max |z| {np.abs(z).max():.2f}; "
+           f"global z per channel {np.round(zg, 2)}")
+    assert np.all(np.abs(zg) <= Z_MAX), msg
+    assert np.all(np.abs(z) <= Z_MAX), msg
+    assert MEAN_Z2[0] <= np.mean(z * z) <= MEAN_Z2[1], msg
+    return z
+
+
+def test_standard_error_images_are_positive(renders):
+    for name, (x, se, r) in renders.items():
+        assert np.all(np.isfinite(r.image)) and np.all(r.stderr >= 0.0), name
+        assert np.all(se > 0.0), f"{name}: a block with zero standard error"
+        assert r.bad_samples == 0, f"{name}: {r.bad_samples} non-finite samples"
+
+
+@pytest.mark.statistical
+@pytest.mark.parametrize("name", sorted(BUDGET))
+def test_agrees_with_mitsuba_reference(name, renders, reference):
+    x, se, _ = renders[name]
+    _check(f"{name} vs Mitsuba cbox", x, se, *reference)
+
+
+@pytest.mark.statistical
+@pytest.mark.parametrize("name", ["pt-nee", "pt-cosine", "pt-uniform"])
+def test_agrees_with_pt_mis(name, renders):
+    x, se, _ = renders[name]
+    y, se_y, _ = renders["pt-mis"]
+    _check(f"{name} vs pt-mis", x, se, y, se_y)
+
+
+def test_a_biased_render_is_caught(renders, reference):
+    """The check has power: 3 % too dark (a typical wrong-pdf size) fails it."""
+    x, se, _ = renders["pt-mis"]
+    with pytest.raises(AssertionError):
+        _check("pt-mis × 0.97", 0.97 * x, 0.97 * se, *reference)
