@@ -83,7 +83,7 @@ def main(argv=None):
     plt.close(fig)
 
     # ---- where did the caustics go? ----
-    csize = 64 if args.fast else 192
+    csize = 64 if args.fast else 128
     cspp = 64 if args.fast else 512
     from raylab.scene import load
     scene = load("caustic", width=csize, height=csize)

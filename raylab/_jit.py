@@ -5,6 +5,12 @@ Every kernel is compiled with ``cache=True`` so a second process loads machine c
 raising (kernels check for it explicitly), and ``fastmath`` stays off because it would delete
 the NaN/Inf checks the renderer relies on.
 
+Kernels that take the ``SceneArrays`` tuple and allocate nothing are compiled with
+``@njit(_nrt=False)``: with the Numba runtime on, every call increments and decrements the
+reference counts of all ~30 arrays in the tuple, which measured as most of the time of a BVH
+ray query (949 ns -> 183 ns per ray without it). Such a kernel cannot create arrays; the
+vectorised ``*_batch`` entry points that do stay on plain ``@njit``.
+
 ``NUMBA_DISABLE_JIT=1`` turns every kernel into plain Python for debugging; each jitted
 function keeps its ``.py_func`` so tests can compare the two.
 """

@@ -27,6 +27,7 @@ import sys
 import warnings
 
 import raylab
+from raylab.bench import cli as bench_cli
 
 
 class _Parser(argparse.ArgumentParser):
@@ -258,6 +259,7 @@ SUBCOMMANDS = [
     add_scenes_parser,
     add_info_parser,
     add_integrators_parser,
+    bench_cli.add_parser,
 ]
 """``add_parser(subparsers)`` functions of the subcommands, in ``--help`` order."""
 

@@ -563,6 +563,11 @@ def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed
         if prev_chunk is not None:
             numba.set_parallel_chunksize(prev_chunk)
 
+    if arrays.n_sdf:
+        # Debug-mode SDF rows count overshooting steps while rendering (a kernel cannot raise
+        # from a prange loop); an SDF that is not a distance bound must not give a silent image.
+        from raylab.geometry.sdf import raise_on_violations
+        raise_on_violations(arrays)
     image, stderr, spp_img, bad = finish_accumulators(acc_sum, acc_sq, acc_bad, counts, W, H)
     rel = mean_relative_error(image, stderr) if int(spp_img.min()) >= 2 else math.nan
     msg = bad_sample_message(bad)

@@ -130,6 +130,33 @@ def ray_box(lo, hi, i, o, inv, zmask, tmin, tmax):
 
 
 @njit(inline="always")
+def ray_box_flat(lof, hif, j, o, inv, zmask, tmin, tmax):
+    """:func:`ray_box` on flattened (3N,) corner arrays, box starting at element ``j`` (= 3·row).
+
+    The BVH traversal indexes its node arrays through flat views with unsigned indices: that
+    spares the stride multiplications and negative-index wraparound of 2-D indexing (≈15 % of a
+    node visit).
+    """
+    if zmask == 0:
+        ax = (lof[j] - o[0]) * inv[0]
+        bx = (hif[j] - o[0]) * inv[0]
+        ay = (lof[j + 1] - o[1]) * inv[1]
+        by = (hif[j + 1] - o[1]) * inv[1]
+        az = (lof[j + 2] - o[2]) * inv[2]
+        bz = (hif[j + 2] - o[2]) * inv[2]
+        t0 = max(max(min(ax, bx), min(ay, by)), max(min(az, bz), tmin))
+        t1 = min(min(max(ax, bx), max(ay, by)), max(az, bz)) * FAR_SCALE
+        t1 = min(t1, tmax)
+        return t0 <= t1, t0
+    nx, fx = _slab(lof[j], hif[j], o[0], inv[0], zmask & 1)
+    ny, fy = _slab(lof[j + 1], hif[j + 1], o[1], inv[1], zmask & 2)
+    nz, fz = _slab(lof[j + 2], hif[j + 2], o[2], inv[2], zmask & 4)
+    t0 = max(max(nx, ny), max(nz, tmin))
+    t1 = min(min(min(fx, fy), fz) * FAR_SCALE, tmax)
+    return t0 <= t1, t0
+
+
+@njit(inline="always")
 def ray_box_tuple(blo, bhi, o, inv, zmask, tmin, tmax):
     """:func:`ray_box` for a single box given as two 3-tuples; returns (hit, t_near, t_far).
 
@@ -185,3 +212,22 @@ def stack_f64(typingctx, n):
         return None
     arrty, codegen = _stack_array_codegen(types.float64, int(n.literal_value))
     return arrty(n), codegen
+
+
+@intrinsic
+def data_ptr(typingctx, arr):
+    """Raw data pointer of a C-contiguous array, indexable in kernels (``ptr[i]``).
+
+    A Numba array argument costs 7–9 machine words per call and a NamedTuple of them is passed
+    field by field; the BVH query passes one word per array instead. The caller must keep the
+    array alive for the duration of the call (true for scene arrays).
+    """
+    if not isinstance(arr, types.Array) or arr.layout != "C":
+        return None
+    sig = types.CPointer(arr.dtype)(arr)
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        return ary.data
+
+    return sig, codegen

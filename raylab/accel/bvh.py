@@ -29,7 +29,17 @@ Traversal — :func:`intersect`, :func:`occluded`
     one is visited first and the farther one pushed with its entry distance, and popped entries
     farther than the closest hit so far are skipped. :func:`occluded` returns at the first hit.
     :func:`intersect_watertight` / :func:`occluded_watertight` use the watertight triangle test
-    instead of Möller–Trumbore (no leaks through shared edges; about 1.5× slower).
+    instead of Möller–Trumbore (no leaks through shared edges; about 1.5× slower). Triangles and
+    spheres are intersected in the leaves; SDF objects (few, and sphere-traced with the Numba
+    runtime) are tested after the BVH pass against their boxes, with the closest hit so far as
+    tmax.
+
+Cost of a query in Numba (measured on a 20k-triangle sphere, see ``benchmarks/bench_accel.py``):
+the queries are compiled without the Numba runtime (``_nrt=False``) because a function taking
+the SceneArrays tuple would otherwise incref/decref its ~30 arrays on every call (3–5× the cost
+of the traversal), and the traversal kernel receives raw data pointers instead of arrays because
+Numba passes a NamedTuple of arrays by value, field by field (~250 machine words; 20–30 %).
+The scene's arrays must therefore be C-contiguous (the scene builder's are).
 
 Memory order. The leaves reference primitives through ``prims``; the traversal is fastest when
 the primitives themselves are stored in leaf order (the triangles of a leaf adjacent in
@@ -45,16 +55,15 @@ References
 .. [3] M. Pharr, W. Jakob, G. Humphreys, PBRT 4th ed., §7.3 (BVHAggregate).
 .. [4] T. Ize, "Robust BVH Ray Traversal", JCGT 2(2), 2013.
 """
-import math
 from typing import NamedTuple
 
-import numba
 import numpy as np
-from numba import prange
+from numba import int64, prange, uint64
 
 from raylab._jit import njit, pjit
-from raylab.accel.aabb import ray_box, safe_inv_dir, stack_f64, stack_i32, zero_mask
-from raylab.geometry.primitives import intersect_prim, intersect_prim_watertight, prim_bounds
+from raylab.accel.aabb import data_ptr, ray_box_flat, ray_box_tuple, safe_inv_dir, stack_f64, stack_i32, zero_mask
+from raylab.geometry.primitives import intersect_sdf_view, prim_bounds, sdf_view
+from raylab.geometry.sphere import intersect_sphere
 from raylab.geometry.triangle import intersect_triangle_mt, intersect_triangle_watertight
 from raylab.scene.arrays import EM_NPARAM, MAT_DIFFUSE, MAT_NPARAM, SceneArrays
 
@@ -82,6 +91,18 @@ def _half_area(x0, y0, z0, x1, y1, z1):
     dy = y1 - y0
     dz = z1 - z0
     return dx * dy + dy * dz + dz * dx
+
+
+@njit(inline="always")
+def _bin_add(bcf, bbf, b, w0, w1, w2, w3, w4, w5):
+    bcf[b] += 1
+    o = 6 * b
+    bbf[o] = min(bbf[o], w0)
+    bbf[o + 1] = min(bbf[o + 1], w1)
+    bbf[o + 2] = min(bbf[o + 2], w2)
+    bbf[o + 3] = max(bbf[o + 3], w3)
+    bbf[o + 4] = max(bbf[o + 4], w4)
+    bbf[o + 5] = max(bbf[o + 5], w5)
 
 
 @njit
@@ -125,9 +146,16 @@ def _build_kernel(plo, phi, max_leaf, n_bins, c_trav, c_isect, all_axes, max_dep
 
     bcnt = np.zeros((3, B), np.int64)
     bbox = np.empty((3, B, 6))
+    bcf = bcnt.reshape(3 * B)      # flat views for the binning pass
+    bbf = bbox.reshape(3 * B * 6)
+    Wf = W.reshape(P * 9)
     r_area = np.empty(B)
     r_cnt = np.empty(B, np.int64)
     scale = np.zeros(3)
+    cb_l = np.empty(6)
+    cb_r = np.empty(6)
+    cc_l = np.empty(6)
+    cc_r = np.empty(6)
 
     sp = 0
     t_start[0] = 0
@@ -168,6 +196,9 @@ def _build_kernel(plo, phi, max_leaf, n_bins, c_trav, c_isect, all_axes, max_dep
             continue
 
         # ---- bin centroids [Wald 2007, §3] ----
+        # small nodes get fewer bins: initialising and sweeping B bins per node would otherwise
+        # cost more than binning their few primitives (the tree has ~P/2 such nodes)
+        NB = min(B, max(4, n))
         best_axis = -1
         ext_max = -1.0
         for a in range(3):
@@ -178,8 +209,8 @@ def _build_kernel(plo, phi, max_leaf, n_bins, c_trav, c_isect, all_axes, max_dep
         for a in range(3):
             ext = t_cbox[sp, 3 + a] - t_cbox[sp, a]
             use = ext > 0.0 and (all_axes or a == best_axis)
-            scale[a] = B * (1.0 - 1e-9) / ext if use else 0.0
-            for b in range(B):
+            scale[a] = NB * (1.0 - 1e-9) / ext if use else 0.0
+            for b in range(NB):
                 bcnt[a, b] = 0
                 bbox[a, b, 0] = inf
                 bbox[a, b, 1] = inf
@@ -194,36 +225,24 @@ def _build_kernel(plo, phi, max_leaf, n_bins, c_trav, c_isect, all_axes, max_dep
         best_split = -1
         best_axis = -1
         if ext_max > 0.0:
+            # one pass over the primitives for all binned axes (scale 0: axis not binned)
             for j in range(start, end):
-                w0 = W[j, 0]
-                w1 = W[j, 1]
-                w2 = W[j, 2]
-                w3 = W[j, 3]
-                w4 = W[j, 4]
-                w5 = W[j, 5]
-                for a in range(3):
-                    if a == 0:
-                        sa = s0
-                        c = W[j, 6] - cmin0
-                    elif a == 1:
-                        sa = s1
-                        c = W[j, 7] - cmin1
-                    else:
-                        sa = s2
-                        c = W[j, 8] - cmin2
-                    if sa > 0.0:
-                        b = int(c * sa)
-                        if b >= B:
-                            b = B - 1
-                        elif b < 0:
-                            b = 0
-                        bcnt[a, b] += 1
-                        bbox[a, b, 0] = min(bbox[a, b, 0], w0)
-                        bbox[a, b, 1] = min(bbox[a, b, 1], w1)
-                        bbox[a, b, 2] = min(bbox[a, b, 2], w2)
-                        bbox[a, b, 3] = max(bbox[a, b, 3], w3)
-                        bbox[a, b, 4] = max(bbox[a, b, 4], w4)
-                        bbox[a, b, 5] = max(bbox[a, b, 5], w5)
+                r = j * 9
+                w0 = Wf[r]
+                w1 = Wf[r + 1]
+                w2 = Wf[r + 2]
+                w3 = Wf[r + 3]
+                w4 = Wf[r + 4]
+                w5 = Wf[r + 5]
+                if s0 > 0.0:
+                    b = min(max(int((Wf[r + 6] - cmin0) * s0), 0), NB - 1)
+                    _bin_add(bcf, bbf, b, w0, w1, w2, w3, w4, w5)
+                if s1 > 0.0:
+                    b = min(max(int((Wf[r + 7] - cmin1) * s1), 0), NB - 1) + B
+                    _bin_add(bcf, bbf, b, w0, w1, w2, w3, w4, w5)
+                if s2 > 0.0:
+                    b = min(max(int((Wf[r + 8] - cmin2) * s2), 0), NB - 1) + 2 * B
+                    _bin_add(bcf, bbf, b, w0, w1, w2, w3, w4, w5)
 
             # ---- SAH sweep over the B-1 planes of each axis [MacDonald & Booth 1990] ----
             area = _half_area(bx0, by0, bz0, bx1, by1, bz1)
@@ -238,7 +257,7 @@ def _build_kernel(plo, phi, max_leaf, n_bins, c_trav, c_isect, all_axes, max_dep
                 y1 = -inf
                 z1 = -inf
                 cnt = 0
-                for b in range(B - 1, 0, -1):
+                for b in range(NB - 1, 0, -1):
                     cnt += bcnt[a, b]
                     x0 = min(x0, bbox[a, b, 0])
                     y0 = min(y0, bbox[a, b, 1])
@@ -255,7 +274,7 @@ def _build_kernel(plo, phi, max_leaf, n_bins, c_trav, c_isect, all_axes, max_dep
                 y1 = -inf
                 z1 = -inf
                 cnt = 0
-                for b in range(1, B):
+                for b in range(1, NB):
                     cnt += bcnt[a, b - 1]
                     x0 = min(x0, bbox[a, b - 1, 0])
                     y0 = min(y0, bbox[a, b - 1, 1])
@@ -275,6 +294,7 @@ def _build_kernel(plo, phi, max_leaf, n_bins, c_trav, c_isect, all_axes, max_dep
                         best_split = b
                         best_axis = a
 
+        have_boxes = False
         if best_axis < 0:
             # all centroids coincide: SAH cannot separate them
             if n <= max_leaf:
@@ -288,21 +308,40 @@ def _build_kernel(plo, phi, max_leaf, n_bins, c_trav, c_isect, all_axes, max_dep
                 noff[node] = start
                 ncnt[node] = n
                 continue
-            # ---- partition: centroid bin < best_split goes left ----
+            # ---- partition: centroid bin < best_split goes left; children's boxes on the way ----
             split_axis = best_axis
             sa = scale[best_axis]
             cm = t_cbox[sp, best_axis]
+            for q in range(3):
+                cb_l[q] = inf
+                cb_l[3 + q] = -inf
+                cb_r[q] = inf
+                cb_r[3 + q] = -inf
+                cc_l[q] = inf
+                cc_l[3 + q] = -inf
+                cc_r[q] = inf
+                cc_r[3 + q] = -inf
             i = start
             k = end - 1
             while i <= k:
                 b = int((W[i, 6 + best_axis] - cm) * sa)
-                if b >= B:
-                    b = B - 1
+                if b >= NB:
+                    b = NB - 1
                 elif b < 0:
                     b = 0
                 if b < best_split:
+                    for q in range(3):
+                        cb_l[q] = min(cb_l[q], W[i, q])
+                        cb_l[3 + q] = max(cb_l[3 + q], W[i, 3 + q])
+                        cc_l[q] = min(cc_l[q], W[i, 6 + q])
+                        cc_l[3 + q] = max(cc_l[3 + q], W[i, 6 + q])
                     i += 1
                 else:
+                    for q in range(3):
+                        cb_r[q] = min(cb_r[q], W[i, q])
+                        cb_r[3 + q] = max(cb_r[3 + q], W[i, 3 + q])
+                        cc_r[q] = min(cc_r[q], W[i, 6 + q])
+                        cc_r[3 + q] = max(cc_r[3 + q], W[i, 6 + q])
                     for q in range(9):
                         tmp = W[i, q]
                         W[i, q] = W[k, q]
@@ -312,7 +351,8 @@ def _build_kernel(plo, phi, max_leaf, n_bins, c_trav, c_isect, all_axes, max_dep
                     idx[k] = ti
                     k -= 1
             mid = i
-            if mid == start or mid == end:  # cannot happen with consistent binning; be safe
+            have_boxes = mid != start and mid != end
+            if not have_boxes:  # cannot happen with consistent binning; be safe
                 mid = start + n // 2
 
         # ---- child tasks: right pushed first so that the left child is node + 1 ----
@@ -327,17 +367,22 @@ def _build_kernel(plo, phi, max_leaf, n_bins, c_trav, c_isect, all_axes, max_dep
                 a0 = start
                 a1 = mid
                 par = -1
-            for q in range(3):
-                t_box[sp, q] = inf
-                t_box[sp, 3 + q] = -inf
-                t_cbox[sp, q] = inf
-                t_cbox[sp, 3 + q] = -inf
-            for j in range(a0, a1):
+            if have_boxes:
+                for q in range(6):
+                    t_box[sp, q] = cb_r[q] if side == 0 else cb_l[q]
+                    t_cbox[sp, q] = cc_r[q] if side == 0 else cc_l[q]
+            else:
                 for q in range(3):
-                    t_box[sp, q] = min(t_box[sp, q], W[j, q])
-                    t_box[sp, 3 + q] = max(t_box[sp, 3 + q], W[j, 3 + q])
-                    t_cbox[sp, q] = min(t_cbox[sp, q], W[j, 6 + q])
-                    t_cbox[sp, 3 + q] = max(t_cbox[sp, 3 + q], W[j, 6 + q])
+                    t_box[sp, q] = inf
+                    t_box[sp, 3 + q] = -inf
+                    t_cbox[sp, q] = inf
+                    t_cbox[sp, 3 + q] = -inf
+                for j in range(a0, a1):
+                    for q in range(3):
+                        t_box[sp, q] = min(t_box[sp, q], W[j, q])
+                        t_box[sp, 3 + q] = max(t_box[sp, 3 + q], W[j, 3 + q])
+                        t_cbox[sp, q] = min(t_cbox[sp, q], W[j, 6 + q])
+                        t_cbox[sp, 3 + q] = max(t_cbox[sp, 3 + q], W[j, 6 + q])
             t_start[sp] = a0
             t_end[sp] = a1
             t_parent[sp] = par
@@ -528,65 +573,68 @@ def scene_from_triangles(v, spheres=None, max_leaf=4, n_bins=16, reorder=True, a
 # traversal must not allocate, hence the stacks on the machine stack (aabb.stack_i32/stack_f64).
 
 @njit(inline="always")
-def _traverse(scene, o, d, tmin, tmax, any_hit, watertight):
-    """Shared stack traversal, inlined into the four queries (``any_hit``/``watertight`` constants)."""
-    lo = scene.bvh_lo
-    hi = scene.bvh_hi
-    off = scene.bvh_offset
-    cnt = scene.bvh_count
-    prims = scene.bvh_prims
-    tp0 = scene.tri_p0
-    te1 = scene.tri_e1
-    te2 = scene.tri_e2
-    nt = tp0.shape[0]
+def _core(plo, phi, poff, pcnt, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax,
+          any_hit, watertight, parallel):
+    """Stack traversal over raw pointers to the node and primitive arrays (flags: compile-time).
+
+    ``parallel``: some direction component is zero (slab tests by comparison, :mod:`raylab.accel.aabb`).
+    Indices are unsigned: no negative-index wraparound in the inner loop. SDF primitives are
+    skipped here and tested by :func:`_sdf_closest` (they are few and need the Numba runtime).
+    """
+    one = uint64(1)
+    two = uint64(2)
+    three = uint64(3)
+    nts = nt + ns
     best_t = tmax
     best_prim = -1
     bb1 = 0.0
     bb2 = 0.0
-    if lo.shape[0] == 0:
-        return -1, np.inf, 0.0, 0.0
     inv = safe_inv_dir(d)
-    zm = zero_mask(d)
-    h, t0 = ray_box(lo, hi, 0, o, inv, zm, tmin, tmax)
+    zm = zero_mask(d) if parallel else 0
+    h, t0 = ray_box_flat(plo, phi, uint64(0), o, inv, zm, tmin, tmax)
     if not h:
         return -1, np.inf, 0.0, 0.0
     stack_n = stack_i32(64)
     stack_t = stack_f64(64)
     sp = 0
-    node = 0
+    node = uint64(0)
     while True:
-        c = cnt[node]
+        c = pcnt[node]
         if c > 0:
-            first = off[node]
-            for j in range(first, first + c):
-                prim = prims[j]
+            first = uint64(poff[node])
+            for j in range(first, first + uint64(c)):
+                prim = uint64(pprims[j])
                 if prim < nt:
-                    p0 = (tp0[prim, 0], tp0[prim, 1], tp0[prim, 2])
-                    e1 = (te1[prim, 0], te1[prim, 1], te1[prim, 2])
-                    e2 = (te2[prim, 0], te2[prim, 1], te2[prim, 2])
+                    q = prim * three
+                    p0 = (pp0[q], pp0[q + one], pp0[q + two])
+                    e1 = (pe1[q], pe1[q + one], pe1[q + two])
+                    e2 = (pe2[q], pe2[q + one], pe2[q + two])
                     if watertight:
                         hit, t, u, v = intersect_triangle_watertight(
                             o, d, p0, (p0[0] + e1[0], p0[1] + e1[1], p0[2] + e1[2]),
                             (p0[0] + e2[0], p0[1] + e2[1], p0[2] + e2[2]), tmin, best_t)
                     else:
                         hit, t, u, v = intersect_triangle_mt(o, d, p0, e1, e2, tmin, best_t)
+                elif prim < nts:
+                    q = (prim - nt) * three
+                    hit, t = intersect_sphere(o, d, (psc[q], psc[q + one], psc[q + two]), psr[prim - nt],
+                                              tmin, best_t)
+                    u = 0.0
+                    v = 0.0
                 else:
-                    if watertight:
-                        hit, t, u, v = intersect_prim_watertight(scene, prim, o, d, tmin, best_t)
-                    else:
-                        hit, t, u, v = intersect_prim(scene, prim, o, d, tmin, best_t)
+                    continue
                 if hit:
                     if any_hit:
-                        return prim, t, u, v
+                        return int64(prim), t, u, v
                     best_t = t
-                    best_prim = prim
+                    best_prim = int64(prim)
                     bb1 = u
                     bb2 = v
         else:
-            left = node + 1
-            right = off[node]
-            hl, tl = ray_box(lo, hi, left, o, inv, zm, tmin, best_t)
-            hr, tr = ray_box(lo, hi, right, o, inv, zm, tmin, best_t)
+            left = node + one
+            right = uint64(poff[node])
+            hl, tl = ray_box_flat(plo, phi, left * three, o, inv, zm, tmin, best_t)
+            hr, tr = ray_box_flat(plo, phi, right * three, o, inv, zm, tmin, best_t)
             if hl:
                 if hr:
                     # visit the nearer child first, remember the other with its entry distance
@@ -606,17 +654,69 @@ def _traverse(scene, o, d, tmin, tmax, any_hit, watertight):
                 node = right
                 continue
         # pop the next node that can still hold a closer hit
-        node = -1
+        found = False
         while sp > 0:
             sp -= 1
             if stack_t[sp] <= best_t:
-                node = stack_n[sp]
+                node = uint64(stack_n[sp])
+                found = True
                 break
-        if node < 0:
+        if not found:
             break
     if best_prim < 0:
         return -1, np.inf, 0.0, 0.0
     return best_prim, best_t, bb1, bb2
+
+
+@njit(_nrt=False)
+def _query(plo, phi, poff, pcnt, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax, any_hit, watertight):
+    if zero_mask(d) == 0:
+        return _core(plo, phi, poff, pcnt, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax,
+                     any_hit, watertight, False)
+    return _core(plo, phi, poff, pcnt, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax,
+                 any_hit, watertight, True)
+
+
+@njit(_nrt=False)
+def _sdf_closest(sdf, base, o, d, tmin, tmax, prim, t, b1, b2, any_hit):
+    """Test the SDF objects (ids base + k) after the BVH pass, keeping the closest hit."""
+    inv = safe_inv_dir(d)
+    zm = zero_mask(d)
+    for k in range(sdf.sdf_code.shape[0]):
+        if any_hit and prim >= 0:
+            break
+        hb, ta, tb = ray_box_tuple((sdf.sdf_lo[k, 0], sdf.sdf_lo[k, 1], sdf.sdf_lo[k, 2]),
+                                   (sdf.sdf_hi[k, 0], sdf.sdf_hi[k, 1], sdf.sdf_hi[k, 2]), o, inv, zm, tmin, t)
+        if not hb:
+            continue
+        h, tk = intersect_sdf_view(sdf, k, o, d, tmin, t)
+        if h:
+            prim = base + k
+            t = tk
+            b1 = 0.0
+            b2 = 0.0
+    return prim, t, b1, b2
+
+
+@njit(inline="always")
+def _run(scene, o, d, tmin, tmax, any_hit, watertight):
+    # The traversal gets one pointer per array: a SceneArrays argument is passed by value, field
+    # by field (~250 machine words), and even 13 array arguments cost 15-20 % of a query.
+    nt = scene.tri_p0.shape[0]
+    ns = scene.sph_c.shape[0]
+    if scene.bvh_lo.shape[0] == 0:
+        prim, t, b1, b2 = -1, np.inf, 0.0, 0.0
+    else:
+        prim, t, b1, b2 = _query(data_ptr(scene.bvh_lo), data_ptr(scene.bvh_hi), data_ptr(scene.bvh_offset),
+                                 data_ptr(scene.bvh_count), data_ptr(scene.bvh_prims), data_ptr(scene.tri_p0),
+                                 data_ptr(scene.tri_e1), data_ptr(scene.tri_e2), data_ptr(scene.sph_c),
+                                 data_ptr(scene.sph_r), uint64(nt), uint64(ns), o, d, tmin, tmax, any_hit, watertight)
+    if scene.sdf_code.shape[0] > 0 and not (any_hit and prim >= 0):
+        prim, t, b1, b2 = _sdf_closest(sdf_view(scene), nt + ns, o, d, tmin, t if prim >= 0 else tmax,
+                                       prim, t, b1, b2, any_hit)
+        if prim < 0:
+            t = np.inf
+    return prim, t, b1, b2
 
 
 @njit(_nrt=False)
@@ -629,26 +729,26 @@ def intersect(scene, o, d, tmin, tmax):
         ``prim = -1`` and ``t = inf`` on a miss; ``b1, b2`` triangle barycentrics (0 for
         spheres and SDFs). Feed them to :func:`raylab.geometry.primitives.surface_at`.
     """
-    return _traverse(scene, o, d, tmin, tmax, False, False)
+    return _run(scene, o, d, tmin, tmax, False, False)
 
 
 @njit(_nrt=False)
 def occluded(scene, o, d, tmin, tmax):
     """True if anything intersects the ray for t in [tmin, tmax] (any hit, early exit; shadow rays)."""
-    prim, t, b1, b2 = _traverse(scene, o, d, tmin, tmax, True, False)
+    prim, t, b1, b2 = _run(scene, o, d, tmin, tmax, True, False)
     return prim >= 0
 
 
 @njit(_nrt=False)
 def intersect_watertight(scene, o, d, tmin, tmax):
     """:func:`intersect` with the watertight triangle test (Woop et al. 2013): no leaks."""
-    return _traverse(scene, o, d, tmin, tmax, False, True)
+    return _run(scene, o, d, tmin, tmax, False, True)
 
 
 @njit(_nrt=False)
 def occluded_watertight(scene, o, d, tmin, tmax):
     """:func:`occluded` with the watertight triangle test."""
-    prim, t, b1, b2 = _traverse(scene, o, d, tmin, tmax, True, True)
+    prim, t, b1, b2 = _run(scene, o, d, tmin, tmax, True, True)
     return prim >= 0
 
 
@@ -701,12 +801,33 @@ def as_rays(o, d, tmin=0.0, tmax=np.inf, name="trace"):
     return O, D, tmin, tmax
 
 
+_TRAVERSED = ("bvh_lo", "bvh_hi", "bvh_offset", "bvh_count", "bvh_prims", "tri_p0", "tri_e1", "tri_e2", "sph_c",
+              "sph_r")
+
+
+def check_scene_arrays(scene):
+    """Raise ValueError unless the arrays the traversal reads by pointer are C-contiguous and consistent."""
+    if not isinstance(scene, SceneArrays):
+        raise ValueError(f"expected a SceneArrays, got {type(scene).__name__}")
+    for f in _TRAVERSED:
+        a = getattr(scene, f)
+        if not isinstance(a, np.ndarray) or not a.flags.c_contiguous:
+            raise ValueError(f"SceneArrays.{f} must be a C-contiguous numpy array (np.ascontiguousarray)")
+    n = scene.bvh_lo.shape[0]
+    if scene.bvh_hi.shape != (n, 3) or scene.bvh_offset.shape != (n,) or scene.bvh_count.shape != (n,):
+        raise ValueError("SceneArrays.bvh_* arrays have inconsistent shapes")
+    P = scene.tri_p0.shape[0] + scene.sph_c.shape[0] + scene.sdf_code.shape[0]
+    if scene.bvh_prims.shape != (P if n else scene.bvh_prims.shape[0],):
+        raise ValueError(f"SceneArrays.bvh_prims has {scene.bvh_prims.shape[0]} entries for {P} primitives")
+
+
 def trace(scene, o, d, tmin=0.0, tmax=np.inf, watertight=False):
     """Closest hits of many rays (parallel over rays): returns ``(prim, t, b1, b2)`` arrays.
 
     ``o``, ``d`` are (N, 3) (or broadcastable); ``tmin``/``tmax`` scalars or (N,). ``prim = -1``
     and ``t = inf`` for misses. ``watertight=True`` uses :func:`intersect_watertight`.
     """
+    check_scene_arrays(scene)
     O, D, t0, t1 = as_rays(o, d, tmin, tmax, "trace")
     n = O.shape[0]
     prim = np.empty(n, np.int64)
@@ -719,6 +840,7 @@ def trace(scene, o, d, tmin=0.0, tmax=np.inf, watertight=False):
 
 def trace_occluded(scene, o, d, tmin=0.0, tmax=np.inf, watertight=False):
     """Any-hit (:func:`occluded`) of many rays: a bool array of shape (N,)."""
+    check_scene_arrays(scene)
     O, D, t0, t1 = as_rays(o, d, tmin, tmax, "trace_occluded")
     out = np.empty(O.shape[0], np.bool_)
     _occluded_kernel(scene, O, D, t0, t1, bool(watertight), out)

@@ -101,14 +101,15 @@ def lattice_soup(n=400, extent=6, seed=0):
 # ---- rays -----------------------------------------------------------------------------------------
 
 def pinhole_rays(v, width=1024, height=None, fov=45.0, distance=2.6, direction=(0.3, 0.4, 1.0)):
-    """Coherent camera rays: a pinhole at ``distance``·(scene radius) from the centre of ``v``'s
-    bounding box along ``direction``, looking at the centre, one ray per pixel centre."""
+    """Coherent camera rays: a pinhole at ``distance``·r from the centre of ``v``'s bounding box
+    along ``direction`` (r = half the largest box extent), looking at the centre, one ray per pixel
+    centre. With the defaults a sphere fills the view up to its edges (hit fraction ≈ 0.7)."""
     from raylab.camera import camera_rays, look_at
     height = width if height is None else height
     v = np.asarray(v).reshape(-1, 3)
     lo, hi = v.min(0), v.max(0)
     c = 0.5 * (lo + hi)
-    r = 0.5 * float(np.linalg.norm(hi - lo))
+    r = 0.5 * float(np.max(hi - lo))
     dv = np.asarray(direction, np.float64)
     dv = dv / np.linalg.norm(dv)
     up = np.array([0.0, 1.0, 0.0]) if abs(dv[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
@@ -273,3 +274,41 @@ def format_table(rows, header=True):
             cells.append(f.format(r[c]) if c in r else " " * (w - 1) + "-")
         lines.append(" ".join(cells))
     return "\n".join(lines)
+
+
+def main(argv=None):
+    """Command line of ``benchmarks/bench_accel.py`` and ``raylab bench accel``: prints the table.
+
+    Options: ``--sizes N ...`` (triangle counts), ``--threads K ...``, ``--width W`` (coherent rays
+    W×W), ``--rays N`` (random rays), ``--reps R``, ``--max-leaf L``, ``--no-embree``,
+    ``--json PATH``. Returns the rows of :func:`bench_bvh`.
+    """
+    import argparse
+    import json
+    ap = argparse.ArgumentParser(prog="raylab bench accel", description="BVH build and closest-hit throughput vs mesh size")
+    ap.add_argument("--sizes", type=int, nargs="+", default=[1280, 20480, 327680, 1310720],
+                    help="triangle counts (icosphere levels: 1280 5120 20480 81920 327680 1310720)")
+    ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--width", type=int, default=1024, help="coherent rays: width x width camera rays")
+    ap.add_argument("--rays", type=int, default=1 << 20, help="number of random rays")
+    ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--max-leaf", type=int, default=4)
+    ap.add_argument("--no-embree", action="store_true", help="skip embreex even when installed")
+    ap.add_argument("--json", default=None, help="write the rows as JSON here")
+    args = ap.parse_args(argv)
+    print("BVH: build [s, Mtris/s], closest hit [Mrays/s] for coherent (camera) and random rays; "
+          "emb = embreex (1 thread), r = raylab 1t / embree")
+    rows = bench_bvh(args.sizes, threads=args.threads, width=args.width, n_random=args.rays, reps=args.reps,
+                     embree=not args.no_embree, max_leaf=args.max_leaf, progress=print)
+    if len(rows) > 1:
+        print("\ngrowth with size (relative to the smallest mesh):")
+        base = rows[0]
+        for r in rows:
+            f = r["tris"] / base["tris"]
+            print(f"  {r['tris']:>9d} tris ({f:7.0f}x): build {r['build_s'] / base['build_s']:8.1f}x, "
+                  f"coherent ray cost {base['coherent_1t'] / r['coherent_1t']:5.2f}x, "
+                  f"random ray cost {base['random_1t'] / r['random_1t']:5.2f}x")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(rows, f, indent=1)
+    return rows

@@ -54,6 +54,20 @@ def chi2_per_pixel(x, x_se, ref, ref_se):
     return float(np.mean((x - ref)[ok] ** 2 / var[ok]))
 
 
+def mse_over_variance(x, x_se, ref, ref_se):
+    """relMSE divided by the relMSE the two standard-error images predict:
+    mean((x − ref)² / (ref² + 0.01)) / mean((se_x² + se_ref²) / (ref² + 0.01)).
+
+    About 1 for an unbiased render with a correct standard-error image; a bias adds error that
+    the variance does not predict and shows as a ratio well above 1. Unlike the per-pixel mean of
+    ``chi2_per_pixel`` it stays stable at a few samples per pixel, where single pixels' sample
+    variances are often 0, and the relMSE weights keep a few bright pixels from dominating."""
+    x, ref = _check(x, ref)
+    w = 1.0 / (ref ** 2 + REL_EPS)
+    var = np.mean((np.asarray(x_se, np.float64) ** 2 + np.asarray(ref_se, np.float64) ** 2) * w)
+    return float(np.mean((x - ref) ** 2 * w) / var) if var > 0 else float("nan")
+
+
 def mean_rel_se(x, x_se):
     """Mean relative standard error σ/mean over pixels whose mean is positive (the stopping rule's measure)."""
     x = np.asarray(x, np.float64).mean(axis=-1)

@@ -2,7 +2,8 @@
 
 Every point records wall time with compilation separated out (each integrator is compiled by a
 tiny warm-up render first), samples, and the error against a reference: RMSE, relMSE, the render's
-own mean standard error and the χ² ratio that tells variance from bias.
+own mean standard error and the ratio of squared error to predicted variance (``mse_over_var``) that
+tells variance from bias.
 """
 import math
 import time as _time
@@ -40,7 +41,7 @@ class BenchResult:
         rows = []
         for (scene, integ, kind, budget), ps in groups.items():
             row = dict(scene=scene, integrator=integ, budget_kind=kind, budget=budget, seeds=len(ps))
-            for key in ("time", "spp", "relmse", "rmse", "mean_rel_se", "chi2", "compile_time", "samples_per_s"):
+            for key in ("time", "spp", "relmse", "rmse", "mean_rel_se", "mse_over_var", "compile_time", "samples_per_s"):
                 vals = np.array([p[key] for p in ps], np.float64)
                 row[key] = float(np.mean(vals))
                 row[key + "_std"] = float(np.std(vals, ddof=1)) if len(vals) > 1 else 0.0
@@ -117,7 +118,7 @@ def run_bench(scenes, integrators=None, spp=None, times=None, seeds=(0,), scale=
                     if seed == seeds[0]:
                         result.images[(str(scene), integ, f"{kind}={budget:g}")] = np.asarray(res.image)
                     log(f"[bench] {scene:>10} {integ:>10} {kind}={budget:<6g} seed={seed} "
-                        f"t={p['time']:.3f}s spp={p['spp']:.1f} relMSE={p['relmse']:.3e} chi2={p['chi2']:.2f}")
+                        f"t={p['time']:.3f}s spp={p['spp']:.1f} relMSE={p['relmse']:.3e} mse/var={p['mse_over_var']:.2f}")
         if mitsuba:
             result.peers.extend(run_mitsuba_peer(scene, w, h, [b for k, b in budgets if k == "spp"], seeds, ref, log))
     return result
@@ -131,10 +132,10 @@ def _point(scene, integ, kind, budget, seed, res, ref, compile_time):
              time=float(res.elapsed), compile_time=float(compile_time), spp=spp_mean,
              samples=int(res.samples), samples_per_s=float(res.samples) / max(float(res.elapsed), 1e-12),
              bad_samples=int(res.bad_samples), mean_rel_se=metrics.mean_rel_se(img, se),
-             rmse=math.nan, relmse=math.nan, chi2=math.nan, expected_relmse=math.nan, ref_floor=math.nan)
+             rmse=math.nan, relmse=math.nan, mse_over_var=math.nan, expected_relmse=math.nan, ref_floor=math.nan)
     if ref is not None:
         p.update(rmse=metrics.rmse(img, ref.image), relmse=metrics.relmse(img, ref.image),
-                 chi2=metrics.chi2_per_pixel(img, se, ref.image, ref.stderr), ref_floor=ref.floor)
+                 mse_over_var=metrics.mse_over_variance(img, se, ref.image, ref.stderr), ref_floor=ref.floor)
         if ref.spp > 0:
             p["expected_relmse"] = metrics.expected_relmse(ref.image, ref.stderr, ref.spp, spp_mean)
     return p

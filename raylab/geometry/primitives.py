@@ -15,6 +15,7 @@ The kernels that take the whole scene are compiled with ``_nrt=False`` (no refer
 the scene's ~30 arrays on every call; see :mod:`raylab.accel.bvh`).
 """
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -63,6 +64,43 @@ def _sdf_hit(scene, k, o, d, tmin, tmax):
 @njit(_nrt=True)
 def _sdf_normal(scene, k, p):
     return sdf_prim_normal(scene, k, p)
+
+
+class SdfView(NamedTuple):
+    """The three SDF fields of a scene: what :func:`raylab.geometry.sdf.intersect_sdf_prim` reads.
+
+    Hot kernels pass this small tuple instead of the whole scene (a Numba call passes a
+    NamedTuple argument by value, field by field: ~250 machine words for a SceneArrays).
+    """
+    sdf_code: np.ndarray
+    sdf_lo: np.ndarray
+    sdf_hi: np.ndarray
+
+
+@njit(inline="always")
+def sdf_view(scene):
+    """:class:`SdfView` of a scene (inside kernels)."""
+    return SdfView(scene.sdf_code, scene.sdf_lo, scene.sdf_hi)
+
+
+@njit(_nrt=False)
+def intersect_sdf_view(sdf, k, o, d, tmin, tmax):
+    """SDF object ``k`` of an :class:`SdfView` (sphere tracing, :func:`raylab.geometry.sdf.intersect_sdf_prim`)."""
+    return _sdf_hit(sdf, k, o, d, tmin, tmax)
+
+
+@njit(_nrt=False)
+def intersect_nontri(sph_c, sph_r, sdf, k, o, d, tmin, tmax):
+    """Sphere ``k`` (k < n_sph) or SDF object ``k − n_sph`` — a non-triangle primitive, by arrays.
+
+    ``k = prim − n_tri``; ``sdf`` is an :class:`SdfView`. Returns ``(hit, t, 0, 0)``. For the
+    BVH's inner loop, which does not carry the whole scene.
+    """
+    if k < sph_c.shape[0]:
+        h, t = intersect_sphere(o, d, (sph_c[k, 0], sph_c[k, 1], sph_c[k, 2]), sph_r[k], tmin, tmax)
+        return h, t, 0.0, 0.0
+    h, t = _sdf_hit(sdf, k - sph_c.shape[0], o, d, tmin, tmax)
+    return h, t, 0.0, 0.0
 
 
 @njit(inline="always")

@@ -191,6 +191,8 @@ def sample_uniform_reflection(wo, ng, u1, u2):
 @njit(inline="always")
 def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee):
     """Body of ``trace_path`` (inlined into the specialised entry points)."""
+    if max_depth == 0:
+        return (0.0, 0.0, 0.0)        # Mitsuba: no segment, no light
     do_nee = strategy >= STRATEGY_NEE and nee != 0
     do_mis = strategy == STRATEGY_MIS and nee != 0
     r = 0.0

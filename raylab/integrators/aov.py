@@ -97,7 +97,7 @@ def aov_sample(scene, cam, smp, params, pixel, index, o, d):
     return (1.0, 1.0, 1.0)
 
 
-@njit
+@njit(_nrt=False)
 def aov_pixel(scene, cam, smp, params, pixel, start, n, acc_sum, acc_sq, acc_bad):
     """Samples ``start`` … ``start + n − 1`` of one pixel (``aov_sample`` is inlined here)."""
     for j in range(n):

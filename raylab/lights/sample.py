@@ -37,7 +37,7 @@ _Z = (0.0, 0.0, 1.0)
 # helpers
 # ---------------------------------------------------------------------------------------------
 
-@njit
+@njit(_nrt=False)
 def select_emitter(scene, u):
     """Emitter row for u in [0, 1) by binary search in ``em_cdf`` (-1 if there are none or all have pmf 0).
 
@@ -110,7 +110,7 @@ def _bounding_sphere(scene):
 # next-event estimation
 # ---------------------------------------------------------------------------------------------
 
-@njit
+@njit(_nrt=False)
 def sample_light(scene, p, u_sel, u1, u2):
     """Sample an emitter and a direction from the shading point ``p`` towards it.
 
@@ -223,7 +223,7 @@ def sample_light(scene, p, u_sel, u1, u2):
     return fail
 
 
-@njit
+@njit(_nrt=False)
 def light_pdf_w(scene, e, p_ref, p_light, n_light, wi):
     """Solid-angle pdf (times ``em_pmf[e]``) with which :func:`sample_light` at ``p_ref`` picks ``wi``.
 
@@ -257,7 +257,7 @@ def light_pdf_w(scene, e, p_ref, p_light, n_light, wi):
     return 0.0
 
 
-@njit
+@njit(_nrt=False)
 def emitted(scene, e, p, n_light, w_out):
     """Radiance leaving emitter ``e`` at ``p`` towards ``w_out``.
 
@@ -275,7 +275,7 @@ def emitted(scene, e, p, n_light, w_out):
     return _BLACK
 
 
-@njit
+@njit(_nrt=False)
 def env_radiance(scene, d):
     """Radiance of an escaping ray with direction ``d``: the constant environment, or 0 without one."""
     e = scene.env_em
@@ -288,7 +288,7 @@ def env_radiance(scene, d):
 # emission sampling for light tracing / BDPT
 # ---------------------------------------------------------------------------------------------
 
-@njit
+@njit(_nrt=False)
 def sample_emission(scene, u_sel, u1, u2, u3, u4):
     """Start a light path: an emitter, a point on it and a direction leaving it (Lecture §12).
 

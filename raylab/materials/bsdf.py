@@ -271,7 +271,7 @@ def _has_nondelta(typ):
 # public dispatch
 # ---------------------------------------------------------------------------------------------
 
-@njit
+@njit(_nrt=False)
 def bsdf_eval(scene, m, wo, wi, ng, ns, mode):
     """f(wo, wi)·|cos θi| of the non-delta lobes of material ``m``.
 
@@ -326,7 +326,7 @@ def bsdf_eval(scene, m, wo, wi, ng, ns, mode):
     return f
 
 
-@njit
+@njit(_nrt=False)
 def bsdf_pdf(scene, m, wo, wi, ng, ns):
     """Solid-angle density of ``bsdf_sample`` producing ``wi`` through a non-delta lobe.
 
@@ -467,7 +467,7 @@ def _sample_local(typ, p, front, wo_l, u_lobe, u1, u2, mode):
     return True, refract_local(wo_l, cos_t, eta), _scale3(p, 7, k), pt, True
 
 
-@njit
+@njit(_nrt=False)
 def bsdf_sample(scene, m, wo, ng, ns, u_lobe, u1, u2, mode):
     """Sample wi for material ``m`` given wo.
 
@@ -517,7 +517,7 @@ def bsdf_sample(scene, m, wo, ng, ns, u_lobe, u1, u2, mode):
     return True, wi, w, pdf, delta
 
 
-@njit
+@njit(_nrt=False)
 def mat_is_delta(scene, m):
     """True if material ``m`` has only delta lobes (mirror, smooth glass, thin glass, a lecture
     material without diffuse part and with a perfect mirror): next-event estimation is useless there."""
@@ -532,7 +532,7 @@ def mat_is_delta(scene, m):
     return False
 
 
-@njit
+@njit(_nrt=False)
 def mat_albedo(scene, m):
     """The material's reflectance colour for AOVs: ρ (diffuse, plastic base), kd + ks (phong),
     kd + ks + kt (lecture), specular_reflectance (conductors), specular_transmittance (glass).

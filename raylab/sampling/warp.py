@@ -323,7 +323,10 @@ def sphere_cone(p, center, radius):
     d = sub(center, p)
     dist2 = dot(d, d)
     r2 = radius * radius
-    if not dist2 > r2:
+    # A point on the sphere itself (a receiver on an emitting sphere, as in a closed furnace) may
+    # round to just outside it; its "cone" would be a near-hemisphere that misses the sphere's far
+    # side. Treat it as on/inside, so callers fall back to area sampling, which covers it.
+    if not dist2 > r2 * (1.0 + 1e-9):
         return False, (0.0, 0.0, 1.0), math.sqrt(dist2), -1.0, 2.0
     dist = math.sqrt(dist2)
     axis = (d[0] / dist, d[1] / dist, d[2] / dist)

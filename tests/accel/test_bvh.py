@@ -236,6 +236,9 @@ def test_trace_rejects_bad_rays():
         trace(scene, np.zeros((3, 3)), np.zeros((3, 3)))
     with pytest.raises(ValueError, match="NaN"):
         trace_occluded(scene, np.full((1, 3), np.nan), np.ones((1, 3)))
+    with pytest.raises(ValueError, match="C-contiguous"):
+        trace(scene._replace(tri_p0=np.asfortranarray(np.tile(scene.tri_p0, (1, 2)))[:, :3]), np.zeros((1, 3)),
+              np.ones((1, 3)))
 
 
 def test_attach_bvh_replaces_fields():
@@ -247,3 +250,27 @@ def test_attach_bvh_replaces_fields():
     assert s2.bvh_count.max() == 1 and s2.bvh_lo is bvh.lo
     O, D = box_rays([-1] * 3, [1] * 3, 500, seed=8)
     assert np.array_equal(trace(s2, O, D)[1], trace(s, O, D)[1])
+
+
+def test_bench_bvh_runs_small():
+    from raylab.bench.accel import bench_bvh, format_table
+    rows = bench_bvh([80], threads=(1,), width=16, n_random=200, reps=1, embree=False, progress=None)
+    r = rows[0]
+    assert r["tris"] == 80 and r["build_s"] > 0 and r["coherent_1t"] > 0 and r["random_1t"] > 0
+    assert 0.3 < r["coherent_hit"] <= 1.0
+    assert "tris" in format_table(rows).splitlines()[0]
+
+
+def test_agrees_with_embree_when_installed():
+    """Same hits as Embree (float32) on a sphere, away from edges: the benchmark compares equal work."""
+    pytest.importorskip("embreex")
+    from embreex import rtcore_scene as rtcs
+    from embreex.mesh_construction import TriangleMesh
+    v = sphere_mesh(5120)
+    scene = scene_from_triangles(v, reorder=False)
+    O, D = box_rays([-1.0] * 3, [1.0] * 3, 5000, seed=9)
+    p, t, _, _ = trace(scene, O, D)
+    es = rtcs.EmbreeScene()
+    TriangleMesh(es, v.astype(np.float32))
+    ids = np.asarray(es.run(O.astype(np.float32), D.astype(np.float32)))
+    assert (ids == p).mean() > 0.995

@@ -18,6 +18,8 @@ def test_metrics_hand_computed():
     assert metrics.efficiency(0.01, 2.0) == pytest.approx(50.0)
     se = np.full_like(ref, 0.1)
     assert metrics.chi2_per_pixel(x, se, ref, np.zeros_like(ref)) == pytest.approx((3 * 1 + 3 * 4) / 6)
+    assert metrics.mse_over_variance(x, se, ref, np.zeros_like(ref)) == pytest.approx(
+        (3 * 0.01 / 0.01 + 3 * 0.04 / 1.01) / (3 * 0.01 / 0.01 + 3 * 0.01 / 1.01))
     with pytest.raises(ValueError):
         metrics.rmse(x, ref[:, :1])
 
@@ -48,12 +50,12 @@ def test_block_reduction_of_reference():
 @pytest.mark.statistical
 def test_biased_integrator_shows_error_floor(shared_dir):
     """pt-mis truncated at max_depth=2 (direct light only) is biased: 16× the samples barely
-    move its error and its χ² stays far above 1; the full pt-mis error falls by about 16×."""
+    move its error and its squared error stays far above the variance its σ image predicts; the full pt-mis error falls by about 16×."""
     from raylab.bench.suite import run_bench
     kw = dict(scenes=["cornell"], integrators=["pt-mis"], spp=[4, 64], seeds=[0], scale=8, log=lambda *a: None)
     unbiased = {p["budget"]: p for p in run_bench(**kw).points}
     biased = {p["budget"]: p for p in run_bench(**kw, max_depth=2).points}
     assert unbiased[64]["relmse"] < unbiased[4]["relmse"] / 6
-    assert unbiased[64]["chi2"] < 2.0
+    assert unbiased[64]["mse_over_var"] < 2.0
     assert biased[64]["relmse"] > biased[4]["relmse"] / 2
-    assert biased[64]["chi2"] > 20.0
+    assert biased[64]["mse_over_var"] > 20.0

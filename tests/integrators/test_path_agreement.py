@@ -101,3 +101,45 @@ def test_a_biased_render_is_caught(renders, reference):
     x, se, _ = renders["pt-mis"]
     with pytest.raises(AssertionError):
         _check("pt-mis × 0.97", 0.97 * x, 0.97 * se, *reference)
+
+
+# ---- delta and mixed materials: no reference needed, the variants must agree with each other ----
+
+def _delta_scene(res=32):
+    """Glass, mirror, plastic and the lecture's mirror + refraction material on a diffuse floor
+    under a constant sky (a large light, so every variant finds the caustics it can)."""
+    from raylab.materials.params import conductor, dielectric, diffuse, lecture, plastic
+    from raylab.scene import Scene
+    from raylab.scene.transform import rotate, scale
+    s = Scene("delta-mix", width=res, height=res)
+    s.add_rectangle(rotate((1, 0, 0), -90) @ scale(4.0), material=diffuse((0.7, 0.6, 0.5)))
+    s.add_sphere((-0.6, 0.5, 0.0), 0.5, material=dielectric(1.5, 1.0))
+    s.add_sphere((0.6, 0.5, -0.3), 0.5, material=conductor((0.9, 0.8, 0.7)))
+    s.add_sphere((0.1, 0.3, 0.8), 0.3, material=plastic((0.2, 0.4, 0.7)))
+    s.add_sphere((1.0, 0.25, 0.9), 0.25, material=lecture((0.3, 0.1, 0.1), (0.2, 0.2, 0.2), 0.0, (0.4, 0.4, 0.4)))
+    s.set_environment((0.8, 0.9, 1.0))
+    s.look_at((0.0, 1.8, 3.5), (0.0, 0.4, 0.0), fov=45.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")                 # no area lights: intended
+        return s.freeze()
+
+
+@pytest.mark.statistical
+def test_delta_materials_agree_and_pt_nee_loses_their_caustics():
+    fr = _delta_scene()
+    runs = {name: render(fr, integrator=name, spp=spp, seed=seed, progress=False)
+            for name, spp, seed in (("pt-mis", 256, 1), ("pt-nee", 256, 2), ("pt-cosine", 256, 3),
+                                    ("pt-uniform", 512, 4))}
+    k = 32 // BLOCKS
+    y, sy = block_mean(runs["pt-mis"].image, k), block_se(runs["pt-mis"].stderr, k)
+    for name in ("pt-cosine", "pt-uniform"):
+        x, sx = block_mean(runs[name].image, k), block_se(runs[name].stderr, k)
+        exact = (sx == 0) & (sy == 0)                     # sky blocks: exactly the environment in both
+        assert np.allclose(x[exact], y[exact], rtol=1e-12)
+        z = (x - y)[~exact] / np.sqrt(sx ** 2 + sy ** 2)[~exact]
+        assert np.abs(z).max() <= Z_MAX and MEAN_Z2[0] <= np.mean(z * z) <= MEAN_Z2[1], \
+            (name, np.abs(z).max(), np.mean(z * z))
+    # the sky seen through the glass and in the mirror from the floor is a caustic: pt-nee misses it
+    x = runs["pt-nee"].image.mean()
+    se = np.sqrt(np.sum(runs["pt-nee"].stderr ** 2 + runs["pt-mis"].stderr ** 2)) / runs["pt-nee"].image.size
+    assert (runs["pt-mis"].image.mean() - x) / se > 10.0

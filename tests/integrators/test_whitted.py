@@ -16,7 +16,7 @@ from raylab.camera import camera_rays
 from raylab.materials.fresnel import thin_reflectance
 from raylab.materials.params import conductor, diffuse, dielectric, thindielectric
 from raylab.render import render
-from raylab.scene import Scene, SceneWarning, load
+from raylab.scene import Scene, SceneWarning
 from raylab.scene.transform import rotate, scale, translate
 
 Z_MAX = 5.5

@@ -6,29 +6,14 @@ import numpy as np
 import pytest
 
 from raylab.materials import params as P
+from raylab.testing.scenes import material_scene
 from raylab.materials.bsdf import (bsdf_eval, bsdf_eval_batch, bsdf_pdf, bsdf_pdf_batch, bsdf_sample,
                                    bsdf_sample_batch, mat_albedo, mat_is_delta)
 from raylab.materials.fresnel import fresnel_dielectric, thin_reflectance
 from raylab.materials.microfacet import ggx_d, ggx_g1
-from raylab.scene.arrays import EM_NPARAM, MAT_LECTURE, SceneArrays
+from raylab.scene.arrays import MAT_LECTURE
 
 Z = (0.0, 0.0, 1.0)
-
-
-def make_scene(specs):
-    """Minimal SceneArrays holding only materials (geometry, emitters and BVH empty)."""
-    z3 = np.zeros((0, 3))
-    i32 = np.zeros(0, dtype=np.int32)
-    return SceneArrays(
-        tri_p0=z3, tri_e1=z3, tri_e2=z3, tri_ng=z3, tri_n=np.zeros((0, 3, 3)), tri_uv=np.zeros((0, 3, 2)),
-        sph_c=z3, sph_r=np.zeros(0), sph_flip=np.zeros(0, dtype=np.int8),
-        sdf_code=np.zeros((0, 1)), sdf_lo=z3, sdf_hi=z3, prim_mat=i32, prim_light=i32,
-        mat_type=np.array([s.type for s in specs], dtype=np.int32),
-        mat_flags=np.array([s.flags for s in specs], dtype=np.int32),
-        mat_param=np.stack([s.params for s in specs]),
-        em_type=i32, em_prim=i32, em_param=np.zeros((0, EM_NPARAM)), em_cdf=np.zeros(1), em_pmf=np.zeros(0),
-        env_em=np.int64(-1), bounds_lo=np.zeros(3), bounds_hi=np.zeros(3),
-        bvh_lo=z3, bvh_hi=z3, bvh_offset=i32, bvh_count=i32, bvh_axis=i32, bvh_prims=i32)
 
 
 def d3(theta, phi=0.0):
@@ -116,7 +101,7 @@ def test_fresnel_total_internal_reflection():
 # ---------------------------------------------------------------- Lambert
 
 def test_lambert_closed_form_and_sides():
-    sc = make_scene([P.diffuse([0.2, 0.5, 0.8]), P.twosided(P.diffuse(0.5))])
+    sc = material_scene([P.diffuse([0.2, 0.5, 0.8]), P.twosided(P.diffuse(0.5))])
     wo = d3(0.4, 1.0)
     for th, ph in [(0.1, 0.0), (0.7, 2.0), (1.4, -1.0)]:
         wi = d3(th, ph)
@@ -144,7 +129,7 @@ def test_lambert_closed_form_and_sides():
 # ---------------------------------------------------------------- mirror
 
 def test_mirror():
-    sc = make_scene([P.conductor([0.9, 0.6, 0.3])])
+    sc = material_scene([P.conductor([0.9, 0.6, 0.3])])
     n = tuple(np.array([0.3, -0.2, 0.9]) / np.linalg.norm([0.3, -0.2, 0.9]))
     wo = tuple(np.array([0.5, 0.4, 0.7]) / np.linalg.norm([0.5, 0.4, 0.7]))
     ok, wi, w, pdf, delta = bsdf_sample(sc, 0, wo, n, n, 0.1, 0.2, 0.3, 0)
@@ -163,7 +148,7 @@ def test_mirror():
 @pytest.mark.parametrize("inside", [False, True])
 def test_dielectric_fresnel_choice_snell_and_energy(theta, inside):
     eta = 1.5
-    sc = make_scene([P.dielectric(eta, 1.0)])
+    sc = material_scene([P.dielectric(eta, 1.0)])
     wo = d3(theta, 0.3)
     if inside:
         wo = (wo[0], wo[1], -wo[2])
@@ -193,7 +178,7 @@ def test_dielectric_fresnel_choice_snell_and_energy(theta, inside):
 
 
 def test_thindielectric():
-    sc = make_scene([P.thindielectric(1.5, 1.0, specular_transmittance=[1.0, 0.5, 0.25])])
+    sc = material_scene([P.thindielectric(1.5, 1.0, specular_transmittance=[1.0, 0.5, 0.25])])
     wo = d3(0.8, 0.4)
     R = fresnel_textbook(0.8, 1.5)
     Rp = 2 * R / (1 + R)
@@ -213,7 +198,7 @@ def test_thindielectric():
 def test_plastic_matches_mitsuba_formula():
     rho = np.array([0.3, 0.5, 0.7])
     for nonlinear in (False, True):
-        sc = make_scene([P.plastic(rho, 1.5, 1.0, nonlinear=nonlinear)])
+        sc = material_scene([P.plastic(rho, 1.5, 1.0, nonlinear=nonlinear)])
         wo, wi = d3(0.6, 0.0), d3(1.1, 2.5)
         Fo = fresnel_textbook(0.6, 1.5)
         Fi = fresnel_textbook(1.1, 1.5)
@@ -262,7 +247,7 @@ RECIPROCAL = [P.diffuse(0.7), P.phong(0.3, 0.6, 25), P.roughconductor(0.3, 0.9),
 
 @pytest.mark.parametrize("k", range(len(RECIPROCAL)))
 def test_reciprocity(k, np_rng):
-    sc = make_scene(RECIPROCAL)
+    sc = material_scene(RECIPROCAL)
     for _ in range(200):
         a = np_rng.normal(size=(2, 3))
         a[:, 2] = np.abs(a[:, 2])
@@ -279,7 +264,7 @@ def test_reciprocity(k, np_rng):
 @pytest.mark.parametrize("k", [k for k, s in enumerate(RECIPROCAL) if s.type != MAT_LECTURE])
 def test_sample_weight_is_eval_over_pdf(k):
     # (the lecture material weighs each lobe separately: see test_lecture_lobe_choice_by_max_component)
-    sc = make_scene(RECIPROCAL)
+    sc = material_scene(RECIPROCAL)
     rng = np.random.default_rng(7)
     wo = d3(0.9, 0.4)
     ok, wi, w, pdf, delta = bsdf_sample_batch(sc, k, wo, Z, Z, rng.random((3000, 3)), 0)
@@ -297,7 +282,7 @@ def test_lecture_lobe_choice_by_max_component():
     kd = np.array([0.1, 0.3, 0.2])
     ks = np.array([0.4, 0.2, 0.1])
     kt = np.array([0.2, 0.2, 0.5])
-    sc = make_scene([P.lecture(kd, ks, 0.0, kt, 1.5), P.lecture(kd, ks, 30.0, kt, 1.5)])
+    sc = material_scene([P.lecture(kd, ks, 0.0, kt, 1.5), P.lecture(kd, ks, 30.0, kt, 1.5)])
     Pd, Ps, Pt = 0.3, 0.4, 0.5
     S = Pd + Ps + Pt
     wo = d3(0.5, 0.1)
@@ -332,13 +317,13 @@ def test_lecture_lobe_choice_by_max_component():
     assert ok and delta and wi[2] < 0
     np.testing.assert_allclose(w, kt / (Pt / S), rtol=1e-12)
     assert not mat_is_delta(sc, 0)
-    assert mat_is_delta(make_scene([P.lecture(0.0, 0.5, 0.0, 0.4, 1.5)]), 0)
+    assert mat_is_delta(material_scene([P.lecture(0.0, 0.5, 0.0, 0.4, 1.5)]), 0)
 
 
 # ---------------------------------------------------------------- shading normals and modes
 
 def test_shading_normal_geometric_test_and_adjoint():
-    sc = make_scene([P.diffuse(0.5)])
+    sc = material_scene([P.diffuse(0.5)])
     ng = Z
     ns = tuple(np.array([0.3, 0.0, 1.0]) / np.linalg.norm([0.3, 0.0, 1.0]))
     wo = d3(0.7, 0.0)

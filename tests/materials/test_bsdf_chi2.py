@@ -13,27 +13,11 @@ import numpy as np
 import pytest
 
 from raylab.materials import params as P
+from raylab.testing.scenes import material_scene
 from raylab.materials.bsdf import bsdf_pdf_batch, bsdf_sample_batch
-from raylab.scene.arrays import EM_NPARAM, SceneArrays
 from raylab.testing.chi2 import DEFAULT_CHI2_ALPHA, ChiSquareTest, SphericalDomain
 
 Z = (0.0, 0.0, 1.0)
-
-
-def make_scene(specs):
-    """Minimal SceneArrays holding only materials (geometry, emitters and BVH empty)."""
-    z3 = np.zeros((0, 3))
-    i32 = np.zeros(0, dtype=np.int32)
-    return SceneArrays(
-        tri_p0=z3, tri_e1=z3, tri_e2=z3, tri_ng=z3, tri_n=np.zeros((0, 3, 3)), tri_uv=np.zeros((0, 3, 2)),
-        sph_c=z3, sph_r=np.zeros(0), sph_flip=np.zeros(0, dtype=np.int8),
-        sdf_code=np.zeros((0, 1)), sdf_lo=z3, sdf_hi=z3, prim_mat=i32, prim_light=i32,
-        mat_type=np.array([s.type for s in specs], dtype=np.int32),
-        mat_flags=np.array([s.flags for s in specs], dtype=np.int32),
-        mat_param=np.stack([s.params for s in specs]),
-        em_type=i32, em_prim=i32, em_param=np.zeros((0, EM_NPARAM)), em_cdf=np.zeros(1), em_pmf=np.zeros(0),
-        env_em=np.int64(-1), bounds_lo=np.zeros(3), bounds_hi=np.zeros(3),
-        bvh_lo=z3, bvh_hi=z3, bvh_offset=i32, bvh_count=i32, bvh_axis=i32, bvh_prims=i32)
 
 
 def unit(v):
@@ -58,7 +42,7 @@ def rotation_to(axis):
 
 def bsdf_chi2(spec, wo, ng=Z, ns=Z, pdf_spec=None, n=200_000, res=20, seed=1):
     """A ChiSquareTest of material ``spec``'s sampler against the pdf of ``pdf_spec`` (default: itself)."""
-    sc = make_scene([spec, pdf_spec if pdf_spec is not None else spec])
+    sc = material_scene([spec, pdf_spec if pdf_spec is not None else spec])
     wo = tuple(float(c) for c in wo)
     ng = tuple(float(c) for c in ng)
     ns = tuple(float(c) for c in ns)

@@ -13,28 +13,12 @@ import numpy as np
 import pytest
 
 from raylab.materials import params as P
+from raylab.testing.scenes import material_scene
 from raylab.materials.bsdf import bsdf_eval_batch, bsdf_pdf_batch, bsdf_sample_batch, mat_albedo
 from raylab.materials.fresnel import fresnel_dielectric
-from raylab.scene.arrays import EM_NPARAM, SceneArrays
 from raylab.testing.stats import DEFAULT_ALPHA, assert_mean_close, sidak_alpha
 
 Z = (0.0, 0.0, 1.0)
-
-
-def make_scene(specs):
-    """Minimal SceneArrays holding only materials (geometry, emitters and BVH empty)."""
-    z3 = np.zeros((0, 3))
-    i32 = np.zeros(0, dtype=np.int32)
-    return SceneArrays(
-        tri_p0=z3, tri_e1=z3, tri_e2=z3, tri_ng=z3, tri_n=np.zeros((0, 3, 3)), tri_uv=np.zeros((0, 3, 2)),
-        sph_c=z3, sph_r=np.zeros(0), sph_flip=np.zeros(0, dtype=np.int8),
-        sdf_code=np.zeros((0, 1)), sdf_lo=z3, sdf_hi=z3, prim_mat=i32, prim_light=i32,
-        mat_type=np.array([s.type for s in specs], dtype=np.int32),
-        mat_flags=np.array([s.flags for s in specs], dtype=np.int32),
-        mat_param=np.stack([s.params for s in specs]),
-        em_type=i32, em_prim=i32, em_param=np.zeros((0, EM_NPARAM)), em_cdf=np.zeros(1), em_pmf=np.zeros(0),
-        env_em=np.int64(-1), bounds_lo=np.zeros(3), bounds_hi=np.zeros(3),
-        bvh_lo=z3, bvh_hi=z3, bvh_offset=i32, bvh_count=i32, bvh_axis=i32, bvh_prims=i32)
 
 
 def d3(theta, phi=0.0):
@@ -143,7 +127,7 @@ def _delta_energy(name, spec, wo, mode):
 @pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
 def test_weight_mean_equals_integral_of_eval(case):
     name, spec, thetas, mode = case
-    sc = make_scene([spec])
+    sc = material_scene([spec])
     rng = np.random.default_rng(zlib.crc32(name.encode()))
     for th in thetas:
         wo = d3(th, 0.7)
@@ -174,7 +158,7 @@ def test_weight_mean_equals_integral_of_eval(case):
 
 def test_phong_normal_incidence_closed_form():
     # at normal incidence ∫ (e+2)/(2π) cos^e θ cos θ dω = 1, so the albedo is kd + ks exactly
-    sc = make_scene([P.phong([0.1, 0.2, 0.3], [0.5, 0.4, 0.6], 30.0)])
+    sc = material_scene([P.phong([0.1, 0.2, 0.3], [0.5, 0.4, 0.6], 30.0)])
     np.testing.assert_allclose(integral_of_eval(sc, 0, Z, 0), [0.6, 0.6, 0.9], rtol=1e-6)
 
 
@@ -194,7 +178,7 @@ def test_ggx_albedo_two_ways(alpha, theta):
     microfacet normals with independent NumPy formulas, ∫ D(m) G1(o,m) G1(i(m),m) (o·m)/cos θo dωm
     (Jacobian dωi = 4(o·m) dωm); it is < 1 and approaches 1 as α → 0 (single scattering loses
     only what masking removes)."""
-    sc = make_scene([P.roughconductor(alpha)])
+    sc = material_scene([P.roughconductor(alpha)])
     wo = d3(theta, 0.3)
     a = integral_of_eval(sc, 0, wo, 0)[0]
     # over microfacet normals: a fine quadrature about the half vector of the mirror direction (+z)
@@ -216,7 +200,7 @@ def test_ggx_known_albedo_values():
     """Known values of the single-scattering GGX albedo (F = 1, separable Smith): at normal
     incidence and α = 1, D = 1/π and the integral reduces to 2∫₀^{π/4} tan θ cos 2θ dθ = 1 − ln 2;
     and the albedo decreases monotonically with roughness."""
-    sc = make_scene([P.roughconductor(a) for a in (0.02, 0.1, 0.3, 0.6, 1.0)])
+    sc = material_scene([P.roughconductor(a) for a in (0.02, 0.1, 0.3, 0.6, 1.0)])
     alb = [integral_of_eval(sc, k, Z, 0)[0] for k in range(5)]
     assert alb[-1] == pytest.approx(1.0 - math.log(2.0), rel=1e-6)
     assert np.all(np.diff(alb) < 0) and alb[0] > 0.999
@@ -227,7 +211,7 @@ def test_wrong_pdf_is_caught():
     """Negative control: weights f·cos/p with a pdf that is not the sampler's density (the Phong
     lobe of a neighbouring exponent) fail the same z-test by a wide margin."""
     e = 20.0
-    sc = make_scene([P.phong(0.0, 0.9, e), P.phong(0.0, 0.9, e + 4.0)])
+    sc = material_scene([P.phong(0.0, 0.9, e), P.phong(0.0, 0.9, e + 4.0)])
     wo = d3(0.5)
     rng = np.random.default_rng(11)
     ok, wi, w, pdf, delta = bsdf_sample_batch(sc, 0, wo, Z, Z, rng.random((N_SAMPLES, 3)), 0)

@@ -1,0 +1,28 @@
+"""``raylab bench`` end to end on its smoke suite: every output file is written and sane."""
+import json
+
+import pytest
+
+from raylab.cli import main
+
+
+@pytest.mark.slow
+def test_bench_smoke_suite_writes_table_and_plots(tmp_path, capsys, shared_dir):
+    assert main(["bench", "--suite", "smoke", "--out", str(tmp_path), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "| cornell | pt-mis | spp=4 |" in out
+    data = json.loads((tmp_path / "bench.json").read_text())
+    points = data["points"]
+    assert {p["budget"] for p in points} == {1, 4}
+    assert all(p["relmse"] > 0 and p["time"] > 0 and p["samples"] > 0 for p in points)
+    by_spp = {p["budget"]: p["relmse"] for p in points}
+    assert by_spp[4] < by_spp[1]
+    for name in ("bench.csv", "bench_efficiency.md", "bench_cornell_error_vs_time.png", "bench_cornell_grid.png"):
+        assert (tmp_path / name).stat().st_size > 0
+
+
+def test_bench_rejects_missing_reference_file(tmp_path, capsys):
+    rc = main(["bench", "--scene", "cornell", "--spp", "1", "--reference", str(tmp_path / "nope.exr"),
+               "--out", str(tmp_path), "--quiet"])
+    assert rc == 1
+    assert "nope.exr" in capsys.readouterr().err
