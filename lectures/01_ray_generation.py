@@ -24,33 +24,29 @@ Run: ``python lectures/01_ray_generation.py [--fast] [--out DIR] [--seed S]``.
 Writes ``01_eye_rays.png`` (directions, the three variants' differences, the frustum) and
 ``01_depth.png`` (depth and barycentrics of two triangles).
 """
-import argparse
 import math
 import pathlib
 import time
 
 import numpy as np
 
+from raylab.lecture import lecture_args
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description="Lecture §1: eye rays (EyeRayDir, EyeRayDir2, look-at camera)")
-    ap.add_argument("--out", default=str(ROOT / "figures"), help="output folder (default figures/)")
-    ap.add_argument("--seed", type=int, default=0, help="seed of the random triangle pair's jitter")
-    ap.add_argument("--fast", action="store_true", help="small images (seconds)")
-    args = ap.parse_args(argv)
-
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    args, out, plt = lecture_args(
+        "Lecture §1: eye rays (EyeRayDir, EyeRayDir2, look-at camera)",
+        argv,
+        default_out=ROOT / "figures",
+        seed_help="seed of the random triangle pair's jitter",
+    )
 
     from raylab.camera import (camera_rays, eye_ray_dir_fov, eye_ray_dir2_image, eye_ray_dir_image, look_at,
                                look_at_matrix, perspective_matrix, pixel_centers, view_proj_inv)
     from raylab.geometry.triangle import closest_hits, make_triangle_soup
 
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     w, h = (64, 48) if args.fast else (160, 120)
     fov = math.pi / 2                                   # the lecture's hard-coded value
     print(f"§1 eye rays: {w}x{h} image, lecture fov = 90°")

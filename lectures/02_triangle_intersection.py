@@ -26,11 +26,12 @@ Writes ``02_precision.png`` (error distributions per case), ``02_condition.png``
 the condition number κ = |d||e1||e2|/|det[d e1 e2]|: every test stays below ~8·ε·κ, except
 Baldwin–Weber for triangles far from the origin) and ``02_throughput.png``.
 """
-import argparse
 import pathlib
 import time
 
 import numpy as np
+
+from raylab.lecture import lecture_args
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 LABEL = {"mt": "Möller–Trumbore", "bw": "Baldwin–Weber", "watertight": "watertight"}
@@ -50,22 +51,17 @@ def throughput(soup, o, d, method, repeat):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description="Lecture §2: Möller–Trumbore vs Baldwin–Weber vs watertight")
-    ap.add_argument("--out", default=str(ROOT / "figures"), help="output folder (default figures/)")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--fast", action="store_true", help="few rays (seconds)")
-    args = ap.parse_args(argv)
-
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    args, out, plt = lecture_args(
+        "Lecture §2: Möller–Trumbore vs Baldwin–Weber vs watertight",
+        argv,
+        default_out=ROOT / "figures",
+        fast_help="few rays (seconds)",
+    )
 
     from raylab.geometry.triangle import (METHODS, RAY_CASES, bw_precompute_many, intersect_pairs,
                                           make_triangle_soup, ray_cases, relative_error_t, shared_edge_rays,
                                           triangle_condition, triangle_reference)
 
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     n = 500 if args.fast else 20000
     print(f"§2 ray-triangle tests: {n} rays per case, seed {args.seed}")
 

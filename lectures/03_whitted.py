@@ -16,30 +16,21 @@ The slides build Whitted's ray tracer step by step, and so does this script (all
 Run: ``python lectures/03_whitted.py [--fast] [--out DIR] [--seed S]``.
 Writes ``03_whitted.png`` (steps 1–2), ``03_soft_shadows.png`` (3) and ``03_whitted_vs_pt.png`` (4).
 """
-import argparse
 import pathlib
 
 import numpy as np
+
+from raylab.lecture import lecture_args
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description="Lecture §3: Whitted ray tracing")
-    ap.add_argument("--out", default=str(ROOT / "figures"), help="output folder (default figures/)")
-    ap.add_argument("--seed", type=int, default=0, help="sampler seed")
-    ap.add_argument("--fast", action="store_true", help="small images (seconds)")
-    args = ap.parse_args(argv)
-
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    args, out, plt = lecture_args("Lecture §3: Whitted ray tracing", argv, default_out=ROOT / "figures")
 
     from raylab.image import tonemap_srgb
     from raylab.render import render
 
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     w, h = (96, 72) if args.fast else (320, 240)
     spp = 4 if args.fast else 16
 

@@ -18,10 +18,11 @@ Writes ``04_acne.png`` (images for each spawning method and scale, with the meas
 leak fractions) and ``04_offset_scale.png`` (offset size against |p| for the robust offset and
 for fixed ε).
 """
-import argparse
 import pathlib
 
 import numpy as np
+
+from raylab.lecture import lecture_args
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -30,20 +31,15 @@ METHODS = [("none", 0.0, "no offset (tmin = 0)"), ("epsilon", 1e-12, "fixed ε =
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description="Lecture §4: self-intersection and ray offsets")
-    ap.add_argument("--out", default=str(ROOT / "figures"), help="output folder (default figures/)")
-    ap.add_argument("--seed", type=int, default=0, help="tilt of the test plane")
-    ap.add_argument("--fast", action="store_true", help="small images (seconds)")
-    args = ap.parse_args(argv)
-
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    args, out, plt = lecture_args(
+        "Lecture §4: self-intersection and ray offsets",
+        argv,
+        default_out=ROOT / "figures",
+        seed_help="tilt of the test plane",
+    )
 
     from raylab.geometry.offset import acne_fraction, acne_scene, offset_origins
 
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     w, h = (96, 72) if args.fast else (320, 240)
     rng = np.random.default_rng(args.seed)
     tilt = tuple(rng.uniform(0.2, 0.6, 2))

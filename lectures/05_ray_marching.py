@@ -23,11 +23,12 @@ Run: ``python lectures/05_ray_marching.py [--fast] [--out DIR] [--seed S]``. Wri
 ``05_sphere_tracing.png``, ``05_steps_heatmap.png``, ``05_fractals.png``, ``05_soft_shadows.png``,
 ``05_march_cost.png`` and ``05_sdf_scene.png``.
 """
-import argparse
 import pathlib
 import time
 
 import numpy as np
+
+from raylab.lecture import lecture_args
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -70,22 +71,18 @@ def slice_figure(plt, out):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description="Lecture §5: distance functions and sphere tracing")
-    ap.add_argument("--out", default=str(ROOT / "figures"), help="output folder (default figures/)")
-    ap.add_argument("--seed", type=int, default=0, help="seed of the area-light shadow rays and renders")
-    ap.add_argument("--fast", action="store_true", help="tiny images (seconds)")
-    args = ap.parse_args(argv)
-
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    args, out, plt = lecture_args(
+        "Lecture §5: distance functions and sphere tracing",
+        argv,
+        default_out=ROOT / "figures",
+        seed_help="seed of the area-light shadow rays and renders",
+        fast_help="tiny images (seconds)",
+    )
 
     from raylab.geometry import sdf
     from raylab.geometry import sdf_render as R
     from raylab.image import tonemap_srgb
 
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     W, H = (80, 50) if args.fast else (400, 250)
     print("§5 distance-aided ray marching")
 

@@ -11,23 +11,26 @@ returns the same hits, checked): a uniform grid with ~2 cells per triangle and 3
 (``raylab.accel.grid``), an SAH kd-tree (``raylab.accel.kdtree``) and the binned-SAH BVH the
 renderer uses (``raylab.accel.bvh``).
 
-1. *Uniform* scenes (random triangle soups of growing size): all three scale well; the grid is
-   cheap to build and competitive here.
+1. *Uniform* scenes (random triangle soups of growing size): the regular grid is made for this
+   case — cheapest to build and as fast as the BVH or faster (overlapping random triangles are the
+   BVH's hard case); the kd-tree pays for its duplicated references.
 2. *"Teapot in a stadium"*: a detailed object (an icosphere) inside a large, sparse stadium. The
    grid's resolution follows the average density, so the object falls into a handful of cells
    holding thousands of triangles each and every ray through it tests them all; the kd-tree and the
    BVH adapt their subdivision to the geometry and do not care.
-3. Build cost: the BVH builds several times faster than the kd-tree (no duplicated references, no
-   plane sweep per axis) and, with the binned SAH, about as fast as the grid per triangle.
+3. Build cost: the BVH builds ~5x faster than the kd-tree (no duplicated references to carry down
+   the tree) and within a small factor of the grid: adaptive like the kd-tree, nearly as cheap
+   as the grid, and good everywhere — "the most practical".
 
 Run: ``python lectures/06_acceleration.py [--fast] [--out DIR] [--seed S]``.
 Writes ``06_uniform.png`` (build time and ray throughput against scene size),
 ``06_stadium.png`` (throughput as the object gets more detailed), and prints the tables.
 """
-import argparse
 import pathlib
 
 import numpy as np
+
+from raylab.lecture import lecture_args
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 KINDS = ("grid", "kdtree", "bvh")
@@ -35,21 +38,16 @@ LABEL = {"grid": "uniform grid (3D-DDA)", "kdtree": "kd-tree (SAH)", "bvh": "BVH
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description="Lecture §6: acceleration structures compared")
-    ap.add_argument("--out", default=str(ROOT / "figures"), help="output folder (default figures/)")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--fast", action="store_true", help="small scenes (seconds)")
-    args = ap.parse_args(argv)
-
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    args, out, plt = lecture_args(
+        "Lecture §6: acceleration structures compared",
+        argv,
+        default_out=ROOT / "figures",
+        fast_help="small scenes (seconds)",
+    )
 
     from raylab.bench.accel import box_rays, compare_structures, pinhole_rays, random_soup, teapot_in_stadium
 
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    sizes = [500, 2000, 8000] if args.fast else [1000, 4000, 16000, 64000, 256000]
+    sizes = [500, 2000, 8000] if args.fast else [1000, 4000, 16000, 64000, 128000]
     n_rays = 20000 if args.fast else 200000
     reps = 1 if args.fast else 2
 
@@ -84,11 +82,11 @@ def main(argv=None):
     plt.close(fig)
 
     # ---- 2. teapot in a stadium ----
-    objs = [1280, 5120, 20480] if args.fast else [1280, 5120, 20480, 81920, 327680]
+    objs = [1280, 5120, 20480] if args.fast else [1280, 5120, 20480, 81920]
     print("\n  teapot in a stadium (object of N triangles + 2000 stadium triangles, camera rays at the object):")
     print("  " + f"{'object':>10s}" + "".join(f"{LABEL[k]:>26s}" for k in KINDS))
     sta = {k: [] for k in KINDS}
-    w = 96 if args.fast else 320
+    w = 96 if args.fast else 256
     for n in objs:
         v = teapot_in_stadium(n_object=n, seed=args.seed)
         O, D = pinhole_rays(v[:n], width=w)        # a camera framing the object, inside the stadium

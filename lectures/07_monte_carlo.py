@@ -20,33 +20,29 @@ with the −1/2 slope drawn.
 Run: ``python lectures/07_monte_carlo.py [--fast] [--out DIR] [--seed S]``.
 Writes ``07_error_vs_n.png`` and ``07_point_sets.png``; prints the measured slopes.
 """
-import argparse
 import math
 import pathlib
 import time
 
 import numpy as np
 
+from raylab.lecture import lecture_args
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description="Lecture §7: Monte Carlo error vs N (uniform, importance, biased, QMC)")
-    ap.add_argument("--out", default=str(ROOT / "figures"), help="output folder (default figures/)")
-    ap.add_argument("--seed", type=int, default=0, help="sampler seed")
-    ap.add_argument("--fast", action="store_true", help="fewer N and streams (seconds)")
-    args = ap.parse_args(argv)
-
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    args, out, plt = lecture_args(
+        "Lecture §7: Monte Carlo error vs N (uniform, importance, biased, QMC)",
+        argv,
+        default_out=ROOT / "figures",
+        fast_help="fewer N and streams (seconds)",
+    )
 
     from raylab.estimators import integrate_importance, integrate_uniform, rmse_vs_n
     from raylab.sampling import make_sampler, sample_points, warp_pdf, warp_sample
     from raylab.testing.stats import loglog_slope
 
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     ns = 2 ** np.arange(2, 11 if args.fast else 15)
     streams = 16 if args.fast else 64
     seed = args.seed

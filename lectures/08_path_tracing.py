@@ -22,25 +22,23 @@
 Run: ``python lectures/08_path_tracing.py [--fast] [--out DIR] [--seed S]``.
 Writes ``08_uniform_vs_cosine.png``, ``08_phong_lobe.png``, ``08_lobe_selection.png``.
 """
-import argparse
 import math
 import pathlib
 
 import numpy as np
 
+from raylab.lecture import lecture_args
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description="Lecture §8: path tracing (Algorithms 2, 3), Phong lobe, lobe selection")
-    ap.add_argument("--out", default=str(ROOT / "figures"), help="output folder (default figures/)")
-    ap.add_argument("--seed", type=int, default=0, help="sampler seed")
-    ap.add_argument("--fast", action="store_true", help="small images, fewer samples (seconds)")
-    args = ap.parse_args(argv)
-
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    args, out, plt = lecture_args(
+        "Lecture §8: path tracing (Algorithms 2, 3), Phong lobe, lobe selection",
+        argv,
+        default_out=ROOT / "figures",
+        fast_help="small images, fewer samples (seconds)",
+    )
 
     from raylab.bench.metrics import relmse
     from raylab.bench.references import find_shared_reference
@@ -52,8 +50,6 @@ def main(argv=None):
     from raylab.scene import Scene
     from raylab.scene.builtin import build_builtin
 
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(args.seed)
     size = 64 if args.fast else 256
     spp = 16 if args.fast else 64

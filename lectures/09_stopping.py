@@ -18,33 +18,30 @@ noisy enough to watch. The script shows:
 Run: ``python lectures/09_stopping.py [--fast] [--out DIR] [--seed S]``.
 Writes ``09_running_mean.png`` and ``09_stopping.png``.
 """
-import argparse
 import math
 import pathlib
 import time
 
 import numpy as np
 
+from raylab.lecture import lecture_args
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description="Lecture §9: running mean, sigma and the stopping rule")
-    ap.add_argument("--out", default=str(ROOT / "figures"), help="output folder (default figures/)")
-    ap.add_argument("--seed", type=int, default=0, help="sampler seed")
-    ap.add_argument("--fast", action="store_true", help="fewer runs (seconds)")
-    args = ap.parse_args(argv)
+    args, out, plt = lecture_args(
+        "Lecture §9: running mean, sigma and the stopping rule",
+        argv,
+        default_out=ROOT / "figures",
+        fast_help="fewer runs (seconds)",
+    )
 
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from scipy import stats
 
     from raylab.estimators import (estimate_until, running_stats, stderr_from_sums, variance_from_sums)
     from raylab.sampling import make_sampler, sample_points, warp_pdf, warp_sample
 
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     smp = make_sampler("independent", args.seed)
     exact = 2.0 * math.pi

@@ -19,10 +19,11 @@ The script prints, for each render: seconds, samples/s, relMSE against the Mitsu
 Run: ``python lectures/10_shadow_rays.py [--fast] [--out DIR] [--seed S]``.
 Writes ``10_shadow_rays.png`` (Fig. 1.35) and ``10_caustics.png``.
 """
-import argparse
 import pathlib
 
 import numpy as np
+
+from raylab.lecture import lecture_args
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -34,23 +35,17 @@ def _reference(name, size):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description="Lecture §10: shadow rays (Fig. 1.35) and the lost caustics")
-    ap.add_argument("--out", default=str(ROOT / "figures"), help="output folder (default figures/)")
-    ap.add_argument("--seed", type=int, default=0, help="sampler seed")
-    ap.add_argument("--fast", action="store_true", help="small images (seconds)")
-    args = ap.parse_args(argv)
-
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    args, out, plt = lecture_args(
+        "Lecture §10: shadow rays (Fig. 1.35) and the lost caustics",
+        argv,
+        default_out=ROOT / "figures",
+    )
 
     from raylab.bench.metrics import relmse
     from raylab.camera import project
     from raylab.image import tonemap_srgb
     from raylab.render import render
 
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     size = 64 if args.fast else 256
     spp_pt, spp_nee = (16, 8) if args.fast else (64, 32)
     print(f"§10 shadow rays: cornell {size}x{size}; PT {spp_pt} spp vs PT + shadow rays {spp_nee} spp")

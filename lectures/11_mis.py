@@ -18,25 +18,22 @@ both pdfs in solid angle — ``pt-mis``.
 Run: ``python lectures/11_mis.py [--fast] [--out DIR] [--seed S]``.
 Writes ``11_veach_mis.png``, ``11_fig136.png`` and ``11_weights.png``.
 """
-import argparse
 import math
 import pathlib
 
 import numpy as np
 
+from raylab.lecture import lecture_args
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description="Lecture §11: MIS on Veach's scene, Fig. 1.36, the weights")
-    ap.add_argument("--out", default=str(ROOT / "figures"), help="output folder (default figures/)")
-    ap.add_argument("--seed", type=int, default=0, help="sampler seed")
-    ap.add_argument("--fast", action="store_true", help="small images (seconds)")
-    args = ap.parse_args(argv)
-
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    args, out, plt = lecture_args(
+        "Lecture §11: MIS on Veach's scene, Fig. 1.36, the weights",
+        argv,
+        default_out=ROOT / "figures",
+    )
 
     from raylab.bench.metrics import relmse
     from raylab.bench.references import find_shared_reference
@@ -44,8 +41,6 @@ def main(argv=None):
     from raylab.render import render
     from raylab.sampling.mis import power_heuristic
 
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     w, h = (96, 64) if args.fast else (384, 256)
     spp = 4 if args.fast else 16
     ref = find_shared_reference("veach-mis")

@@ -20,10 +20,11 @@ Run: ``python lectures/17_parallelism.py [--fast] [--out DIR] [--seed S] [--inte
 Writes ``17_parallelism.png``: samples/s for 1 and 2 threads, and samples/s on 2 threads against
 tile size for the dynamic (one tile per chunk) and static (one block per thread) schedules.
 """
-import argparse
 import pathlib
 
 import numpy as np
+
+from raylab.lecture import lecture_args
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -41,17 +42,14 @@ def measure(scene, integrator, spp, threads, seed, repeat, tile=16, chunk=None):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description="Lecture §17: speed-up with threads, tile size and scheduling")
-    ap.add_argument("--out", default=str(ROOT / "figures"), help="output folder (default figures/)")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--fast", action="store_true", help="tiny image, few samples (seconds)")
-    ap.add_argument("--scene", default="cornell")
-    ap.add_argument("--integrator", default="pt-mis")
-    args = ap.parse_args(argv)
+    args, out, plt = lecture_args(
+        "Lecture §17: speed-up with threads, tile size and scheduling",
+        argv,
+        default_out=ROOT / "figures",
+        fast_help="tiny image, few samples (seconds)",
+        extra=[("--scene", dict(default="cornell")), ("--integrator", dict(default="pt-mis"))],
+    )
 
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numba
 
     from raylab.render import prepare_scene
@@ -97,8 +95,6 @@ def main(argv=None):
     b.legend(fontsize=8, loc="lower right")
     fig.suptitle(f"§17 parallelism — {args.scene} {size}², {args.integrator}, {spp} spp", fontsize=10)
     fig.tight_layout()
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     path = out / "17_parallelism.png"
     fig.savefig(path, dpi=90)
     print(f"wrote {path}")

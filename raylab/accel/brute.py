@@ -63,14 +63,21 @@ def occluded_brute(scene, o, d, tmin, tmax):
 
 
 @pjit
-def _brute_kernel(scene, O, D, tmin, tmax, watertight, prim, t, b1, b2):
+def _brute_kernel(scene, O, D, tmin, tmax, prim, t, b1, b2):
     for i in prange(O.shape[0]):
-        o = (O[i, 0], O[i, 1], O[i, 2])
-        d = (D[i, 0], D[i, 1], D[i, 2])
-        if watertight:
-            p, ti, u, v = intersect_brute_watertight(scene, o, d, tmin[i], tmax[i])
-        else:
-            p, ti, u, v = intersect_brute(scene, o, d, tmin[i], tmax[i])
+        p, ti, u, v = intersect_brute(scene, (O[i, 0], O[i, 1], O[i, 2]), (D[i, 0], D[i, 1], D[i, 2]),
+                                      tmin[i], tmax[i])
+        prim[i] = p
+        t[i] = ti
+        b1[i] = u
+        b2[i] = v
+
+
+@pjit
+def _brute_kernel_wt(scene, O, D, tmin, tmax, prim, t, b1, b2):
+    for i in prange(O.shape[0]):
+        p, ti, u, v = intersect_brute_watertight(scene, (O[i, 0], O[i, 1], O[i, 2]), (D[i, 0], D[i, 1], D[i, 2]),
+                                                 tmin[i], tmax[i])
         prim[i] = p
         t[i] = ti
         b1[i] = u
@@ -92,7 +99,7 @@ def trace_brute(scene, o, d, tmin=0.0, tmax=np.inf, watertight=False):
     t = np.empty(n)
     b1 = np.empty(n)
     b2 = np.empty(n)
-    _brute_kernel(scene, O, D, t0, t1, bool(watertight), prim, t, b1, b2)
+    (_brute_kernel_wt if watertight else _brute_kernel)(scene, O, D, t0, t1, prim, t, b1, b2)
     return prim, t, b1, b2
 
 

@@ -572,12 +572,11 @@ def scene_from_triangles(v, spheres=None, max_leaf=4, n_bins=16, reorder=True, a
 # made a closest-hit query 3-5x slower than the traversal itself. Without the runtime the
 # traversal must not allocate, hence the stacks on the machine stack (aabb.stack_i32/stack_f64).
 
-@njit(inline="always")
+@njit(_nrt=False)
 def _core(plo, phi, poff, pcnt, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax,
-          any_hit, watertight, parallel):
+          any_hit, watertight):
     """Stack traversal over raw pointers to the node and primitive arrays (flags: compile-time).
 
-    ``parallel``: some direction component is zero (slab tests by comparison, :mod:`raylab.accel.aabb`).
     Indices are unsigned: no negative-index wraparound in the inner loop. SDF primitives are
     skipped here and tested by :func:`_sdf_closest` (they are few and need the Numba runtime).
     """
@@ -590,7 +589,7 @@ def _core(plo, phi, poff, pcnt, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, t
     bb1 = 0.0
     bb2 = 0.0
     inv = safe_inv_dir(d)
-    zm = zero_mask(d) if parallel else 0
+    zm = zero_mask(d)
     h, t0 = ray_box_flat(plo, phi, uint64(0), o, inv, zm, tmin, tmax)
     if not h:
         return -1, np.inf, 0.0, 0.0
@@ -635,24 +634,21 @@ def _core(plo, phi, poff, pcnt, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, t
             right = uint64(poff[node])
             hl, tl = ray_box_flat(plo, phi, left * three, o, inv, zm, tmin, best_t)
             hr, tr = ray_box_flat(plo, phi, right * three, o, inv, zm, tmin, best_t)
-            if hl:
-                if hr:
-                    # visit the nearer child first, remember the other with its entry distance
-                    if tr < tl:
-                        node = right
-                        stack_n[sp] = left
-                        stack_t[sp] = tl
-                    else:
-                        node = left
-                        stack_n[sp] = right
-                        stack_t[sp] = tr
-                    sp += 1
-                else:
-                    node = left
-                continue
-            elif hr:
-                node = right
-                continue
+            # push the hit children far-then-near without branching on the (unpredictable)
+            # outcome of the box tests; the near one is popped right away
+            swap = tr < tl
+            near = right if swap else left
+            far = left if swap else right
+            t_near = tr if swap else tl
+            t_far = tl if swap else tr
+            h_near = hr if swap else hl
+            h_far = hl if swap else hr
+            stack_n[sp] = far
+            stack_t[sp] = t_far
+            sp += 1 if h_far else 0
+            stack_n[sp] = near
+            stack_t[sp] = t_near
+            sp += 1 if h_near else 0
         # pop the next node that can still hold a closer hit
         found = False
         while sp > 0:
@@ -666,15 +662,6 @@ def _core(plo, phi, poff, pcnt, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, t
     if best_prim < 0:
         return -1, np.inf, 0.0, 0.0
     return best_prim, best_t, bb1, bb2
-
-
-@njit(_nrt=False)
-def _query(plo, phi, poff, pcnt, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax, any_hit, watertight):
-    if zero_mask(d) == 0:
-        return _core(plo, phi, poff, pcnt, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax,
-                     any_hit, watertight, False)
-    return _core(plo, phi, poff, pcnt, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax,
-                 any_hit, watertight, True)
 
 
 @njit(_nrt=False)
@@ -707,10 +694,10 @@ def _run(scene, o, d, tmin, tmax, any_hit, watertight):
     if scene.bvh_lo.shape[0] == 0:
         prim, t, b1, b2 = -1, np.inf, 0.0, 0.0
     else:
-        prim, t, b1, b2 = _query(data_ptr(scene.bvh_lo), data_ptr(scene.bvh_hi), data_ptr(scene.bvh_offset),
-                                 data_ptr(scene.bvh_count), data_ptr(scene.bvh_prims), data_ptr(scene.tri_p0),
-                                 data_ptr(scene.tri_e1), data_ptr(scene.tri_e2), data_ptr(scene.sph_c),
-                                 data_ptr(scene.sph_r), uint64(nt), uint64(ns), o, d, tmin, tmax, any_hit, watertight)
+        prim, t, b1, b2 = _core(data_ptr(scene.bvh_lo), data_ptr(scene.bvh_hi), data_ptr(scene.bvh_offset),
+                                data_ptr(scene.bvh_count), data_ptr(scene.bvh_prims), data_ptr(scene.tri_p0),
+                                data_ptr(scene.tri_e1), data_ptr(scene.tri_e2), data_ptr(scene.sph_c),
+                                data_ptr(scene.sph_r), uint64(nt), uint64(ns), o, d, tmin, tmax, any_hit, watertight)
     if scene.sdf_code.shape[0] > 0 and not (any_hit and prim >= 0):
         prim, t, b1, b2 = _sdf_closest(sdf_view(scene), nt + ns, o, d, tmin, t if prim >= 0 else tmax,
                                        prim, t, b1, b2, any_hit)
@@ -755,14 +742,9 @@ def occluded_watertight(scene, o, d, tmin, tmax):
 # ---- batch queries (tests, benchmarks, lectures) --------------------------------------------------
 
 @pjit
-def _trace_kernel(scene, O, D, tmin, tmax, watertight, prim, t, b1, b2):
+def _trace_kernel(scene, O, D, tmin, tmax, prim, t, b1, b2):
     for i in prange(O.shape[0]):
-        o = (O[i, 0], O[i, 1], O[i, 2])
-        d = (D[i, 0], D[i, 1], D[i, 2])
-        if watertight:
-            p, ti, u, v = intersect_watertight(scene, o, d, tmin[i], tmax[i])
-        else:
-            p, ti, u, v = intersect(scene, o, d, tmin[i], tmax[i])
+        p, ti, u, v = intersect(scene, (O[i, 0], O[i, 1], O[i, 2]), (D[i, 0], D[i, 1], D[i, 2]), tmin[i], tmax[i])
         prim[i] = p
         t[i] = ti
         b1[i] = u
@@ -770,14 +752,27 @@ def _trace_kernel(scene, O, D, tmin, tmax, watertight, prim, t, b1, b2):
 
 
 @pjit
-def _occluded_kernel(scene, O, D, tmin, tmax, watertight, out):
+def _trace_kernel_wt(scene, O, D, tmin, tmax, prim, t, b1, b2):
     for i in prange(O.shape[0]):
-        o = (O[i, 0], O[i, 1], O[i, 2])
-        d = (D[i, 0], D[i, 1], D[i, 2])
-        if watertight:
-            out[i] = occluded_watertight(scene, o, d, tmin[i], tmax[i])
-        else:
-            out[i] = occluded(scene, o, d, tmin[i], tmax[i])
+        p, ti, u, v = intersect_watertight(scene, (O[i, 0], O[i, 1], O[i, 2]), (D[i, 0], D[i, 1], D[i, 2]),
+                                           tmin[i], tmax[i])
+        prim[i] = p
+        t[i] = ti
+        b1[i] = u
+        b2[i] = v
+
+
+@pjit
+def _occluded_kernel(scene, O, D, tmin, tmax, out):
+    for i in prange(O.shape[0]):
+        out[i] = occluded(scene, (O[i, 0], O[i, 1], O[i, 2]), (D[i, 0], D[i, 1], D[i, 2]), tmin[i], tmax[i])
+
+
+@pjit
+def _occluded_kernel_wt(scene, O, D, tmin, tmax, out):
+    for i in prange(O.shape[0]):
+        out[i] = occluded_watertight(scene, (O[i, 0], O[i, 1], O[i, 2]), (D[i, 0], D[i, 1], D[i, 2]),
+                                     tmin[i], tmax[i])
 
 
 def as_rays(o, d, tmin=0.0, tmax=np.inf, name="trace"):
@@ -834,7 +829,7 @@ def trace(scene, o, d, tmin=0.0, tmax=np.inf, watertight=False):
     t = np.empty(n)
     b1 = np.empty(n)
     b2 = np.empty(n)
-    _trace_kernel(scene, O, D, t0, t1, bool(watertight), prim, t, b1, b2)
+    (_trace_kernel_wt if watertight else _trace_kernel)(scene, O, D, t0, t1, prim, t, b1, b2)
     return prim, t, b1, b2
 
 
@@ -843,7 +838,7 @@ def trace_occluded(scene, o, d, tmin=0.0, tmax=np.inf, watertight=False):
     check_scene_arrays(scene)
     O, D, t0, t1 = as_rays(o, d, tmin, tmax, "trace_occluded")
     out = np.empty(O.shape[0], np.bool_)
-    _occluded_kernel(scene, O, D, t0, t1, bool(watertight), out)
+    (_occluded_kernel_wt if watertight else _occluded_kernel)(scene, O, D, t0, t1, out)
     return out
 
 

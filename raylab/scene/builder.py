@@ -732,7 +732,7 @@ def freeze(scene, build_accel=True, check_camera=True):
 
     prim_mat = np.zeros(n_prim, dtype=np.int32)
     prim_light = np.full(n_prim, -1, dtype=np.int32)
-    em_type, em_prim, em_param, em_names = [], [], [], []
+    em_type, em_prim, em_param = [], [], []
     records = []
     base = 0
     for t in tris:
