@@ -6,8 +6,8 @@ Usage::
     python benchmarks/bench_accel.py --sizes 1280 20480 --rays 200000 --width 512
     python benchmarks/bench_accel.py --no-embree --json out.json
 
-What it measures (``raylab.bench.accel.bench_bvh``, also ``raylab bench accel``)
--------------------------------------------------------------------------------
+What it measures (``raylab.bench.accel.bench_bvh``, also ``raylab bench-accel``)
+--------------------------------------------------------------------------------
 * build: ``raylab.accel.bvh.build_bvh`` (binned SAH, 16 bins, one thread) on the triangle boxes,
   in seconds and million triangles per second;
 * closest hit (``raylab.accel.bvh.trace``, Möller–Trumbore): ``--width``² coherent camera rays

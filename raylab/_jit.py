@@ -1,9 +1,9 @@
 """The one place raylab configures Numba.
 
-Every kernel is compiled with ``cache=True`` so a second process loads machine code from
-``__pycache__`` instead of recompiling; ``error_model="numpy"`` makes 1/0 give inf instead of
-raising (kernels check for it explicitly), and ``fastmath`` stays off because it would delete
-the NaN/Inf checks the renderer relies on.
+Every kernel is compiled with ``cache=True`` so a second process loads machine code from the
+cache folder ``CACHE_DIR`` instead of recompiling (see ``_cache_dir``); ``error_model="numpy"``
+makes 1/0 give inf instead of raising (kernels check for it explicitly), and ``fastmath`` stays
+off because it would delete the NaN/Inf checks the renderer relies on.
 
 Kernels that take the ``SceneArrays`` tuple and allocate nothing are compiled with
 ``@njit(_nrt=False)``: with the Numba runtime on, every call increments and decrements the
@@ -15,8 +15,39 @@ vectorised ``*_batch`` entry points that do stay on plain ``@njit``.
 function keeps its ``.py_func`` so tests can compare the two.
 """
 import functools
+import hashlib
+import os
+import pathlib
 
 import numba
+
+
+def _source_digest():
+    """Hash of every raylab source file: the key of this version's kernel cache."""
+    root = pathlib.Path(__file__).resolve().parent
+    h = hashlib.sha1()
+    for path in sorted(root.rglob("*.py")):
+        h.update(path.relative_to(root).as_posix().encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _cache_dir():
+    """``$RAYLAB_CACHE_DIR``, else ``$NUMBA_CACHE_DIR``, else ``~/.cache/raylab/numba``, each
+    followed by ``raylab-<source hash>``."""
+    base = os.environ.get("RAYLAB_CACHE_DIR") or os.environ.get("NUMBA_CACHE_DIR")
+    if not base:
+        xdg = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        base = os.path.join(xdg, "raylab", "numba")
+    return os.path.join(base, "raylab-" + _source_digest())
+
+
+# Numba keys a cached function on its own file only: a kernel that inlined a function from
+# another file keeps the stale machine code after that file changes (measured; it is documented
+# Numba behaviour). A cache folder per version of the whole source tree makes every change of
+# raylab recompile what it must. It must be set before the first kernel is decorated.
+CACHE_DIR = _cache_dir()
+numba.config.CACHE_DIR = CACHE_DIR
 
 njit = functools.partial(numba.njit, cache=True, error_model="numpy", nogil=True)
 """Serial kernel: ``@njit`` or ``@njit(inline="always")``."""

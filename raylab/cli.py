@@ -260,6 +260,7 @@ SUBCOMMANDS = [
     add_info_parser,
     add_integrators_parser,
     bench_cli.add_parser,
+    bench_cli.add_accel_parser,
 ]
 """``add_parser(subparsers)`` functions of the subcommands, in ``--help`` order."""
 

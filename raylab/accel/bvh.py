@@ -634,21 +634,24 @@ def _core(plo, phi, poff, pcnt, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, t
             right = uint64(poff[node])
             hl, tl = ray_box_flat(plo, phi, left * three, o, inv, zm, tmin, best_t)
             hr, tr = ray_box_flat(plo, phi, right * three, o, inv, zm, tmin, best_t)
-            # push the hit children far-then-near without branching on the (unpredictable)
-            # outcome of the box tests; the near one is popped right away
-            swap = tr < tl
-            near = right if swap else left
-            far = left if swap else right
-            t_near = tr if swap else tl
-            t_far = tl if swap else tr
-            h_near = hr if swap else hl
-            h_far = hl if swap else hr
-            stack_n[sp] = far
-            stack_t[sp] = t_far
-            sp += 1 if h_far else 0
-            stack_n[sp] = near
-            stack_t[sp] = t_near
-            sp += 1 if h_near else 0
+            if hl:
+                if hr:
+                    # visit the nearer child first, remember the other with its entry distance
+                    if tr < tl:
+                        node = right
+                        stack_n[sp] = left
+                        stack_t[sp] = tl
+                    else:
+                        node = left
+                        stack_n[sp] = right
+                        stack_t[sp] = tr
+                    sp += 1
+                else:
+                    node = left
+                continue
+            elif hr:
+                node = right
+                continue
         # pop the next node that can still hold a closer hit
         found = False
         while sp > 0:

@@ -242,7 +242,9 @@ def build_kdtree(lo, hi, n_bins=32, c_trav=1.0, c_isect=1.5, empty_bonus=0.2, ma
     n_bins : int
         Candidate planes per axis + 1.
     c_trav, c_isect, empty_bonus : float
-        SAH constants (pbrt: 1, 80/..., 0.5; here relative costs of our kernels).
+        SAH constants: cost of a traversal step, of a triangle test, and the fraction by which a
+        split that cuts off empty space is discounted (pbrt uses 1, 80, 0.5 for its kernels; the
+        defaults here match the relative costs of raylab's kernels).
     max_leaf : int
         Nodes with at most this many references become leaves without trying a split.
     max_depth : int, optional

@@ -1,4 +1,4 @@
-"""Acceleration-structure benchmarks and test scenes (Lecture §6): ``raylab bench accel``.
+"""Acceleration-structure benchmarks and test scenes (Lecture §6): ``raylab bench-accel``.
 
 Scenes
     :func:`sphere_mesh` (icosphere, 1 280 … 1 310 720 triangles), :func:`random_soup`,
@@ -277,7 +277,7 @@ def format_table(rows, header=True):
 
 
 def main(argv=None):
-    """Command line of ``benchmarks/bench_accel.py`` and ``raylab bench accel``: prints the table.
+    """Command line of ``benchmarks/bench_accel.py`` and ``raylab bench-accel``: prints the table.
 
     Options: ``--sizes N ...`` (triangle counts), ``--threads K ...``, ``--width W`` (coherent rays
     W×W), ``--rays N`` (random rays), ``--reps R``, ``--max-leaf L``, ``--no-embree``,
@@ -285,7 +285,8 @@ def main(argv=None):
     """
     import argparse
     import json
-    ap = argparse.ArgumentParser(prog="raylab bench accel", description="BVH build and closest-hit throughput vs mesh size")
+    ap = argparse.ArgumentParser(prog="raylab bench-accel",
+                                 description="BVH build and closest-hit throughput vs mesh size")
     ap.add_argument("--sizes", type=int, nargs="+", default=[1280, 20480, 327680, 1310720],
                     help="triangle counts (icosphere levels: 1280 5120 20480 81920 327680 1310720)")
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])

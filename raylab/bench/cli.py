@@ -33,6 +33,22 @@ def add_parser(subparsers):
     return p
 
 
+def add_accel_parser(subparsers):
+    """Register ``bench-accel``: BVH build and ray throughput; its options are those of
+    ``raylab.bench.accel.main`` (``raylab bench-accel --help``), passed through unparsed."""
+    p = subparsers.add_parser("bench-accel", add_help=False, prefix_chars="\0",
+                              help="BVH build rate and closest-hit Mrays/s against mesh size (--help for options)")
+    p.add_argument("args", nargs="*")
+    p.set_defaults(func=run_accel)
+    return p
+
+
+def run_accel(args):
+    from raylab.bench.accel import main as accel_main
+    accel_main(args.args)
+    return 0
+
+
 def run(args):
     from raylab.bench.plots import efficiency_table, write_outputs
     from raylab.bench.suite import run_bench

@@ -115,7 +115,8 @@ def test_reorder_prims_is_consistent():
     a = scene_from_triangles(v, spheres=spheres, reorder=False)
     bvh = _bvh_of(a)
     perm, bvh2 = reorder_prims(bvh, 500, 7)
-    assert np.array_equal(np.sort(perm[:500]), np.arange(500)) and np.array_equal(np.sort(perm[500:]), 500 + np.arange(7))
+    assert np.array_equal(np.sort(perm[:500]), np.arange(500))
+    assert np.array_equal(np.sort(perm[500:]), 500 + np.arange(7))
     # leaf order is now the identity within each id block
     tri_order = bvh2.prims[bvh2.prims < 500]
     assert np.array_equal(tri_order, np.arange(500))

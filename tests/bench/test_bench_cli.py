@@ -26,3 +26,12 @@ def test_bench_rejects_missing_reference_file(tmp_path, capsys):
                "--out", str(tmp_path), "--quiet"])
     assert rc == 1
     assert "nope.exr" in capsys.readouterr().err
+
+
+def test_bench_accel_passes_its_options_through(capsys, tmp_path):
+    out = tmp_path / "rows.json"
+    assert main(["bench-accel", "--sizes", "1280", "--threads", "1", "--width", "32", "--rays", "4096",
+                 "--reps", "1", "--no-embree", "--json", str(out)]) == 0
+    rows = json.loads(out.read_text())
+    assert rows[0]["tris"] == 1280 and rows[0]["coherent_1t"] > 0 and rows[0]["random_1t"] > 0
+    assert "Mrays/s" in capsys.readouterr().out
