@@ -7,7 +7,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 def _ci_test_command():
     lines = (ROOT / ".ci" / "run").read_text().splitlines()
-    marker = next(i for i, l in enumerate(lines) if "README's test command" in l)
+    marker = next(i for i, l in enumerate(lines) if l.startswith("# The README's test command"))
     return lines[marker + 1].strip()
 
 

@@ -34,6 +34,8 @@ def plot_error_vs_time(result, path, scene):
         ref = result.references.get(scene)
         if ref is not None:
             ax.axhline(math.sqrt(ref.floor), color="gray", lw=1, ls=":", label="reference noise floor")
+    from matplotlib.ticker import NullFormatter
+    ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("render time [s] (compile time excluded)")
     ax.set_ylabel("relative RMSE  √relMSE")
     ax.set_title(f"error vs time: {pathlib.Path(scene).stem}")
@@ -62,8 +64,11 @@ def plot_image_grid(result, path, scene, budget_label=None, crop=None):
         [(i, items[(scene, i, budget_label)]) for i in integs]
     h, w = panels[0][1].shape[:2]
     if crop is None:
-        base = ref.image if ref is not None else panels[0][1]
-        y0, x0 = _busiest_window(base.mean(-1), h // 4, w // 4)
+        if ref is not None:   # where the methods differ most from the truth
+            score = sum(((img - ref.image) ** 2 / (ref.image ** 2 + 0.01)).mean(-1) for _, img in panels[1:])
+        else:                 # where the image has the most structure
+            score = np.abs(np.gradient(np.log1p(np.maximum(panels[0][1].mean(-1), 0)))[0])
+        y0, x0 = _best_window(score, h // 4, w // 4)
         crop = (y0, y0 + h // 4, x0, x0 + w // 4)
     fig, axes = plt.subplots(2, len(panels), figsize=(2.6 * len(panels), 5.2), squeeze=False)
     for j, (name, img) in enumerate(panels):
@@ -81,13 +86,12 @@ def plot_image_grid(result, path, scene, budget_label=None, crop=None):
     return path
 
 
-def _busiest_window(lum, wh, ww):
-    """Top-left corner of the wh×ww window with the largest variance of log luminance."""
-    x = np.log1p(np.maximum(lum, 0))
+def _best_window(score, wh, ww):
+    """Top-left corner of the wh×ww window (on a half-window grid) with the largest total score."""
     best, arg = -1.0, (0, 0)
-    for y0 in range(0, lum.shape[0] - wh + 1, max(1, wh // 2)):
-        for x0 in range(0, lum.shape[1] - ww + 1, max(1, ww // 2)):
-            v = float(np.var(x[y0:y0 + wh, x0:x0 + ww]))
+    for y0 in range(0, score.shape[0] - wh + 1, max(1, wh // 2)):
+        for x0 in range(0, score.shape[1] - ww + 1, max(1, ww // 2)):
+            v = float(np.sum(score[y0:y0 + wh, x0:x0 + ww]))
             if v > best:
                 best, arg = v, (y0, x0)
     return arg

@@ -6,6 +6,7 @@ own mean standard error and the ratio of squared error to predicted variance (``
 tells variance from bias.
 """
 import math
+import os
 import time as _time
 from dataclasses import dataclass, field
 
@@ -160,9 +161,11 @@ def run_mitsuba_peer(scene, width, height, spp_list, seeds, ref, log=print):
         if not path.is_file():
             log(f"[bench] mitsuba peer: no XML file for {scene}")
             return []
-    variant = next((v for v in ("llvm_ad_rgb", "scalar_rgb") if v in mi.variants()), None)
-    if variant is None:
-        log("[bench] mitsuba: neither llvm_ad_rgb nor scalar_rgb is available")
+    # scalar_rgb works as installed; llvm_ad_rgb needs a matching libLLVM and can take the whole
+    # process down when it does not find one, so it is used only when asked for.
+    variant = os.environ.get("RAYLAB_MITSUBA_VARIANT", "scalar_rgb")
+    if variant not in mi.variants():
+        log(f"[bench] mitsuba: variant {variant} is not available ({', '.join(mi.variants())})")
         return []
     try:
         mi.set_variant(variant)
