@@ -93,6 +93,8 @@ class RenderResult(NamedTuple):
         fewer than 2 samples.
     passes : int
         Number of passes (calls of the integrator's pass, adaptive sub-passes included).
+    rays : int
+        Rays traced (closest-hit and shadow rays) for the samples taken.
     """
     image: np.ndarray
     stderr: np.ndarray
@@ -106,6 +108,7 @@ class RenderResult(NamedTuple):
     bad: np.ndarray
     rel_error: float
     passes: int
+    rays: int = 0
 
 
 # ---------------------------------------------------------------------------------------------
@@ -462,13 +465,14 @@ def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed
     acc_sum = np.zeros((N, 3))
     acc_sq = np.zeros((N, 3))
     acc_bad = np.zeros(N, dtype=np.int64)
+    acc_rays = np.zeros(N, dtype=np.int64)
     counts = np.zeros(N, dtype=np.int64)
     render_pass = integ.render_pass
     passes = 0
 
     def run(pix, n):
         nonlocal passes
-        render_pass(arrays, cam, smp, params, pix, counts[pix], int(n), acc_sum, acc_sq, acc_bad)
+        render_pass(arrays, cam, smp, params, pix, counts[pix], int(n), acc_sum, acc_sq, acc_bad, acc_rays)
         counts[pix] += n
         passes += 1
 
@@ -481,11 +485,12 @@ def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed
         # sample into the real accumulators, which are then cleared.
         t0 = _time.perf_counter()
         render_pass(arrays, cam, smp, params, order[:1].copy(), np.zeros(1, dtype=np.int64), 1,
-                    acc_sum, acc_sq, acc_bad)
+                    acc_sum, acc_sq, acc_bad, acc_rays)
         compile_time = _time.perf_counter() - t0
         acc_sum[:] = 0.0
         acc_sq[:] = 0.0
         acc_bad[:] = 0
+        acc_rays[:] = 0
 
         base = 0
         if adaptive:
@@ -582,4 +587,4 @@ def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed
         "setup_time": t0 - t_setup,
     }
     return RenderResult(image, stderr, spp_img, elapsed, compile_time, int(done), int(bad.sum()), integrator,
-                        settings, bad, rel, passes)
+                        settings, bad, rel, passes, int(acc_rays.sum()))

@@ -1,7 +1,7 @@
 """Run scenes × integrators × budgets × seeds and measure error against time.
 
 Every point records wall time with compilation separated out (each integrator is compiled by a
-tiny warm-up render first), samples, and the error against a reference: RMSE, relMSE, the render's
+tiny warm-up render first), samples, rays traced, and the error against a reference: RMSE, relMSE, the render's
 own mean standard error and the ratio of squared error to predicted variance (``mse_over_var``) that
 tells variance from bias.
 """
@@ -42,7 +42,7 @@ class BenchResult:
         rows = []
         for (scene, integ, kind, budget), ps in groups.items():
             row = dict(scene=scene, integrator=integ, budget_kind=kind, budget=budget, seeds=len(ps))
-            for key in ("time", "spp", "relmse", "rmse", "mean_rel_se", "mse_over_var", "compile_time", "samples_per_s"):
+            for key in ("time", "spp", "relmse", "rmse", "mean_rel_se", "mse_over_var", "compile_time", "samples_per_s", "rays_per_s"):
                 vals = np.array([p[key] for p in ps], np.float64)
                 row[key] = float(np.mean(vals))
                 row[key + "_std"] = float(np.std(vals, ddof=1)) if len(vals) > 1 else 0.0
@@ -132,6 +132,7 @@ def _point(scene, integ, kind, budget, seed, res, ref, compile_time):
     p = dict(scene=scene, integrator=integ, budget_kind=kind, budget=budget, seed=seed,
              time=float(res.elapsed), compile_time=float(compile_time), spp=spp_mean,
              samples=int(res.samples), samples_per_s=float(res.samples) / max(float(res.elapsed), 1e-12),
+             rays=int(res.rays), rays_per_s=float(res.rays) / max(float(res.elapsed), 1e-12),
              bad_samples=int(res.bad_samples), mean_rel_se=metrics.mean_rel_se(img, se),
              rmse=math.nan, relmse=math.nan, mse_over_var=math.nan, expected_relmse=math.nan, ref_floor=math.nan)
     if ref is not None:

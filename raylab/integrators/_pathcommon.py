@@ -192,7 +192,7 @@ def sample_uniform_reflection(wo, ng, u1, u2):
 def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee):
     """Body of ``trace_path`` (inlined into the specialised entry points)."""
     if max_depth == 0:
-        return (0.0, 0.0, 0.0)        # Mitsuba: no segment, no light
+        return (0.0, 0.0, 0.0, 0)     # Mitsuba: no segment, no light
     do_nee = strategy >= STRATEGY_NEE and nee != 0
     do_mis = strategy == STRATEGY_MIS and nee != 0
     r = 0.0
@@ -206,8 +206,10 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee):
     prev_pdf = 0.0            # solid-angle pdf of the direction that led here
     prev_p = o
     dim = FIRST_BOUNCE_DIM
+    rays = 0                  # rays traced (closest-hit and shadow), for the benchmarks
     while True:
         prim, t, b1, b2 = intersect(scene, o, d, 0.0, np.inf)
+        rays += 1
 
         # ---- environment: what an escaping ray sees [Mitsuba: MIS'd with env NEE] ----
         if prim < 0:
@@ -264,6 +266,7 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee):
                 f = bsdf_eval(scene, m, wo, wi, ng, ns, 0)
                 if f[0] > 0.0 or f[1] > 0.0 or f[2] > 0.0:
                     ps = offset_ray_origin(p, ng, wi)
+                    rays += 1
                     if not occluded(scene, ps, wi, 0.0, dist * (1.0 - SHADOW_EPS)):
                         w = 1.0 / pdf_l
                         if do_mis and not l_delta:
@@ -308,7 +311,7 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee):
                 break
             beta = mul(beta, 1.0 / q)
         dim += DIMS_PER_BOUNCE
-    return (r, g, b)
+    return (r, g, b, rays)
 
 
 @njit(_nrt=False)
@@ -333,7 +336,7 @@ def trace_path(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, n
 
     Returns
     -------
-    (r, g, b) : radiance estimate.
+    (r, g, b, rays) : radiance estimate and the number of rays traced for it.
 
     Notes
     -----
@@ -367,21 +370,23 @@ def path_sample_mis(scene, cam, smp, params, pixel, index):
 
 
 @pjit
-def path_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad):
+def path_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
     """Render pass of every PT variant (registry contract): ``n`` samples for each listed pixel,
     the strategy read from ``params.strategy`` at run time."""
     for k in prange(pix.shape[0]):
         pixel = pix[k]
         for s in range(n):
             L = path_sample(scene, cam, smp, params, pixel, start[k] + s)
-            accumulate(acc_sum, acc_sq, acc_bad, pixel, L)
+            accumulate(acc_sum, acc_sq, acc_bad, pixel, (L[0], L[1], L[2]))
+            acc_rays[pixel] += L[3]
 
 
 @pjit
-def path_pass_mis(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad):
+def path_pass_mis(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
     """Render pass of ``pt-mis`` with the strategy compiled in (see module docstring)."""
     for k in prange(pix.shape[0]):
         pixel = pix[k]
         for s in range(n):
             L = path_sample_mis(scene, cam, smp, params, pixel, start[k] + s)
-            accumulate(acc_sum, acc_sq, acc_bad, pixel, L)
+            accumulate(acc_sum, acc_sq, acc_bad, pixel, (L[0], L[1], L[2]))
+            acc_rays[pixel] += L[3]

@@ -67,21 +67,21 @@ class AOVParams(NamedTuple):
 
 @njit(inline="always")
 def aov_sample(scene, cam, smp, params, pixel, index, o, d):
-    """The AOV selected by ``params.mode`` for one camera ray (o, d); RGB 3-tuple."""
+    """The AOV selected by ``params.mode`` for one camera ray (o, d): (RGB 3-tuple, rays traced)."""
     prim, t, b1, b2 = intersect(scene, o, d, 0.0, camera_tmax(cam, d))
     if prim < 0:
-        return (0.0, 0.0, 0.0)
+        return (0.0, 0.0, 0.0), 1
     p, ng, ns, uv = surface_at(scene, prim, o, d, t, b1, b2)
     mode = params.mode
     if mode == AOV_NORMALS:
         if params.remap != 0:
-            return (0.5 * (ns[0] + 1.0), 0.5 * (ns[1] + 1.0), 0.5 * (ns[2] + 1.0))
-        return ns
+            return (0.5 * (ns[0] + 1.0), 0.5 * (ns[1] + 1.0), 0.5 * (ns[2] + 1.0)), 1
+        return ns, 1
     if mode == AOV_ALBEDO:
-        return mat_albedo(scene, scene.prim_mat[prim])
+        return mat_albedo(scene, scene.prim_mat[prim]), 1
     if mode == AOV_DEPTH:
         z = length(sub(p, (cam.origin[0], cam.origin[1], cam.origin[2])))
-        return (z, z, z)
+        return (z, z, z), 1
     # Ambient occlusion: cosine-sample the hemisphere on the viewer's side
     if dot(ng, d) > 0.0:
         ng = neg(ng)
@@ -90,31 +90,32 @@ def aov_sample(scene, cam, smp, params, pixel, index, o, d):
     s, tt = onb_duff(ns)
     wi = to_world(sample_cosine_hemisphere(u1, u2), s, tt, ns)
     if dot(wi, ng) <= 0.0:
-        return (0.0, 0.0, 0.0)
+        return (0.0, 0.0, 0.0), 1
     po = offset_ray_origin(p, ng, wi)
     if occluded(scene, po, wi, 0.0, params.distance):
-        return (0.0, 0.0, 0.0)
-    return (1.0, 1.0, 1.0)
+        return (0.0, 0.0, 0.0), 2
+    return (1.0, 1.0, 1.0), 2
 
 
 @njit(_nrt=False)
-def aov_pixel(scene, cam, smp, params, pixel, start, n, acc_sum, acc_sq, acc_bad):
+def aov_pixel(scene, cam, smp, params, pixel, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
     """Samples ``start`` … ``start + n − 1`` of one pixel (``aov_sample`` is inlined here)."""
     for j in range(n):
         index = start + j
         o, d = camera_sample(cam, smp, pixel, index)
-        L = aov_sample(scene, cam, smp, params, pixel, index, o, d)
+        L, rays = aov_sample(scene, cam, smp, params, pixel, index, o, d)
         accumulate(acc_sum, acc_sq, acc_bad, pixel, L)
+        acc_rays[pixel] += rays
 
 
 @pjit
-def aov_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad):
+def aov_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
     """Render pass of the AOV integrators (contract: ``raylab.integrators.registry``).
 
     Adds ``n`` samples to each pixel in ``pix``; sample ``start[k] + j`` of pixel ``pix[k]``.
     """
     for k in prange(pix.shape[0]):
-        aov_pixel(scene, cam, smp, params, pix[k], start[k], n, acc_sum, acc_sq, acc_bad)
+        aov_pixel(scene, cam, smp, params, pix[k], start[k], n, acc_sum, acc_sq, acc_bad, acc_rays)
 
 
 def _default_ao_distance(arrays):

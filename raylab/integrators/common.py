@@ -14,21 +14,22 @@ there is no generic pass that takes a radiance function. Each integrator module 
 small ``@pjit`` pass and per-pixel loop around its own module-level radiance function::
 
     @njit(inline="always")
-    def my_radiance(scene, smp, pixel, index, o, d, params):   # dims 2, 3, ... -> RGB 3-tuple
+    def my_radiance(scene, smp, pixel, index, o, d, params):   # dims 2, 3, ... -> (RGB, rays)
         ...
 
     @njit
-    def my_pixel(scene, cam, smp, params, pixel, start, n, acc_sum, acc_sq, acc_bad):
+    def my_pixel(scene, cam, smp, params, pixel, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
         for j in range(n):
             index = start + j                   # the pixel's own sample counter
             o, d = camera_sample(cam, smp, pixel, index)        # dims 0, 1
-            L = my_radiance(scene, smp, pixel, index, o, d, params)
+            L, rays = my_radiance(scene, smp, pixel, index, o, d, params)
             accumulate(acc_sum, acc_sq, acc_bad, pixel, L)
+            acc_rays[pixel] += rays             # rays traced, for the benchmarks
 
     @pjit
-    def my_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad):
+    def my_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
         for k in prange(pix.shape[0]):          # one listed pixel per iteration: no write races
-            my_pixel(scene, cam, smp, params, pix[k], start[k], n, acc_sum, acc_sq, acc_bad)
+            my_pixel(scene, cam, smp, params, pix[k], start[k], n, acc_sum, acc_sq, acc_bad, acc_rays)
 
 and the module registers it::
 

@@ -8,7 +8,7 @@ touches its own module (which calls :func:`register` at import time) and the imp
 
 The render-pass contract
 ------------------------
-``render_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad) -> None``
+``render_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad, acc_rays) -> None``
 
 scene : SceneArrays
 cam : Camera
@@ -27,6 +27,8 @@ acc_sum, acc_sq : float64[H*W, 3]
     Running sum and sum of squares of the samples (lecture §9).
 acc_bad : int64[H*W]
     Count of non-finite samples, which are not added (``common.accumulate``).
+acc_rays : int64[H*W]
+    Rays traced (closest-hit and shadow) for each pixel's samples, for ``raylab bench``.
 
 ``make_params(frozen, opts)`` gets the (overridden) ``FrozenScene`` and a dict with at least
 ``max_depth``, ``rr_depth`` (``None`` when not overridden: use ``frozen.settings``) and

@@ -86,17 +86,18 @@ def _is_delta_light(scene, e):
 
 @njit(_nrt=False)
 def _shadow_sample(scene, m, p, ng, ns, wo, u_sel, u1, u2, want):
-    """f·Le/pdf_w of one light sample (0 if occluded); ``want`` >= 0 rejects other emitters."""
+    """(f·Le/pdf_w of one light sample (0 if occluded), shadow rays traced (0 or 1));
+    ``want`` >= 0 rejects other emitters."""
     ok, e, wi, dist, Le, pdf_l, l_delta = sample_light(scene, p, u_sel, u1, u2)
     if not ok or not pdf_l > 0.0 or (want >= 0 and e != want):
-        return (0.0, 0.0, 0.0)
+        return (0.0, 0.0, 0.0), 0
     f = bsdf_eval(scene, m, wo, wi, ng, ns, 0)
     if not (f[0] > 0.0 or f[1] > 0.0 or f[2] > 0.0):
-        return (0.0, 0.0, 0.0)
+        return (0.0, 0.0, 0.0), 0
     if occluded(scene, offset_ray_origin(p, ng, wi), wi, 0.0, dist * (1.0 - SHADOW_EPS)):
-        return (0.0, 0.0, 0.0)
+        return (0.0, 0.0, 0.0), 1
     k = 1.0 / pdf_l
-    return (f[0] * Le[0] * k, f[1] * Le[1] * k, f[2] * Le[2] * k)
+    return (f[0] * Le[0] * k, f[1] * Le[1] * k, f[2] * Le[2] * k), 1
 
 
 @njit(_nrt=False)
@@ -118,7 +119,7 @@ def whitted_direct(scene, smp, stream, index, dim, m, p, ng, ns, wo, shadow_rays
 
     Returns
     -------
-    (rgb, dims_used)
+    (rgb, dims_used, shadow_rays_traced)
 
     Notes
     -----
@@ -129,6 +130,7 @@ def whitted_direct(scene, smp, stream, index, dim, m, p, ng, ns, wo, shadow_rays
     r = 0.0
     g = 0.0
     b = 0.0
+    rays = 0
     n_em = scene.em_type.shape[0]
     if per_light != 0:
         for e in range(n_em):
@@ -140,20 +142,22 @@ def whitted_direct(scene, smp, stream, index, dim, m, p, ng, ns, wo, shadow_rays
             k = pmf / n
             for j in range(n):
                 u1, u2 = sample_2d(smp, stream, index * shadow_rays + j, dim + 2 * e)
-                c = _shadow_sample(scene, m, p, ng, ns, wo, u_sel, u1, u2, e)
+                c, traced = _shadow_sample(scene, m, p, ng, ns, wo, u_sel, u1, u2, e)
+                rays += traced
                 r += c[0] * k
                 g += c[1] * k
                 b += c[2] * k
-        return (r, g, b), 2 * n_em
+        return (r, g, b), 2 * n_em, rays
     k = 1.0 / shadow_rays
     for j in range(shadow_rays):
         u_sel = sample_1d(smp, stream, index * shadow_rays + j, dim)
         u1, u2 = sample_2d(smp, stream, index * shadow_rays + j, dim + 1)
-        c = _shadow_sample(scene, m, p, ng, ns, wo, u_sel, u1, u2, -1)
+        c, traced = _shadow_sample(scene, m, p, ng, ns, wo, u_sel, u1, u2, -1)
+        rays += traced
         r += c[0] * k
         g += c[1] * k
         b += c[2] * k
-    return (r, g, b), 3
+    return (r, g, b), 3, rays
 
 
 @njit(inline="always")
@@ -171,7 +175,9 @@ def whitted_radiance(scene, smp, stream, index, o, d, params, so, sd, sw, sdep):
     """Radiance along the camera ray (o, d) by Whitted ray tracing (see the module docstring).
 
     ``so, sd, sw`` (cap, 3) and ``sdep`` (cap,) are the caller's stack arrays, cap >= max_depth + 1.
+    Returns (r, g, b, rays traced).
     """
+    rays = 0
     r = 0.0
     g = 0.0
     b = 0.0
@@ -184,6 +190,7 @@ def whitted_radiance(scene, smp, stream, index, o, d, params, so, sd, sw, sdep):
         w = (sw[top, 0], sw[top, 1], sw[top, 2])
         depth = sdep[top]
         prim, t, b1, b2 = intersect(scene, o, d, 0.0, np.inf)
+        rays += 1
         if prim < 0:
             Le = env_radiance(scene, d)
             r += w[0] * Le[0]
@@ -205,9 +212,10 @@ def whitted_radiance(scene, smp, stream, index, o, d, params, so, sd, sw, sdep):
         delta_only = mat_is_delta(scene, m)
         # ---- shading: direct light with shadow rays ----
         if not delta_only:
-            c, used = whitted_direct(scene, smp, stream, index, dim, m, p, ng, ns, wo,
-                                     params.shadow_rays, params.per_light)
+            c, used, traced = whitted_direct(scene, smp, stream, index, dim, m, p, ng, ns, wo,
+                                             params.shadow_rays, params.per_light)
             dim += used
+            rays += traced
             r += w[0] * c[0]
             g += w[1] * c[1]
             b += w[2] * c[2]
@@ -232,11 +240,11 @@ def whitted_radiance(scene, smp, stream, index, o, d, params, so, sd, sw, sdep):
                 w1 = hadamard(w, f)
                 if max_comp(w1) > params.min_weight and top < so.shape[0]:
                     top = _push(so, sd, sw, sdep, top, offset_ray_origin(p, ng, wi), wi, w1, depth + 1)
-    return (r, g, b)
+    return (r, g, b, rays)
 
 
 @pjit
-def whitted_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad):
+def whitted_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
     """Render pass of ``whitted`` (contract: ``raylab.integrators.registry``)."""
     cap = params.max_depth + 2   # depth-first: at most one pending sibling per level
     for k in prange(pix.shape[0]):
@@ -249,7 +257,8 @@ def whitted_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_ba
             index = start[k] + j
             o, d = camera_sample(cam, smp, pixel, index)
             L = whitted_radiance(scene, smp, pixel, index, o, d, params, so, sd, sw, sdep)
-            accumulate(acc_sum, acc_sq, acc_bad, pixel, L)
+            accumulate(acc_sum, acc_sq, acc_bad, pixel, (L[0], L[1], L[2]))
+            acc_rays[pixel] += L[3]
 
 
 def make_whitted_params(frozen, opts):

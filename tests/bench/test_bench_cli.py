@@ -15,6 +15,7 @@ def test_bench_smoke_suite_writes_table_and_plots(tmp_path, capsys, shared_dir):
     points = data["points"]
     assert {p["budget"] for p in points} == {1, 4}
     assert all(p["relmse"] > 0 and p["time"] > 0 and p["samples"] > 0 for p in points)
+    assert all(p["rays"] >= p["samples"] for p in points)     # at least the camera ray per sample
     by_spp = {p["budget"]: p["relmse"] for p in points}
     assert by_spp[4] < by_spp[1]
     for name in ("bench.csv", "bench_efficiency.md", "bench_cornell_error_vs_time.png", "bench_cornell_grid.png"):

@@ -196,7 +196,7 @@ def test_bad_arguments_are_clear_errors(scene):
 
 # ---- renders -----------------------------------------------------------------------------------
 
-def _nan_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad):
+def _nan_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
     """A plain-Python pass (the registry takes any callable): every even-numbered sample of
     every fifth pixel is NaN, the others are 1."""
     for k in range(pix.shape[0]):
@@ -323,3 +323,12 @@ def test_stderr_matches_the_spread_of_independent_renders(scene):
     assert mask.sum() > 300
     ratio = emp[mask].sum() / se2[mask].sum()
     assert 0.8 < ratio < 1.2, ratio
+
+
+def test_rays_traced_are_counted():
+    """One camera ray per sample for ``depth``; for pt-mis at most two rays (closest hit and
+    shadow) per segment of a path of at most max_depth segments."""
+    d = render("cornell", integrator="depth", spp=2, width=16, height=16, progress=False)
+    assert d.rays == d.samples
+    p = render("cornell", integrator="pt-mis", spp=2, width=16, height=16, max_depth=3, progress=False)
+    assert p.samples < p.rays <= 2 * 3 * p.samples
