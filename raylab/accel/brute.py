@@ -10,7 +10,7 @@ import numpy as np
 from numba import prange
 
 from raylab._jit import njit, pjit
-from raylab.accel.bvh import as_rays
+from raylab.accel.bvh import as_rays, empty_hits
 from raylab.geometry.primitives import intersect_prim, intersect_prim_watertight
 
 
@@ -94,11 +94,7 @@ def _brute_occluded_kernel(scene, O, D, tmin, tmax, out):
 def trace_brute(scene, o, d, tmin=0.0, tmax=np.inf, watertight=False):
     """Closest hits of many rays by brute force: ``(prim, t, b1, b2)`` arrays (see :func:`raylab.accel.bvh.trace`)."""
     O, D, t0, t1 = as_rays(o, d, tmin, tmax, "trace_brute")
-    n = O.shape[0]
-    prim = np.empty(n, np.int64)
-    t = np.empty(n)
-    b1 = np.empty(n)
-    b2 = np.empty(n)
+    prim, t, b1, b2 = empty_hits(O.shape[0])
     (_brute_kernel_wt if watertight else _brute_kernel)(scene, O, D, t0, t1, prim, t, b1, b2)
     return prim, t, b1, b2
 

@@ -778,6 +778,11 @@ def _occluded_kernel_wt(scene, O, D, tmin, tmax, out):
                                      tmin[i], tmax[i])
 
 
+def empty_hits(n):
+    """Output arrays ``(prim, t, b1, b2)`` of a batch closest-hit query of ``n`` rays."""
+    return np.empty(n, np.int64), np.empty(n), np.empty(n), np.empty(n)
+
+
 def as_rays(o, d, tmin=0.0, tmax=np.inf, name="trace"):
     """Validate and broadcast ray arrays: returns contiguous (N, 3) O, D and (N,) tmin, tmax."""
     O = np.asarray(o, dtype=np.float64)
@@ -827,11 +832,7 @@ def trace(scene, o, d, tmin=0.0, tmax=np.inf, watertight=False):
     """
     check_scene_arrays(scene)
     O, D, t0, t1 = as_rays(o, d, tmin, tmax, "trace")
-    n = O.shape[0]
-    prim = np.empty(n, np.int64)
-    t = np.empty(n)
-    b1 = np.empty(n)
-    b2 = np.empty(n)
+    prim, t, b1, b2 = empty_hits(O.shape[0])
     (_trace_kernel_wt if watertight else _trace_kernel)(scene, O, D, t0, t1, prim, t, b1, b2)
     return prim, t, b1, b2
 

@@ -29,7 +29,7 @@ from numba import prange
 
 from raylab._jit import njit, pjit
 from raylab.accel.aabb import ray_box_tuple, safe_inv_dir, zero_mask
-from raylab.accel.bvh import _as_boxes, as_rays
+from raylab.accel.bvh import _as_boxes, as_rays, empty_hits
 from raylab.accel.kdtree import _tri_arrays
 from raylab.geometry.triangle import intersect_triangle_mt
 
@@ -232,11 +232,7 @@ def trace_grid(g, p0, e1, e2, o, d, tmin=0.0, tmax=np.inf):
     if g.cell_prims.shape[0] and int(g.cell_prims.max()) >= p0.shape[0]:
         raise ValueError("trace_grid: the grid references more triangles than given")
     O, D, t0, t1 = as_rays(o, d, tmin, tmax, "trace_grid")
-    n = O.shape[0]
-    prim = np.empty(n, np.int64)
-    t = np.empty(n)
-    b1 = np.empty(n)
-    b2 = np.empty(n)
+    prim, t, b1, b2 = empty_hits(O.shape[0])
     _grid_kernel(g, p0, e1, e2, O, D, t0, t1, prim, t, b1, b2)
     return prim, t, b1, b2
 

@@ -39,7 +39,7 @@ from numba import prange
 
 from raylab._jit import njit, pjit
 from raylab.accel.aabb import ray_box_tuple, safe_inv_dir, zero_mask, stack_f64, stack_i32
-from raylab.accel.bvh import _as_boxes, as_rays
+from raylab.accel.bvh import _as_boxes, as_rays, empty_hits
 from raylab.geometry.triangle import intersect_triangle_mt
 
 KD_LEAF = 3
@@ -358,11 +358,7 @@ def trace_kdtree(kd, p0, e1, e2, o, d, tmin=0.0, tmax=np.inf):
     if kd.prims.shape[0] and int(kd.prims.max()) >= p0.shape[0]:
         raise ValueError("trace_kdtree: the tree references more triangles than given")
     O, D, t0, t1 = as_rays(o, d, tmin, tmax, "trace_kdtree")
-    n = O.shape[0]
-    prim = np.empty(n, np.int64)
-    t = np.empty(n)
-    b1 = np.empty(n)
-    b2 = np.empty(n)
+    prim, t, b1, b2 = empty_hits(O.shape[0])
     _kd_kernel(kd, p0, e1, e2, O, D, t0, t1, prim, t, b1, b2)
     return prim, t, b1, b2
 

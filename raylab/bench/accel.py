@@ -100,6 +100,20 @@ def lattice_soup(n=400, extent=6, seed=0):
 
 # ---- rays -----------------------------------------------------------------------------------------
 
+def lattice_rays(n=5000, seed=0, extent=7):
+    """Rays for :func:`lattice_soup`: origins on the integer/half-integer lattice, directions along
+    an axis (70 %) or a lattice diagonal (30 %), so they run exactly in triangle planes and
+    through edges and vertices."""
+    rng = np.random.default_rng(seed)
+    O = rng.integers(-extent, extent, (n, 3)).astype(float) + rng.choice([0.0, 0.5], (n, 3))
+    D = np.zeros((n, 3))
+    D[np.arange(n), rng.integers(0, 3, n)] = rng.choice([-1.0, 1.0], n)
+    diag = rng.random(n) < 0.3
+    D[diag] = rng.choice([-1.0, 0.0, 1.0], (diag.sum(), 3))
+    D[~np.any(D != 0, axis=1)] = (0.0, 0.0, 1.0)
+    return O, D
+
+
 def pinhole_rays(v, width=1024, height=None, fov=45.0, distance=2.6, direction=(0.3, 0.4, 1.0)):
     """Coherent camera rays: a pinhole at ``distance``·r from the centre of ``v``'s bounding box
     along ``direction`` (r = half the largest box extent), looking at the centre, one ray per pixel

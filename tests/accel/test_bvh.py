@@ -11,7 +11,7 @@ import pytest
 from raylab.accel.brute import trace_brute, trace_occluded_brute
 from raylab.accel.bvh import (BVH, MAX_DEPTH, attach_bvh, build_bvh, bvh_stats, reorder_prims, scene_from_triangles,
                               trace, trace_occluded)
-from raylab.bench.accel import box_rays, clustered_soup, lattice_soup, random_soup, snap_dyadic, sphere_mesh
+from raylab.bench.accel import box_rays, clustered_soup, lattice_rays, lattice_soup, random_soup, snap_dyadic, sphere_mesh
 from raylab.geometry.primitives import prim_bounds, scene_prim_bounds
 
 
@@ -185,14 +185,7 @@ def test_lattice_rays_along_axes():
     boxes of zero thickness, rays in the triangles' planes, through their edges and vertices."""
     v = lattice_soup(600, seed=31)
     scene = scene_from_triangles(v)
-    rng = np.random.default_rng(32)
-    n = 6000
-    O = rng.integers(-7, 7, (n, 3)).astype(float) + rng.choice([0.0, 0.5], (n, 3))
-    D = np.zeros((n, 3))
-    D[np.arange(n), rng.integers(0, 3, n)] = rng.choice([-1.0, 1.0], n)
-    diag = rng.random(n) < 0.3
-    D[diag] = rng.choice([-1.0, 0.0, 1.0], (diag.sum(), 3))
-    D[~np.any(D != 0, axis=1)] = (0.0, 0.0, 1.0)
+    O, D = lattice_rays(6000, seed=32)
     p, t = _agree(scene, O, D)
     assert (p >= 0).sum() > 300
     assert np.array_equal(trace_occluded(scene, O, D, 0.0, 3.0), trace_occluded_brute(scene, O, D, 0.0, 3.0))

@@ -6,7 +6,7 @@ from raylab.accel.brute import trace_brute
 from raylab.accel.bvh import scene_from_triangles
 from raylab.accel.grid import build_grid, grid_resolution, grid_stats, trace_grid
 from raylab.accel.kdtree import KD_LEAF, build_kdtree, kdtree_stats, trace_kdtree
-from raylab.bench.accel import (box_rays, clustered_soup, compare_structures, lattice_soup, random_soup, snap_dyadic,
+from raylab.bench.accel import (box_rays, clustered_soup, compare_structures, lattice_rays, lattice_soup, random_soup, snap_dyadic,
                                 sphere_mesh, teapot_in_stadium)
 from raylab.geometry.primitives import prim_bounds
 
@@ -81,14 +81,7 @@ def test_random_and_clustered_soups(gen, seed):
 def test_lattice_grazing_rays():
     v = lattice_soup(500, seed=5)
     scene, lo, hi = _setup(v)
-    rng = np.random.default_rng(6)
-    n = 5000
-    O = rng.integers(-7, 7, (n, 3)).astype(float) + rng.choice([0.0, 0.5], (n, 3))
-    D = np.zeros((n, 3))
-    D[np.arange(n), rng.integers(0, 3, n)] = rng.choice([-1.0, 1.0], n)
-    diag = rng.random(n) < 0.3
-    D[diag] = rng.choice([-1.0, 0.0, 1.0], (diag.sum(), 3))
-    D[~np.any(D != 0, axis=1)] = (0.0, 0.0, 1.0)
+    O, D = lattice_rays(5000, seed=6)
     # the grid's cells fall on the lattice too when its resolution divides the extent
     _both(scene, lo, hi, O, D, max_ties=0.05)
     ext = (hi.max(0) - lo.min(0)).astype(int)

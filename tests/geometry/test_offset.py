@@ -6,23 +6,8 @@ import pytest
 
 from raylab._jit import njit
 from raylab.accel.bvh import scene_from_triangles, trace_occluded
-from raylab.geometry.offset import (acne_fraction, acne_scene, offset_point, offset_ray_origin, offset_ray_origin_eps,
+from raylab.geometry.offset import (acne_fraction, acne_scene, offset_origins, offset_point, offset_ray_origin_eps,
                                     shade_point_light)
-
-
-@njit
-def _offsets(P, N, W, out):
-    for i in range(P.shape[0]):
-        q = offset_ray_origin((P[i, 0], P[i, 1], P[i, 2]), (N[i, 0], N[i, 1], N[i, 2]), (W[i, 0], W[i, 1], W[i, 2]))
-        out[i, 0] = q[0]
-        out[i, 1] = q[1]
-        out[i, 2] = q[2]
-
-
-def _offset(P, N, W):
-    out = np.empty_like(P)
-    _offsets(np.ascontiguousarray(P), np.ascontiguousarray(N), np.ascontiguousarray(W), out)
-    return out
 
 
 def test_integer_ulp_offset_per_axis():
@@ -47,7 +32,7 @@ def test_side_follows_direction(np_rng):
     N = np_rng.normal(size=(1000, 3))
     N /= np.linalg.norm(N, axis=1, keepdims=True)
     W = np_rng.normal(size=(1000, 3))
-    Q = _offset(P, N, W)
+    Q = offset_origins(P, N, W)
     side = np.sign(((Q - P) * N).sum(1))
     want = np.sign((W * N).sum(1))
     assert np.all(side == want)
@@ -92,7 +77,7 @@ def test_no_self_intersection_on_random_planes(scale, center):
         W = rng.normal(size=(m, 3))
         W *= np.sign((W * ng).sum(1))[:, None]     # leave on the ng side
         naive = trace_occluded(scene, P, W, 0.0, np.inf)
-        Q = _offset(P, ng, W)
+        Q = offset_origins(P, ng, W)
         robust = trace_occluded(scene, Q, W, 0.0, np.inf)
         assert not robust.any(), f"{int(robust.sum())} self-intersections"
         hits += naive.sum()
