@@ -25,6 +25,7 @@ References
 """
 import math
 
+from llvmlite import ir
 from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
@@ -229,5 +230,78 @@ def data_ptr(typingctx, arr):
     def codegen(context, builder, signature, args):
         ary = context.make_array(signature.args[0])(context, builder, args[0])
         return ary.data
+
+    return sig, codegen
+
+
+@intrinsic
+def data_ptr_f32(typingctx, arr):
+    """The data pointer of a C-contiguous int32 array read as float32 (the boxes of a
+    :mod:`BVH4 <raylab.accel.wide>` node row share its int32 buffer)."""
+    if not isinstance(arr, types.Array) or arr.layout != "C" or arr.dtype != types.int32:
+        return None
+    sig = types.CPointer(types.float32)(arr)
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        return builder.bitcast(ary.data, ir.FloatType().as_pointer())
+
+    return sig, codegen
+
+
+# ---- four boxes at once (SIMD) --------------------------------------------------------------------
+
+@intrinsic
+def ray_box4(typingctx, pf, base, near, far, o, inv, tmin, tmax):
+    """Slab test of one ray against the 4 boxes of a BVH4 node, in 4-wide SIMD.
+
+    ``pf[base:base + 24]`` holds the boxes as float32 structure-of-arrays rows
+    ``lo_x[4], hi_x[4], lo_y[4], hi_y[4], lo_z[4], hi_z[4]``; ``near``/``far`` are 3-tuples of
+    row offsets (``near[k]`` is the lo row of axis k when d_k ≥ 0, else the hi row, so
+    ``(plane − o_k)·inv_k`` is the entry distance without a min/max per slab — Williams et al.
+    2005). Returns ``(mask, (t0, t1, t2, t3))``: bit i of ``mask`` is set when box i is hit,
+    ``t_i`` its entry distance clamped to ``tmin``.
+
+    Same arithmetic as :func:`ray_box` (float64, the far distance scaled by 1 + 2γ₃, Ize 2013),
+    for rays whose direction has no zero component (``zero_mask(d) == 0``; the caller uses the
+    scalar :func:`_slab` otherwise). Numba has no vector types, so this is written directly in
+    LLVM IR: LLVM's vectorisers do not turn the equivalent scalar loop into SIMD code (measured),
+    and the vector form made a BVH4 traversal step 1.3–1.5× faster.
+    """
+    ret = types.Tuple((types.int64, types.UniTuple(types.float64, 4)))
+    sig = ret(pf, base, near, far, o, inv, tmin, tmax)
+
+    def codegen(context, builder, signature, args):
+        pf, base, near, far, o, inv, tmin, tmax = args
+        i32 = ir.IntType(32)
+        f64 = ir.DoubleType()
+        v4f = ir.VectorType(ir.FloatType(), 4)
+        v4d = ir.VectorType(f64, 4)
+        undef = ir.Constant(v4d, ir.Undefined)
+        lane0 = ir.Constant(ir.VectorType(i32, 4), [0, 0, 0, 0])
+
+        def splat(x):
+            return builder.shuffle_vector(builder.insert_element(undef, x, ir.Constant(i32, 0)), undef, lane0)
+
+        def dist(rows, axis):
+            p = builder.gep(pf, [builder.add(base, builder.extract_value(rows, axis))])
+            plane = builder.fpext(builder.load(builder.bitcast(p, v4f.as_pointer()), align=4), v4d)
+            return builder.fmul(builder.fsub(plane, splat(builder.extract_value(o, axis))),
+                                splat(builder.extract_value(inv, axis)))
+
+        def vmax(a, b):
+            return builder.select(builder.fcmp_ordered(">", a, b), a, b)
+
+        def vmin(a, b):
+            return builder.select(builder.fcmp_ordered("<", a, b), a, b)
+
+        t0 = vmax(vmax(dist(near, 0), dist(near, 1)), vmax(dist(near, 2), splat(tmin)))
+        t1 = vmin(vmin(dist(far, 0), dist(far, 1)), dist(far, 2))
+        t1 = vmin(builder.fmul(t1, splat(ir.Constant(f64, FAR_SCALE))), splat(tmax))
+        hit = builder.fcmp_ordered("<=", t0, t1)
+        mask = builder.zext(builder.bitcast(hit, ir.IntType(4)), ir.IntType(64))
+        tn = [builder.extract_element(t0, ir.Constant(i32, k)) for k in range(4)]
+        tup = context.make_tuple(builder, signature.return_type.types[1], tn)
+        return context.make_tuple(builder, signature.return_type, [mask, tup])
 
     return sig, codegen

@@ -61,7 +61,9 @@ import numpy as np
 from numba import int64, prange, uint64
 
 from raylab._jit import njit, pjit
-from raylab.accel.aabb import data_ptr, ray_box_flat, ray_box_tuple, safe_inv_dir, stack_f64, stack_i32, zero_mask
+from raylab.accel.aabb import (data_ptr, data_ptr_f32, ray_box_flat, ray_box_tuple, safe_inv_dir, stack_f64, stack_i32,
+                               zero_mask)
+from raylab.accel.wide import ROW, collapse_bvh4, traverse4
 from raylab.geometry.primitives import intersect_sdf_view, prim_bounds, sdf_view
 from raylab.geometry.sphere import intersect_sphere
 from raylab.geometry.triangle import intersect_triangle_mt, intersect_triangle_watertight
@@ -106,7 +108,7 @@ def _bin_add(bcf, bbf, b, w0, w1, w2, w3, w4, w5):
 
 
 @njit
-def _build_kernel(plo, phi, max_leaf, n_bins, c_trav, c_isect, all_axes, max_depth):
+def _build_kernel(plo, phi, max_leaf, n_bins, c_trav, c_isect, all_axes, max_depth, all_axes_max):
     P = plo.shape[0]
     B = n_bins
     # working rows: [0:3] box min, [3:6] box max, [6:9] centroid; partitioned in place with idx
@@ -208,7 +210,7 @@ def _build_kernel(plo, phi, max_leaf, n_bins, c_trav, c_isect, all_axes, max_dep
                 best_axis = a
         for a in range(3):
             ext = t_cbox[sp, 3 + a] - t_cbox[sp, a]
-            use = ext > 0.0 and (all_axes or a == best_axis)
+            use = ext > 0.0 and ((all_axes and n <= all_axes_max) or a == best_axis)
             scale[a] = NB * (1.0 - 1e-9) / ext if use else 0.0
             for b in range(NB):
                 bcnt[a, b] = 0
@@ -388,8 +390,9 @@ def _build_kernel(plo, phi, max_leaf, n_bins, c_trav, c_isect, all_axes, max_dep
             t_parent[sp] = par
             t_depth[sp] = depth + 1
             sp += 1
-    return nlo[:n_nodes].copy(), nhi[:n_nodes].copy(), noff[:n_nodes].copy(), ncnt[:n_nodes].copy(), \
-        nax[:n_nodes].copy(), idx
+    # views, not copies: the unused tails of the 2P-1-node arrays were never touched, so they hold
+    # no memory, and copying ~100 MB for a million triangles cost a tenth of the build
+    return nlo[:n_nodes], nhi[:n_nodes], noff[:n_nodes], ncnt[:n_nodes], nax[:n_nodes], idx
 
 
 def _as_boxes(lo, hi):
@@ -404,7 +407,7 @@ def _as_boxes(lo, hi):
     return lo, hi
 
 
-def build_bvh(lo, hi, max_leaf=4, n_bins=16, c_trav=1.0, c_isect=1.0, all_axes=True):
+def build_bvh(lo, hi, max_leaf=4, n_bins=16, c_trav=1.0, c_isect=1.0, all_axes=True, all_axes_max=1 << 16):
     """Build a BVH over P primitive boxes with the binned SAH (Wald 2007).
 
     Parameters
@@ -422,6 +425,10 @@ def build_bvh(lo, hi, max_leaf=4, n_bins=16, c_trav=1.0, c_isect=1.0, all_axes=T
     all_axes : bool
         Bin all three axes (default) or only the axis of largest centroid extent (Wald's cheaper
         variant; ~2× faster build, slightly worse trees).
+    all_axes_max : int
+        Nodes with more primitives than this bin only the axis of largest centroid extent even
+        when ``all_axes``: near the root the SAH picks that axis anyway (on the 1.31 M-triangle
+        sphere the SAH cost is unchanged, 50.53 vs 50.56), and it saves a sixth of the build.
 
     Returns
     -------
@@ -445,7 +452,7 @@ def build_bvh(lo, hi, max_leaf=4, n_bins=16, c_trav=1.0, c_isect=1.0, all_axes=T
     if not (c_trav >= 0 and c_isect > 0):
         raise ValueError(f"build_bvh: need c_trav >= 0 and c_isect > 0, got {c_trav}, {c_isect}")
     nlo, nhi, off, cnt, ax, prims = _build_kernel(lo, hi, max_leaf, n_bins, float(c_trav), float(c_isect),
-                                                  bool(all_axes), MAX_DEPTH)
+                                                  bool(all_axes), MAX_DEPTH, int(all_axes_max))
     return BVH(nlo, nhi, off, cnt, ax, prims)
 
 
@@ -475,9 +482,10 @@ def reorder_prims(bvh, n_tri, n_sph=0, n_sdf=0):
 
 
 def attach_bvh(scene, bvh):
-    """``scene`` with its ``bvh_*`` fields replaced by ``bvh`` (a :class:`BVH`)."""
+    """``scene`` with its ``bvh_*`` fields replaced by ``bvh`` (a :class:`BVH`) and ``bvh4_node``
+    by its collapse (:func:`raylab.accel.wide.collapse_bvh4`), which the queries traverse."""
     return scene._replace(bvh_lo=bvh.lo, bvh_hi=bvh.hi, bvh_offset=bvh.offset, bvh_count=bvh.count,
-                          bvh_axis=bvh.axis, bvh_prims=bvh.prims)
+                          bvh_axis=bvh.axis, bvh_prims=bvh.prims, bvh4_node=collapse_bvh4(bvh, scene.tri_p0.shape[0]))
 
 
 def scene_from_triangles(v, spheres=None, max_leaf=4, n_bins=16, reorder=True, albedo=0.5, sdfs=None):
@@ -560,7 +568,7 @@ def scene_from_triangles(v, spheres=None, max_leaf=4, n_bins=16, reorder=True, a
         em_cdf=np.zeros(1), em_pmf=np.zeros(0), env_em=np.int64(-1),
         bounds_lo=blo, bounds_hi=bhi,
         bvh_lo=bvh.lo, bvh_hi=bvh.hi, bvh_offset=bvh.offset, bvh_count=bvh.count, bvh_axis=bvh.axis,
-        bvh_prims=bvh.prims)
+        bvh_prims=bvh.prims, bvh4_node=collapse_bvh4(bvh, n_tri))
     return scene
 
 
@@ -573,9 +581,10 @@ def scene_from_triangles(v, spheres=None, max_leaf=4, n_bins=16, reorder=True, a
 # traversal must not allocate, hence the stacks on the machine stack (aabb.stack_i32/stack_f64).
 
 @njit(_nrt=False)
-def _core(plo, phi, poff, pcnt, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax,
+def _traverse2(plo, phi, poff, pcnt, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax,
           any_hit, watertight):
-    """Stack traversal over raw pointers to the node and primitive arrays (flags: compile-time).
+    """Binary-tree stack traversal over raw pointers (flags: compile-time); the baseline of
+    :func:`trace_binary`. The queries traverse the BVH4 (:func:`raylab.accel.wide.traverse4`).
 
     Indices are unsigned: no negative-index wraparound in the inner loop. SDF primitives are
     skipped here and tested by :func:`_sdf_closest` (they are few and need the Numba runtime).
@@ -694,13 +703,13 @@ def _run(scene, o, d, tmin, tmax, any_hit, watertight):
     # by field (~250 machine words), and even 13 array arguments cost 15-20 % of a query.
     nt = scene.tri_p0.shape[0]
     ns = scene.sph_c.shape[0]
-    if scene.bvh_lo.shape[0] == 0:
+    if scene.bvh4_node.shape[0] == 0:
         prim, t, b1, b2 = -1, np.inf, 0.0, 0.0
     else:
-        prim, t, b1, b2 = _core(data_ptr(scene.bvh_lo), data_ptr(scene.bvh_hi), data_ptr(scene.bvh_offset),
-                                data_ptr(scene.bvh_count), data_ptr(scene.bvh_prims), data_ptr(scene.tri_p0),
-                                data_ptr(scene.tri_e1), data_ptr(scene.tri_e2), data_ptr(scene.sph_c),
-                                data_ptr(scene.sph_r), uint64(nt), uint64(ns), o, d, tmin, tmax, any_hit, watertight)
+        prim, t, b1, b2 = traverse4(data_ptr(scene.bvh4_node), data_ptr_f32(scene.bvh4_node),
+                                    data_ptr(scene.bvh_prims), data_ptr(scene.tri_p0), data_ptr(scene.tri_e1),
+                                    data_ptr(scene.tri_e2), data_ptr(scene.sph_c), data_ptr(scene.sph_r), uint64(nt),
+                                    uint64(ns), o, d, tmin, tmax, any_hit, watertight)
     if scene.sdf_code.shape[0] > 0 and not (any_hit and prim >= 0):
         prim, t, b1, b2 = _sdf_closest(sdf_view(scene), nt + ns, o, d, tmin, t if prim >= 0 else tmax,
                                        prim, t, b1, b2, any_hit)
@@ -766,6 +775,22 @@ def _trace_kernel_wt(scene, O, D, tmin, tmax, prim, t, b1, b2):
 
 
 @pjit
+def _trace_kernel_binary(scene, O, D, tmin, tmax, prim, t, b1, b2):
+    nt = uint64(scene.tri_p0.shape[0])
+    ns = uint64(scene.sph_c.shape[0])
+    for i in prange(O.shape[0]):
+        p, ti, u, v = _traverse2(data_ptr(scene.bvh_lo), data_ptr(scene.bvh_hi), data_ptr(scene.bvh_offset),
+                                 data_ptr(scene.bvh_count), data_ptr(scene.bvh_prims), data_ptr(scene.tri_p0),
+                                 data_ptr(scene.tri_e1), data_ptr(scene.tri_e2), data_ptr(scene.sph_c),
+                                 data_ptr(scene.sph_r), nt, ns, (O[i, 0], O[i, 1], O[i, 2]),
+                                 (D[i, 0], D[i, 1], D[i, 2]), tmin[i], tmax[i], False, False)
+        prim[i] = p
+        t[i] = ti
+        b1[i] = u
+        b2[i] = v
+
+
+@pjit
 def _occluded_kernel(scene, O, D, tmin, tmax, out):
     for i in prange(O.shape[0]):
         out[i] = occluded(scene, (O[i, 0], O[i, 1], O[i, 2]), (D[i, 0], D[i, 1], D[i, 2]), tmin[i], tmax[i])
@@ -804,8 +829,8 @@ def as_rays(o, d, tmin=0.0, tmax=np.inf, name="trace"):
     return O, D, tmin, tmax
 
 
-_TRAVERSED = ("bvh_lo", "bvh_hi", "bvh_offset", "bvh_count", "bvh_prims", "tri_p0", "tri_e1", "tri_e2", "sph_c",
-              "sph_r")
+_TRAVERSED = ("bvh4_node", "bvh_lo", "bvh_hi", "bvh_offset", "bvh_count", "bvh_prims", "tri_p0", "tri_e1", "tri_e2",
+              "sph_c", "sph_r")
 
 
 def check_scene_arrays(scene):
@@ -819,6 +844,10 @@ def check_scene_arrays(scene):
     n = scene.bvh_lo.shape[0]
     if scene.bvh_hi.shape != (n, 3) or scene.bvh_offset.shape != (n,) or scene.bvh_count.shape != (n,):
         raise ValueError("SceneArrays.bvh_* arrays have inconsistent shapes")
+    if scene.bvh4_node.dtype != np.int32 or scene.bvh4_node.ndim != 2 or scene.bvh4_node.shape[1] != ROW:
+        raise ValueError(f"SceneArrays.bvh4_node must be int32 (N, {ROW}) rows of raylab.accel.wide.collapse_bvh4")
+    if (scene.bvh4_node.shape[0] == 0) != (n == 0):
+        raise ValueError("SceneArrays.bvh4_node does not match the binary BVH (attach_bvh sets both)")
     P = scene.tri_p0.shape[0] + scene.sph_c.shape[0] + scene.sdf_code.shape[0]
     if scene.bvh_prims.shape != (P if n else scene.bvh_prims.shape[0],):
         raise ValueError(f"SceneArrays.bvh_prims has {scene.bvh_prims.shape[0]} entries for {P} primitives")
@@ -834,6 +863,18 @@ def trace(scene, o, d, tmin=0.0, tmax=np.inf, watertight=False):
     O, D, t0, t1 = as_rays(o, d, tmin, tmax, "trace")
     prim, t, b1, b2 = empty_hits(O.shape[0])
     (_trace_kernel_wt if watertight else _trace_kernel)(scene, O, D, t0, t1, prim, t, b1, b2)
+    return prim, t, b1, b2
+
+
+def trace_binary(scene, o, d, tmin=0.0, tmax=np.inf):
+    """:func:`trace` through the binary tree (``bvh_*``) instead of the BVH4: the baseline the
+    wide layout is measured against (``raylab bench-accel``). Triangles and spheres only."""
+    check_scene_arrays(scene)
+    if scene.bvh_lo.shape[0] == 0 or scene.n_sdf:
+        raise ValueError("trace_binary: needs a non-empty scene without SDF objects")
+    O, D, t0, t1 = as_rays(o, d, tmin, tmax, "trace_binary")
+    prim, t, b1, b2 = empty_hits(O.shape[0])
+    _trace_kernel_binary(scene, O, D, t0, t1, prim, t, b1, b2)
     return prim, t, b1, b2
 
 

@@ -182,9 +182,12 @@ def bench_bvh(n_tris=(1280, 20480, 327680, 1310720), threads=(1, 2), width=1024,
     and ``n_random`` incoherent rays from inside the bounding box (:func:`box_rays`). Each row:
     ``tris``, ``build_s``, ``build_mtris_s``, per thread count ``coherent_<k>t`` and ``random_<k>t``
     in Mrays/s, hit fractions, and — when embreex is installed — ``embree_*`` build time and
-    single-thread throughput on the same rays and the ratios raylab/embree.
+    single-thread throughput on the same rays and the ratios raylab/embree. ``bvh2_coherent`` /
+    ``bvh2_random``: one thread through the binary tree the BVH4 is collapsed from
+    (:func:`~raylab.accel.bvh.trace_binary`), the baseline of the wide layout in the same run.
     """
-    from raylab.accel.bvh import build_bvh, bvh_stats, scene_from_triangles, trace
+    from raylab.accel.bvh import build_bvh, bvh_stats, scene_from_triangles, trace, trace_binary
+    from raylab.accel.wide import bvh4_stats, collapse_bvh4
     from raylab.geometry.primitives import prim_bounds
     rows = []
     warm = scene_from_triangles(sphere_mesh(80))
@@ -196,9 +199,12 @@ def bench_bvh(n_tris=(1280, 20480, 327680, 1310720), threads=(1, 2), width=1024,
         build_bvh(lo[:64], hi[:64])
         set_threads(1)
         t_build, bvh = _best(lambda: build_bvh(lo, hi, max_leaf=max_leaf), reps)
+        t_collapse, nodes4 = _best(lambda: collapse_bvh4(bvh, v.shape[0]), reps)
         scene = scene_from_triangles(v, max_leaf=max_leaf)
-        row = {"tris": int(v.shape[0]), "build_s": t_build, "build_mtris_s": v.shape[0] / t_build / 1e6}
+        row = {"tris": int(v.shape[0]), "build_s": t_build + t_collapse, "collapse_s": t_collapse,
+               "build_mtris_s": v.shape[0] / (t_build + t_collapse) / 1e6}
         row.update({f"bvh_{k}": x for k, x in bvh_stats(bvh).items() if k in ("nodes", "depth", "mean_leaf")})
+        row.update({k: x for k, x in bvh4_stats(nodes4).items() if k in ("nodes4", "bytes4")})
         rays = {"coherent": pinhole_rays(v, width), "random": box_rays(v.reshape(-1, 3).min(0), v.reshape(-1, 3).max(0),
                                                                       n_random)}
         for k in threads:
@@ -207,6 +213,10 @@ def bench_bvh(n_tris=(1280, 20480, 327680, 1310720), threads=(1, 2), width=1024,
                 t, (prim, *_) = _best(lambda: trace(scene, O, D), reps)
                 row[f"{name}_{k}t"] = O.shape[0] / t / 1e6
                 row[f"{name}_hit"] = float((prim >= 0).mean())
+            if k == 1:
+                for name, (O, D) in rays.items():
+                    t, _ = _best(lambda: trace_binary(scene, O, D), reps)
+                    row[f"bvh2_{name}"] = O.shape[0] / t / 1e6
         set_threads(None)
         if embree:
             em = _embree_tracer(v)
@@ -272,10 +282,10 @@ def format_table(rows, header=True):
     """Plain-text table of :func:`bench_bvh` rows."""
     cols = [("tris", "{:>9d}"), ("build_s", "{:>8.3f}"), ("build_mtris_s", "{:>8.2f}"),
             ("coherent_1t", "{:>7.2f}"), ("coherent_2t", "{:>7.2f}"), ("random_1t", "{:>7.2f}"),
-            ("random_2t", "{:>7.2f}"), ("embree_build_s", "{:>8.3f}"), ("embree_coherent", "{:>7.2f}"),
+            ("random_2t", "{:>7.2f}"), ("bvh2_coherent", "{:>7.2f}"), ("bvh2_random", "{:>7.2f}"), ("embree_build_s", "{:>8.3f}"), ("embree_coherent", "{:>7.2f}"),
             ("embree_random", "{:>7.2f}"), ("ratio_coherent", "{:>6.2f}"), ("ratio_random", "{:>6.2f}")]
     names = {"tris": "tris", "build_s": "build s", "build_mtris_s": "Mtri/s", "coherent_1t": "coh 1t",
-             "coherent_2t": "coh 2t", "random_1t": "rnd 1t", "random_2t": "rnd 2t", "embree_build_s": "emb bld",
+             "coherent_2t": "coh 2t", "random_1t": "rnd 1t", "random_2t": "rnd 2t", "bvh2_coherent": "bin coh", "bvh2_random": "bin rnd", "embree_build_s": "emb bld",
              "embree_coherent": "emb coh", "embree_random": "emb rnd", "ratio_coherent": "r coh",
              "ratio_random": "r rnd"}
     lines = []
@@ -311,8 +321,8 @@ def main(argv=None):
     ap.add_argument("--no-embree", action="store_true", help="skip embreex even when installed")
     ap.add_argument("--json", default=None, help="write the rows as JSON here")
     args = ap.parse_args(argv)
-    print("BVH: build [s, Mtris/s], closest hit [Mrays/s] for coherent (camera) and random rays; "
-          "emb = embreex (1 thread), r = raylab 1t / embree")
+    print("BVH: build + collapse to BVH4 [s, Mtris/s], closest hit [Mrays/s] for coherent (camera) and random "
+          "rays; bin = the binary tree (1 thread), emb = embreex (1 thread), r = raylab 1t / embree")
     rows = bench_bvh(args.sizes, threads=args.threads, width=args.width, n_random=args.rays, reps=args.reps,
                      embree=not args.no_embree, max_leaf=args.max_leaf, progress=print)
     if len(rows) > 1:

@@ -104,6 +104,8 @@ class SceneArrays(NamedTuple):
     bvh_count: np.ndarray   # (N,) int32: leaf -> number of prims (> 0); interior -> 0
     bvh_axis: np.ndarray    # (N,) int32 split axis of an interior node (front-to-back order)
     bvh_prims: np.ndarray   # (P,) int32 prim ids in leaf order
+    bvh4_node: np.ndarray   # (N4, 32) int32 the same tree collapsed to 4-wide nodes, which the queries traverse
+                            # (float32 child boxes, child refs and counts; layout in raylab.accel.wide)
 
     @property
     def n_tri(self):

@@ -842,14 +842,17 @@ def freeze(scene, build_accel=True, check_camera=True):
     # ---- BVH ----
     if build_accel:
         from raylab.accel.bvh import build_bvh
+        from raylab.accel.wide import collapse_bvh4
         from raylab.geometry.primitives import prim_bounds
         lo, hi = prim_bounds(tri_p0, tri_e1, tri_e2, sph_c, sph_r, sdf_lo, sdf_hi)
         bvh = build_bvh(lo, hi)
         bvh_lo, bvh_hi = _f64(bvh.lo, (-1, 3)), _f64(bvh.hi, (-1, 3))
         bvh_offset, bvh_count, bvh_axis, bvh_prims = _i32(bvh.offset), _i32(bvh.count), _i32(bvh.axis), _i32(bvh.prims)
+        bvh4_node = collapse_bvh4(bvh, n_tri)
     else:
         bvh_lo = bvh_hi = np.zeros((0, 3))
         bvh_offset = bvh_count = bvh_axis = bvh_prims = np.zeros(0, dtype=np.int32)
+        bvh4_node = np.zeros((0, 32), np.int32)
 
     arrays = A.SceneArrays(
         tri_p0=tri_p0, tri_e1=tri_e1, tri_e2=tri_e2, tri_ng=tri_ng, tri_n=tri_n, tri_uv=tri_uv,
@@ -861,7 +864,7 @@ def freeze(scene, build_accel=True, check_camera=True):
         em_cdf=_f64(cdf, (n_em + 1,)), em_pmf=_f64(pmf, (n_em,)), env_em=np.int64(env_em),
         bounds_lo=bounds_lo, bounds_hi=bounds_hi,
         bvh_lo=bvh_lo, bvh_hi=bvh_hi, bvh_offset=bvh_offset, bvh_count=bvh_count, bvh_axis=bvh_axis,
-        bvh_prims=bvh_prims)
+        bvh_prims=bvh_prims, bvh4_node=bvh4_node)
 
     if check_camera:
         inside = camera_inside(arrays, cam.origin, records)

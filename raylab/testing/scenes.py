@@ -22,4 +22,5 @@ def material_scene(specs):
         mat_param=np.stack([s.params for s in specs]),
         em_type=i32, em_prim=i32, em_param=np.zeros((0, EM_NPARAM)), em_cdf=np.zeros(1), em_pmf=np.zeros(0),
         env_em=np.int64(-1), bounds_lo=np.zeros(3), bounds_hi=np.zeros(3),
-        bvh_lo=z3, bvh_hi=z3, bvh_offset=i32, bvh_count=i32, bvh_axis=i32, bvh_prims=i32)
+        bvh_lo=z3, bvh_hi=z3, bvh_offset=i32, bvh_count=i32, bvh_axis=i32, bvh_prims=i32,
+        bvh4_node=np.zeros((0, 32), np.int32))

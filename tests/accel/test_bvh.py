@@ -57,7 +57,28 @@ def _agree(scene, O, D, tmin=0.0, tmax=np.inf, watertight=False, max_ties=0.01):
     same = (p == pb) | ~hit
     assert (~same).mean() <= max_ties
     assert (t[hit] != tb[hit]).mean() <= max_ties
+    # where the two report different primitives, the BVH's is a closest hit too (a tie)
+    for i in np.flatnonzero(~same):
+        ti = _prim_t(scene, int(p[i]), O[i], D[i], float(np.broadcast_to(tmin, t.shape)[i]),
+                     float(np.broadcast_to(tmax, t.shape)[i]), watertight)
+        assert ti == t[i] and np.isclose(ti, tb[i], rtol=1e-13, atol=0.0), (i, p[i], pb[i], ti, tb[i])
     return p, t
+
+
+def _prim_t(scene, prim, o, d, tmin, tmax, watertight):
+    """Distance to one primitive (triangle or sphere) along the ray, inf on a miss."""
+    from raylab.geometry.sphere import intersect_sphere
+    from raylab.geometry.triangle import intersect_triangle_mt, intersect_triangle_watertight
+    o, d = tuple(map(float, o)), tuple(map(float, d))
+    if prim < scene.n_tri:
+        p0, e1, e2 = (tuple(map(float, a[prim])) for a in (scene.tri_p0, scene.tri_e1, scene.tri_e2))
+        if watertight:
+            p1 = tuple(a + b for a, b in zip(p0, e1))
+            p2 = tuple(a + b for a, b in zip(p0, e2))
+            return intersect_triangle_watertight(o, d, p0, p1, p2, tmin, tmax)[1]
+        return intersect_triangle_mt(o, d, p0, e1, e2, tmin, tmax)[1]
+    k = prim - scene.n_tri
+    return intersect_sphere(o, d, tuple(map(float, scene.sph_c[k])), float(scene.sph_r[k]), tmin, tmax)[1]
 
 
 def test_build_single_and_identical_prims():
@@ -186,7 +207,9 @@ def test_lattice_rays_along_axes():
     v = lattice_soup(600, seed=31)
     scene = scene_from_triangles(v)
     O, D = lattice_rays(6000, seed=32)
-    p, t = _agree(scene, O, D)
+    # many lattice rays meet two triangles at exactly the same t (coplanar or edge-sharing);
+    # which one is reported depends on the visiting order, and _agree checks that it is a tie
+    p, t = _agree(scene, O, D, max_ties=0.05)
     assert (p >= 0).sum() > 300
     assert np.array_equal(trace_occluded(scene, O, D, 0.0, 3.0), trace_occluded_brute(scene, O, D, 0.0, 3.0))
 

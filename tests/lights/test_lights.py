@@ -77,7 +77,8 @@ def make_light_scene(tris=(), spheres=(), emitters=(), weights=None, bounds=((-1
         em_type=em_type, em_prim=em_prim, em_param=em_param, em_cdf=cdf, em_pmf=pmf,
         env_em=np.int64(env[0] if env else -1),
         bounds_lo=np.array(bounds[0], dtype=float), bounds_hi=np.array(bounds[1], dtype=float),
-        bvh_lo=z3, bvh_hi=z3, bvh_offset=i32, bvh_count=i32, bvh_axis=i32, bvh_prims=i32)
+        bvh_lo=z3, bvh_hi=z3, bvh_offset=i32, bvh_count=i32, bvh_axis=i32, bvh_prims=i32,
+        bvh4_node=np.zeros((0, 32), np.int32))
 
 
 def polygon_irradiance(L, p, n, verts):

@@ -1,0 +1,329 @@
+"""The 4-wide BVH the queries traverse: the binary SAH tree collapsed into BVH4 nodes (Lecture §6).
+
+Why a second layout. The binary tree of :mod:`raylab.accel.bvh` is the lecture's structure and
+what the SAH build produces; traversing it visits about two nodes per level, each a dependent
+memory access. Collapsing it into a tree with 4 children per node (Dammertz et al. 2008;
+Wald et al. 2008; the layout Embree traverses) halves the depth, tests the 4 children's boxes
+in one SIMD instruction sequence (:func:`raylab.accel.aabb.ray_box4`) and stores them in one
+128-byte row (two cache lines) instead of four scattered ones. Measured on the 1.31 M-triangle
+sphere of ``raylab bench-accel``, one thread: 1.6–1.7× the binary traversal on coherent and
+on random rays, with identical hits.
+
+Collapse — :func:`collapse_bvh4`
+    Top-down: a wide node starts with the two children of a binary node and repeatedly replaces
+    its interior child of largest surface area by that child's two children, until it has 4
+    children or only leaves (the SAH-greedy collapse of Wald et al. 2008). Binary leaves stay
+    leaves. Wide nodes are written in depth-first order, first child next to its parent.
+
+Node row — ``SceneArrays.bvh4_node``, int32 (N, 32)
+    Words 0–23 are float32 child boxes as structure-of-arrays rows ``lo_x[4], hi_x[4],
+    lo_y[4], hi_y[4], lo_z[4], hi_z[4]``, rounded outwards from the float64 boxes (each float32
+    box contains its float64 box, so the robust slab test stays conservative and no hit is lost
+    to the rounding). Words 24–27 are child references, 28–31 counts:
+
+    * ``count == 0``: interior child, ``child`` is its node row;
+    * ``count > 0``: a leaf of the triangles ``child … child + count − 1`` read directly (a leaf
+      whose primitives are consecutive triangle ids, which they are after
+      :func:`~raylab.accel.bvh.reorder_prims`; saves one dependent load per leaf);
+    * ``count < 0``: any other leaf, the primitives ``bvh_prims[child : child − count]``;
+    * an unused slot has an empty box (lo = +inf, hi = −inf), which every slab test rejects.
+
+References
+----------
+.. [1] H. Dammertz, J. Hanika, A. Keller, "Shallow Bounding Volume Hierarchies for Fast SIMD Ray
+       Tracing of Incoherent Rays", EGSR 2008.
+.. [2] I. Wald, C. Benthin, S. Boulos, "Getting Rid of Packets — Efficient SIMD Single-Ray
+       Traversal using Multi-branching BVHs", IEEE Symposium on Interactive Ray Tracing 2008.
+.. [3] I. Wald et al., "Embree: A Kernel Framework for Efficient CPU Ray Tracing", ACM TOG 33(4), 2014.
+"""
+import numpy as np
+from numba import int64, uint64
+
+from raylab._jit import njit
+from raylab.accel.aabb import FAR_SCALE, _slab, ray_box4, safe_inv_dir, stack_f64, stack_i32, zero_mask
+from raylab.geometry.sphere import intersect_sphere
+from raylab.geometry.triangle import intersect_triangle_mt, intersect_triangle_watertight
+
+WIDTH = 4
+"""Children per node."""
+ROW = 32
+"""int32 words per node row: 24 float32 box words, 4 child references, 4 counts."""
+CHILD = 24
+COUNT = 28
+STACK = 192
+"""Traversal stack entries: a visit pushes at most 3, and the tree is at most MAX_DEPTH deep."""
+
+
+# ---- collapse ------------------------------------------------------------------------------------
+
+@njit(inline="always")
+def _f32_down(x):
+    """A float32 ≤ x, within 2 ulps of x: float32(x) when that rounded down, else the rounding of
+    x − |x|·2⁻²³ − 2⁻¹⁴⁹, which is at least half a float32 spacing below x (also for subnormals)."""
+    y = np.float32(x)
+    if np.float64(y) > x:
+        y = np.float32(x - abs(x) * 2.0 ** -23 - 2.0 ** -149)
+    return y
+
+
+@njit(inline="always")
+def _f32_up(x):
+    """A float32 ≥ x (the mirror of :func:`_f32_down`)."""
+    return -_f32_down(-x)
+
+
+@njit
+def _collapse_kernel(lo, hi, off, cnt, prims, n_tri, max_depth):
+    n = lo.shape[0]
+    # at most one wide node per binary interior node (+1 for a tree that is a single leaf); every
+    # word of a used row is written, and the untouched tail of np.empty costs no memory
+    nodes = np.empty((max(n // 2 + 1, 1), ROW), np.int32)
+    boxes = nodes.view(np.float32)
+    # pending wide nodes: (binary node, parent row, parent slot); DFS keeps the stack short
+    cap = 3 * max_depth + 8
+    st_b = np.empty(cap, np.int64)
+    st_p = np.empty(cap, np.int64)
+    st_s = np.empty(cap, np.int64)
+    kids = np.empty(WIDTH, np.int64)
+    st_b[0] = 0
+    st_p[0] = -1
+    st_s[0] = 0
+    sp = 1
+    nw = 0
+    while sp > 0:
+        sp -= 1
+        b = st_b[sp]
+        w = nw
+        nw += 1
+        if st_p[sp] >= 0:
+            nodes[st_p[sp], CHILD + st_s[sp]] = w
+        if cnt[b] > 0:          # the whole tree is one leaf
+            kids[0] = b
+            nk = 1
+        else:
+            kids[0] = b + 1
+            kids[1] = off[b]
+            nk = 2
+            while nk < WIDTH:
+                # open the interior child of largest surface area (SAH-greedy, Wald et al. 2008)
+                best = -1
+                best_area = -1.0
+                for k in range(nk):
+                    c = kids[k]
+                    if cnt[c] == 0:
+                        ex = hi[c, 0] - lo[c, 0]
+                        ey = hi[c, 1] - lo[c, 1]
+                        ez = hi[c, 2] - lo[c, 2]
+                        area = ex * ey + ey * ez + ez * ex
+                        if area > best_area:
+                            best_area = area
+                            best = k
+                if best < 0:
+                    break
+                c = kids[best]
+                kids[best] = c + 1
+                kids[nk] = off[c]
+                nk += 1
+        for k in range(WIDTH):
+            if k >= nk:
+                for a in range(3):
+                    boxes[w, 8 * a + k] = np.inf
+                    boxes[w, 8 * a + 4 + k] = -np.inf
+                nodes[w, CHILD + k] = -1
+                nodes[w, COUNT + k] = 0
+                continue
+            c = kids[k]
+            for a in range(3):
+                boxes[w, 8 * a + k] = _f32_down(lo[c, a])
+                boxes[w, 8 * a + 4 + k] = _f32_up(hi[c, a])
+            m = cnt[c]
+            if m == 0:
+                nodes[w, COUNT + k] = 0
+                continue        # interior: its row is written into CHILD when it is popped
+            first = prims[off[c]]
+            direct = first < n_tri
+            for j in range(1, m):
+                direct = direct and prims[off[c] + j] == first + j and first + j < n_tri
+            if direct:
+                nodes[w, CHILD + k] = first
+                nodes[w, COUNT + k] = m
+            else:
+                nodes[w, CHILD + k] = off[c]
+                nodes[w, COUNT + k] = -m
+        for k in range(nk - 1, -1, -1):   # reversed: the first child becomes the next row
+            c = kids[k]
+            if cnt[c] == 0:
+                st_b[sp] = c
+                st_p[sp] = w
+                st_s[sp] = k
+                sp += 1
+    return nodes[:nw]
+
+
+def collapse_bvh4(bvh, n_tri):
+    """The BVH4 node rows (int32 (N, 32), layout in the module docstring) of a binary
+    :class:`~raylab.accel.bvh.BVH` over primitives whose first ``n_tri`` are triangles."""
+    from raylab.accel.bvh import MAX_DEPTH
+    if bvh.lo.shape[0] == 0:
+        return np.zeros((0, ROW), np.int32)
+    return _collapse_kernel(bvh.lo, bvh.hi, bvh.offset, bvh.count, bvh.prims, int(n_tri), MAX_DEPTH)
+
+
+def bvh4_stats(nodes):
+    """Wide nodes, leaves, mean children per node and the direct-leaf fraction of BVH4 rows."""
+    nodes = np.asarray(nodes)
+    boxes = nodes[:, :24].view(np.float32).reshape(-1, 3, 2, 4)
+    used = boxes[:, 0, 0, :] <= boxes[:, 0, 1, :]
+    cnt = nodes[:, COUNT:COUNT + 4]
+    leaf = used & (cnt != 0)
+    n_leaf = int(leaf.sum())
+    return {"nodes4": int(nodes.shape[0]), "leaves4": n_leaf,
+            "children_per_node": float(used.sum() / max(nodes.shape[0], 1)),
+            "direct_leaf_fraction": float((used & (cnt > 0)).sum() / max(n_leaf, 1)),
+            "bytes4": int(nodes.nbytes)}
+
+
+# ---- traversal -----------------------------------------------------------------------------------
+
+@njit(inline="always")
+def _ray_box4_scalar(pf, base, o, inv, zm, tmin, tmax):
+    """:func:`ray_box4` for rays with a zero direction component (:func:`_slab` per lane).
+
+    :func:`_slab` orders the two planes itself, so the empty box of an unused slot would read
+    as the whole line: those slots are skipped explicitly.
+    """
+    mask = 0
+    t = stack_f64(4)
+    for k in range(4):
+        kk = uint64(k)
+        t[k] = np.inf
+        if not pf[base + kk] <= pf[base + uint64(4) + kk]:
+            continue
+        nx, fx = _slab(np.float64(pf[base + kk]), np.float64(pf[base + uint64(4) + kk]), o[0], inv[0], zm & 1)
+        ny, fy = _slab(np.float64(pf[base + uint64(8) + kk]), np.float64(pf[base + uint64(12) + kk]), o[1], inv[1],
+                       zm & 2)
+        nz, fz = _slab(np.float64(pf[base + uint64(16) + kk]), np.float64(pf[base + uint64(20) + kk]), o[2], inv[2],
+                       zm & 4)
+        t0 = max(max(nx, ny), max(nz, tmin))
+        t1 = min(min(min(fx, fy), fz) * FAR_SCALE, tmax)
+        t[k] = t0
+        if t0 <= t1:
+            mask |= 1 << k
+    return mask, (t[0], t[1], t[2], t[3])
+
+
+@njit(_nrt=False)
+def traverse4(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax, any_hit, watertight):
+    """Closest (or any) hit by BVH4 stack traversal over raw pointers (flags: compile-time).
+
+    ``pn``/``pf`` point at the node rows as int32 and as float32. At a node the 4 boxes are
+    tested at once; the hit children are ordered near to far, the nearest is visited next and
+    the others pushed with their entry distance; popped entries farther than the closest hit so
+    far are skipped. SDF primitives are skipped here (``bvh._sdf_closest`` tests them).
+    Returns ``(prim, t, b1, b2)``, prim = −1 on a miss.
+    """
+    one = uint64(1)
+    two = uint64(2)
+    three = uint64(3)
+    nts = nt + ns
+    best_t = tmax
+    best_prim = int64(-1)
+    bb1 = 0.0
+    bb2 = 0.0
+    inv = safe_inv_dir(d)
+    zm = zero_mask(d)
+    # rows of the entry (near) and exit (far) planes per axis, by the sign of the direction
+    nx = uint64(0) if inv[0] >= 0.0 else uint64(4)
+    ny = uint64(8) if inv[1] >= 0.0 else uint64(12)
+    nz = uint64(16) if inv[2] >= 0.0 else uint64(20)
+    near = (nx, ny, nz)
+    far = (uint64(4) - nx, uint64(20) - ny, uint64(36) - nz)
+    stack_c = stack_i32(192)
+    stack_k = stack_i32(192)
+    stack_t = stack_f64(192)
+    hc = stack_i32(4)
+    hk = stack_i32(4)
+    ht = stack_f64(4)
+    sp = 0
+    child = int64(0)
+    count = int64(0)
+    while True:
+        if count == 0:
+            base = uint64(child) * uint64(ROW)
+            if zm == 0:
+                m, tv = ray_box4(pf, base, near, far, o, inv, tmin, best_t)
+            else:
+                m, tv = _ray_box4_scalar(pf, base, o, inv, zm, tmin, best_t)
+            # hit children sorted near to far (insertion into at most 4 entries)
+            nh = 0
+            for k in range(4):
+                if m & (1 << k):
+                    t0 = tv[k]
+                    j = nh
+                    while j > 0 and ht[j - 1] > t0:
+                        ht[j] = ht[j - 1]
+                        hc[j] = hc[j - 1]
+                        hk[j] = hk[j - 1]
+                        j -= 1
+                    ht[j] = t0
+                    hc[j] = pn[base + uint64(CHILD + k)]
+                    hk[j] = pn[base + uint64(COUNT + k)]
+                    nh += 1
+            for j in range(nh - 1, 0, -1):
+                stack_c[sp] = hc[j]
+                stack_k[sp] = hk[j]
+                stack_t[sp] = ht[j]
+                sp += 1
+            if nh > 0:
+                child = int64(hc[0])
+                count = int64(hk[0])
+                continue
+        else:
+            if count > 0:
+                first = uint64(child)
+                last = first + uint64(count)
+            else:
+                first = uint64(child)
+                last = first + uint64(-count)
+            for j in range(first, last):
+                prim = j if count > 0 else uint64(pprims[j])
+                if prim < nt:
+                    q = prim * three
+                    p0 = (pp0[q], pp0[q + one], pp0[q + two])
+                    e1 = (pe1[q], pe1[q + one], pe1[q + two])
+                    e2 = (pe2[q], pe2[q + one], pe2[q + two])
+                    if watertight:
+                        hit, t, u, v = intersect_triangle_watertight(
+                            o, d, p0, (p0[0] + e1[0], p0[1] + e1[1], p0[2] + e1[2]),
+                            (p0[0] + e2[0], p0[1] + e2[1], p0[2] + e2[2]), tmin, best_t)
+                    else:
+                        hit, t, u, v = intersect_triangle_mt(o, d, p0, e1, e2, tmin, best_t)
+                elif prim < nts:
+                    q = (prim - nt) * three
+                    hit, t = intersect_sphere(o, d, (psc[q], psc[q + one], psc[q + two]), psr[prim - nt],
+                                              tmin, best_t)
+                    u = 0.0
+                    v = 0.0
+                else:
+                    continue
+                if hit:
+                    if any_hit:
+                        return int64(prim), t, u, v
+                    best_t = t
+                    best_prim = int64(prim)
+                    bb1 = u
+                    bb2 = v
+        # pop the next node that can still hold a closer hit
+        found = False
+        while sp > 0:
+            sp -= 1
+            if stack_t[sp] <= best_t:
+                child = int64(stack_c[sp])
+                count = int64(stack_k[sp])
+                found = True
+                break
+        if not found:
+            break
+    if best_prim < 0:
+        return int64(-1), np.inf, 0.0, 0.0
+    return best_prim, best_t, bb1, bb2
