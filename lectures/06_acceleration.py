@@ -8,8 +8,10 @@ The lecture's summary:
 
 This script measures all three on the same rays, with the same triangle test (so every structure
 returns the same hits, checked): a uniform grid with ~2 cells per triangle and 3D-DDA traversal
-(``raylab.accel.grid``), an SAH kd-tree (``raylab.accel.kdtree``) and the binned-SAH BVH the
-renderer uses (``raylab.accel.bvh``).
+(``raylab.accel.grid``), an SAH kd-tree (``raylab.accel.kdtree``) and the binned-SAH BVH
+(``raylab.accel.bvh``), all three traversed one box at a time; and the same BVH collapsed into
+4-wide nodes whose four boxes are tested in one SIMD sequence (``raylab.accel.wide``), which is
+what the renderer traverses.
 
 1. *Uniform* scenes (random triangle soups of growing size): the regular grid is made for this
    case — cheapest to build and as fast as the BVH or faster (overlapping random triangles are the
@@ -21,6 +23,8 @@ renderer uses (``raylab.accel.bvh``).
 3. Build cost: the BVH builds ~5x faster than the kd-tree (no duplicated references to carry down
    the tree) and within a small factor of the grid: adaptive like the kd-tree, nearly as cheap
    as the grid, and good everywhere — "the most practical".
+4. Engineering on top of the structure: the BVH4 answers the same queries 1.3–1.9x faster than the
+   binary tree it is collapsed from (half the depth, one 128-byte row per node, SIMD box tests).
 
 Run: ``python lectures/06_acceleration.py [--fast] [--out DIR] [--seed S]``.
 Writes ``06_uniform.png`` (build time and ray throughput against scene size),
@@ -33,8 +37,9 @@ import numpy as np
 from raylab.lecture import lecture_args
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-KINDS = ("grid", "kdtree", "bvh")
-LABEL = {"grid": "uniform grid (3D-DDA)", "kdtree": "kd-tree (SAH)", "bvh": "BVH (binned SAH)"}
+KINDS = ("grid", "kdtree", "bvh", "bvh4")
+LABEL = {"grid": "uniform grid (3D-DDA)", "kdtree": "kd-tree (SAH)", "bvh": "BVH (binned SAH)",
+         "bvh4": "BVH4 (4-wide, SIMD)"}
 
 
 def main(argv=None):
@@ -111,6 +116,8 @@ def main(argv=None):
     bk = np.array(uni["kdtree"]["build"]) / np.array(uni["bvh"]["build"])
     print(f"  kd-tree / BVH build time on uniform scenes: {', '.join(f'{r:.1f}x' for r in bk)} "
           "(the BVH is the practical choice)")
+    w4 = np.array(uni["bvh4"]["mrays"]) / np.array(uni["bvh"]["mrays"])
+    print(f"  BVH4 / binary BVH throughput on uniform scenes: {', '.join(f'{r:.1f}x' for r in w4)}")
     print(f"  wrote {out / '06_uniform.png'} and {out / '06_stadium.png'}")
 
 

@@ -24,27 +24,30 @@ Layout — :class:`BVH` (the ``bvh_*`` fields of :class:`~raylab.scene.arrays.Sc
     traversal stack of :data:`STACK_SIZE` entries can not overflow.
 
 Traversal — :func:`intersect`, :func:`occluded`
-    Iterative, with a fixed stack on the machine stack (no allocation per ray). At an interior
-    node both children's boxes are tested (robust slab test, :mod:`raylab.accel.aabb`); the nearer
-    one is visited first and the farther one pushed with its entry distance, and popped entries
-    farther than the closest hit so far are skipped. :func:`occluded` returns at the first hit.
-    :func:`intersect_watertight` / :func:`occluded_watertight` use the watertight triangle test
-    instead of Möller–Trumbore (no leaks through shared edges; about 1.5× slower). Triangles and
-    spheres are intersected in the leaves; SDF objects (few, and sphere-traced with the Numba
-    runtime) are tested after the BVH pass against their boxes, with the closest hit so far as
-    tmax.
+    The queries traverse the same tree collapsed into 4-wide nodes (``SceneArrays.bvh4_node``,
+    :mod:`raylab.accel.wide`): half the depth, the four child boxes of a node tested in one SIMD
+    sequence, 1.3–1.7× faster than traversing the binary nodes (which :func:`trace_binary` still
+    does, as the baseline). Iterative, with a fixed stack on the machine stack (no allocation per
+    ray): the children hit are visited near to far, the farther ones pushed with their entry
+    distance, and popped entries farther than the closest hit so far are skipped.
+    :func:`occluded` returns at the first hit. :func:`intersect_watertight` /
+    :func:`occluded_watertight` use the watertight triangle test instead of Möller–Trumbore (no
+    leaks through shared edges; about 1.5× slower). Triangles and spheres are intersected in the
+    leaves; SDF objects (few, and sphere-traced with the Numba runtime) are tested after the BVH
+    pass against their boxes, with the closest hit so far as tmax.
 
-Cost of a query in Numba (measured on a 20k-triangle sphere, see ``benchmarks/bench_accel.py``):
-the queries are compiled without the Numba runtime (``_nrt=False``) because a function taking
-the SceneArrays tuple would otherwise incref/decref its ~30 arrays on every call (3–5× the cost
-of the traversal), and the traversal kernel receives raw data pointers instead of arrays because
-Numba passes a NamedTuple of arrays by value, field by field (~250 machine words; 20–30 %).
-The scene's arrays must therefore be C-contiguous (the scene builder's are).
+Cost of a query in Numba (``raylab bench-accel``): the queries are compiled without the Numba
+runtime (``_nrt=False``) because a function taking the SceneArrays tuple would otherwise
+incref/decref its ~30 arrays on every call (3–5× the cost of the traversal), and the traversal
+kernel receives raw data pointers instead of arrays because Numba passes a NamedTuple of arrays
+by value, field by field (~250 machine words; 20–30 %). The scene's arrays must therefore be
+C-contiguous (the scene builder's are).
 
-Memory order. The leaves reference primitives through ``prims``; the traversal is fastest when
-the primitives themselves are stored in leaf order (the triangles of a leaf adjacent in
-``tri_p0/e1/e2``). :func:`reorder_prims` gives the permutation that does this, for the scene
-builder to apply.
+Memory order. The leaves reference primitives through ``prims``. When the primitives are stored
+in leaf order (:func:`reorder_prims`; :func:`scene_from_triangles` applies it) a leaf's triangles
+are consecutive ids and the BVH4 reads them without that indirection (~6 % on a million
+triangles). The scene builder keeps each shape's triangles contiguous instead (shape records and
+emitters refer to id ranges), so its leaves go through ``prims``.
 
 References
 ----------
@@ -54,6 +57,8 @@ References
        The Visual Computer 6(3), 1990.
 .. [3] M. Pharr, W. Jakob, G. Humphreys, PBRT 4th ed., §7.3 (BVHAggregate).
 .. [4] T. Ize, "Robust BVH Ray Traversal", JCGT 2(2), 2013.
+.. [5] I. Wald, C. Benthin, S. Boulos, "Getting Rid of Packets — Efficient SIMD Single-Ray
+       Traversal using Multi-branching BVHs", IEEE Symposium on Interactive Ray Tracing 2008.
 """
 from typing import NamedTuple
 

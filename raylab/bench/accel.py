@@ -233,15 +233,19 @@ def bench_bvh(n_tris=(1280, 20480, 327680, 1310720), threads=(1, 2), width=1024,
     return rows
 
 
-def compare_structures(v, O, D, kinds=("grid", "kdtree", "bvh"), reps=2, grid_density=2.0):
+def compare_structures(v, O, D, kinds=("grid", "kdtree", "bvh", "bvh4"), reps=2, grid_density=2.0):
     """Build and query time of each structure over the triangles ``v`` for the rays (O, D).
 
-    Returns ``{kind: {"build_s", "query_s", "mrays_s", "hits"}}``; the hits of all kinds are
-    checked to agree (same ``t`` for every ray), so the comparison is between equal answers.
+    Kinds: ``grid``, ``kdtree``, ``bvh`` (the binary SAH tree, scalar traversal like the other two)
+    and ``bvh4`` (the same tree collapsed to 4-wide nodes, what the renderer traverses; its build
+    time includes the collapse). Returns ``{kind: {"build_s", "query_s", "mrays_s", "hits"}}``;
+    the hits of all kinds are checked to agree (same ``t`` for every ray), so the comparison is
+    between equal answers.
     """
-    from raylab.accel.bvh import build_bvh, scene_from_triangles, trace
+    from raylab.accel.bvh import build_bvh, scene_from_triangles, trace, trace_binary
     from raylab.accel.grid import build_grid, trace_grid
     from raylab.accel.kdtree import build_kdtree, trace_kdtree
+    from raylab.accel.wide import collapse_bvh4
     from raylab.geometry.primitives import prim_bounds
     v = np.ascontiguousarray(v, dtype=np.float64)
     p0 = np.ascontiguousarray(v[:, 0])
@@ -257,17 +261,19 @@ def compare_structures(v, O, D, kinds=("grid", "kdtree", "bvh"), reps=2, grid_de
         elif kind == "kdtree":
             build = lambda: build_kdtree(lo, hi)  # noqa: E731
             query = lambda s: trace_kdtree(s, p0, e1, e2, O, D)  # noqa: E731
-        elif kind == "bvh":
+        elif kind in ("bvh", "bvh4"):
             build = lambda: scene_from_triangles(v, reorder=False)  # noqa: E731
-            query = lambda s: trace(s, O, D)  # noqa: E731
+            query = (lambda s: trace_binary(s, O, D)) if kind == "bvh" else (lambda s: trace(s, O, D))  # noqa: E731
         else:
             raise ValueError(f"compare_structures: unknown structure {kind!r}")
         s = build()          # warm-up / compile
         query(s)
-        tb, s = _best(build, reps)
         if kind == "bvh":
-            lo_b, hi_b = lo, hi
-            tb, _ = _best(lambda: build_bvh(lo_b, hi_b), reps)
+            tb, _ = _best(lambda: build_bvh(lo, hi), reps)
+        elif kind == "bvh4":
+            tb, _ = _best(lambda: collapse_bvh4(build_bvh(lo, hi), v.shape[0]), reps)
+        else:
+            tb, s = _best(build, reps)
         tq, (prim, t, _, _) = _best(lambda: query(s), reps)
         if ref_t is None:
             ref_t = t
