@@ -68,10 +68,8 @@ from numba import int64, prange, uint64
 from raylab._jit import njit, pjit
 from raylab.accel.aabb import (data_ptr, data_ptr_f32, ray_box_flat, ray_box_tuple, safe_inv_dir, stack_f64, stack_i32,
                                zero_mask)
-from raylab.accel.wide import ROW, collapse_bvh4, traverse4
+from raylab.accel.wide import ROW, collapse_bvh4, hit_prim, traverse4
 from raylab.geometry.primitives import intersect_sdf_view, prim_bounds, sdf_view
-from raylab.geometry.sphere import intersect_sphere
-from raylab.geometry.triangle import intersect_triangle_mt, intersect_triangle_watertight
 from raylab.scene.arrays import EM_NPARAM, MAT_DIFFUSE, MAT_NPARAM, SceneArrays
 
 MAX_DEPTH = 60
@@ -595,9 +593,7 @@ def _traverse2(plo, phi, poff, pcnt, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o,
     skipped here and tested by :func:`_sdf_closest` (they are few and need the Numba runtime).
     """
     one = uint64(1)
-    two = uint64(2)
     three = uint64(3)
-    nts = nt + ns
     best_t = tmax
     best_prim = -1
     bb1 = 0.0
@@ -617,25 +613,7 @@ def _traverse2(plo, phi, poff, pcnt, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o,
             first = uint64(poff[node])
             for j in range(first, first + uint64(c)):
                 prim = uint64(pprims[j])
-                if prim < nt:
-                    q = prim * three
-                    p0 = (pp0[q], pp0[q + one], pp0[q + two])
-                    e1 = (pe1[q], pe1[q + one], pe1[q + two])
-                    e2 = (pe2[q], pe2[q + one], pe2[q + two])
-                    if watertight:
-                        hit, t, u, v = intersect_triangle_watertight(
-                            o, d, p0, (p0[0] + e1[0], p0[1] + e1[1], p0[2] + e1[2]),
-                            (p0[0] + e2[0], p0[1] + e2[1], p0[2] + e2[2]), tmin, best_t)
-                    else:
-                        hit, t, u, v = intersect_triangle_mt(o, d, p0, e1, e2, tmin, best_t)
-                elif prim < nts:
-                    q = (prim - nt) * three
-                    hit, t = intersect_sphere(o, d, (psc[q], psc[q + one], psc[q + two]), psr[prim - nt],
-                                              tmin, best_t)
-                    u = 0.0
-                    v = 0.0
-                else:
-                    continue
+                hit, t, u, v = hit_prim(prim, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, best_t, watertight)
                 if hit:
                     if any_hit:
                         return int64(prim), t, u, v

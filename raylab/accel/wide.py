@@ -212,6 +212,30 @@ def _ray_box4_scalar(pf, base, o, inv, zm, tmin, tmax):
     return mask, (t[0], t[1], t[2], t[3])
 
 
+@njit(inline="always")
+def hit_prim(prim, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax, watertight):
+    """``(hit, t, b1, b2)`` of the ray against primitive ``prim`` (a uint64 id) of a leaf:
+    triangle ids below ``nt`` (Möller–Trumbore, or the watertight test), then ``ns`` spheres;
+    SDF ids never hit here (they are tested after the traversal)."""
+    one = uint64(1)
+    two = uint64(2)
+    three = uint64(3)
+    if prim < nt:
+        q = prim * three
+        p0 = (pp0[q], pp0[q + one], pp0[q + two])
+        e1 = (pe1[q], pe1[q + one], pe1[q + two])
+        e2 = (pe2[q], pe2[q + one], pe2[q + two])
+        if watertight:
+            return intersect_triangle_watertight(o, d, p0, (p0[0] + e1[0], p0[1] + e1[1], p0[2] + e1[2]),
+                                                 (p0[0] + e2[0], p0[1] + e2[1], p0[2] + e2[2]), tmin, tmax)
+        return intersect_triangle_mt(o, d, p0, e1, e2, tmin, tmax)
+    if prim < nt + ns:
+        q = (prim - nt) * three
+        hit, t = intersect_sphere(o, d, (psc[q], psc[q + one], psc[q + two]), psr[prim - nt], tmin, tmax)
+        return hit, t, 0.0, 0.0
+    return False, np.inf, 0.0, 0.0
+
+
 @njit(_nrt=False)
 def traverse4(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax, any_hit, watertight):
     """Closest (or any) hit by BVH4 stack traversal over raw pointers (flags: compile-time).
@@ -222,10 +246,6 @@ def traverse4(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax,
     far are skipped. SDF primitives are skipped here (``bvh._sdf_closest`` tests them).
     Returns ``(prim, t, b1, b2)``, prim = −1 on a miss.
     """
-    one = uint64(1)
-    two = uint64(2)
-    three = uint64(3)
-    nts = nt + ns
     best_t = tmax
     best_prim = int64(-1)
     bb1 = 0.0
@@ -287,25 +307,7 @@ def traverse4(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax,
                 last = first + uint64(-count)
             for j in range(first, last):
                 prim = j if count > 0 else uint64(pprims[j])
-                if prim < nt:
-                    q = prim * three
-                    p0 = (pp0[q], pp0[q + one], pp0[q + two])
-                    e1 = (pe1[q], pe1[q + one], pe1[q + two])
-                    e2 = (pe2[q], pe2[q + one], pe2[q + two])
-                    if watertight:
-                        hit, t, u, v = intersect_triangle_watertight(
-                            o, d, p0, (p0[0] + e1[0], p0[1] + e1[1], p0[2] + e1[2]),
-                            (p0[0] + e2[0], p0[1] + e2[1], p0[2] + e2[2]), tmin, best_t)
-                    else:
-                        hit, t, u, v = intersect_triangle_mt(o, d, p0, e1, e2, tmin, best_t)
-                elif prim < nts:
-                    q = (prim - nt) * three
-                    hit, t = intersect_sphere(o, d, (psc[q], psc[q + one], psc[q + two]), psr[prim - nt],
-                                              tmin, best_t)
-                    u = 0.0
-                    v = 0.0
-                else:
-                    continue
+                hit, t, u, v = hit_prim(prim, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, best_t, watertight)
                 if hit:
                     if any_hit:
                         return int64(prim), t, u, v
