@@ -266,7 +266,7 @@ def ray_box4(typingctx, pf, base, near, far, o, inv, tmin, tmax):
     for rays whose direction has no zero component (``zero_mask(d) == 0``; the caller uses the
     scalar :func:`_slab` otherwise). Numba has no vector types, so this is written directly in
     LLVM IR: LLVM's vectorisers do not turn the equivalent scalar loop into SIMD code (measured),
-    and the vector form made a BVH4 traversal step 1.3–1.5× faster.
+    and the vector form made the BVH4 traversal 1.15–1.3× faster on the 1.31 M-triangle sphere.
     """
     ret = types.Tuple((types.int64, types.UniTuple(types.float64, 4)))
     sig = ret(pf, base, near, far, o, inv, tmin, tmax)

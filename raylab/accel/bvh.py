@@ -26,7 +26,7 @@ Layout — :class:`BVH` (the ``bvh_*`` fields of :class:`~raylab.scene.arrays.Sc
 Traversal — :func:`intersect`, :func:`occluded`
     The queries traverse the same tree collapsed into 4-wide nodes (``SceneArrays.bvh4_node``,
     :mod:`raylab.accel.wide`): half the depth, the four child boxes of a node tested in one SIMD
-    sequence, 1.3–1.7× faster than traversing the binary nodes (which :func:`trace_binary` still
+    sequence, 1.2–1.8× faster than traversing the binary nodes (which :func:`trace_binary` still
     does, as the baseline). Iterative, with a fixed stack on the machine stack (no allocation per
     ray): the children hit are visited near to far, the farther ones pushed with their entry
     distance, and popped entries farther than the closest hit so far are skipped.

@@ -5,15 +5,17 @@ what the SAH build produces; traversing it visits about two nodes per level, eac
 memory access. Collapsing it into a tree with 4 children per node (Dammertz et al. 2008;
 Wald et al. 2008; the layout Embree traverses) halves the depth, tests the 4 children's boxes
 in one SIMD instruction sequence (:func:`raylab.accel.aabb.ray_box4`) and stores them in one
-128-byte row (two cache lines) instead of four scattered ones. Measured on the 1.31 M-triangle
-sphere of ``raylab bench-accel``, one thread: 1.6–1.7× the binary traversal on coherent and
-on random rays, with identical hits.
+128-byte row (two cache lines) instead of four scattered ones. Measured with
+``raylab bench-accel`` (one thread, icospheres of 1 280 to 1.31 M triangles, the binary tree on
+the same rays in the same run): 1.5–1.8× its throughput on coherent camera rays and 1.2–1.5× on
+random rays, with the same hits.
 
 Collapse — :func:`collapse_bvh4`
     Top-down: a wide node starts with the two children of a binary node and repeatedly replaces
     its interior child of largest surface area by that child's two children, until it has 4
-    children or only leaves (the SAH-greedy collapse of Wald et al. 2008). Binary leaves stay
-    leaves. Wide nodes are written in depth-first order, first child next to its parent.
+    children or only leaves (the largest child is opened first, as Embree's wide builders do [3]).
+    Binary leaves stay leaves. Wide nodes are written in depth-first order, first child next to
+    its parent.
 
 Node row — ``SceneArrays.bvh4_node``, int32 (N, 32)
     Words 0–23 are float32 child boxes as structure-of-arrays rows ``lo_x[4], hi_x[4],
@@ -105,7 +107,7 @@ def _collapse_kernel(lo, hi, off, cnt, prims, n_tri, max_depth):
             kids[1] = off[b]
             nk = 2
             while nk < WIDTH:
-                # open the interior child of largest surface area (SAH-greedy, Wald et al. 2008)
+                # open the interior child of largest surface area: the likeliest to be entered
                 best = -1
                 best_area = -1.0
                 for k in range(nk):

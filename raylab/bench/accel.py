@@ -288,10 +288,11 @@ def format_table(rows, header=True):
     """Plain-text table of :func:`bench_bvh` rows."""
     cols = [("tris", "{:>9d}"), ("build_s", "{:>8.3f}"), ("build_mtris_s", "{:>8.2f}"),
             ("coherent_1t", "{:>7.2f}"), ("coherent_2t", "{:>7.2f}"), ("random_1t", "{:>7.2f}"),
-            ("random_2t", "{:>7.2f}"), ("bvh2_coherent", "{:>7.2f}"), ("bvh2_random", "{:>7.2f}"), ("embree_build_s", "{:>8.3f}"), ("embree_coherent", "{:>7.2f}"),
-            ("embree_random", "{:>7.2f}"), ("ratio_coherent", "{:>6.2f}"), ("ratio_random", "{:>6.2f}")]
+            ("random_2t", "{:>7.2f}"), ("bvh2_coherent", "{:>7.2f}"), ("bvh2_random", "{:>7.2f}"),
+            ("embree_build_s", "{:>8.3f}"), ("embree_coherent", "{:>7.2f}"), ("embree_random", "{:>7.2f}"), ("ratio_coherent", "{:>6.2f}"), ("ratio_random", "{:>6.2f}")]
     names = {"tris": "tris", "build_s": "build s", "build_mtris_s": "Mtri/s", "coherent_1t": "coh 1t",
-             "coherent_2t": "coh 2t", "random_1t": "rnd 1t", "random_2t": "rnd 2t", "bvh2_coherent": "bin coh", "bvh2_random": "bin rnd", "embree_build_s": "emb bld",
+             "coherent_2t": "coh 2t", "random_1t": "rnd 1t", "random_2t": "rnd 2t", "bvh2_coherent": "bin coh",
+             "bvh2_random": "bin rnd", "embree_build_s": "emb bld",
              "embree_coherent": "emb coh", "embree_random": "emb rnd", "ratio_coherent": "r coh",
              "ratio_random": "r rnd"}
     lines = []
