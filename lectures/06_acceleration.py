@@ -23,7 +23,7 @@ what the renderer traverses.
 3. Build cost: the BVH builds ~5x faster than the kd-tree (no duplicated references to carry down
    the tree) and within a small factor of the grid: adaptive like the kd-tree, nearly as cheap
    as the grid, and good everywhere — "the most practical".
-4. Engineering on top of the structure: the BVH4 answers the same queries 1.3–1.9x faster than the
+4. Engineering on top of the structure: the BVH4 answers the same queries 1.3–2.0x faster than the
    binary tree it is collapsed from (half the depth, one 128-byte row per node, SIMD box tests).
 
 Run: ``python lectures/06_acceleration.py [--fast] [--out DIR] [--seed S]``.
