@@ -260,6 +260,7 @@ def traverse4(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax,
     nz = uint64(16) if inv[2] >= 0.0 else uint64(20)
     near = (nx, ny, nz)
     far = (uint64(4) - nx, uint64(20) - ny, uint64(36) - nz)
+    # STACK entries each (the stack intrinsics need an integer literal)
     stack_c = stack_i32(192)
     stack_k = stack_i32(192)
     stack_t = stack_f64(192)
