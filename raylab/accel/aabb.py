@@ -249,6 +249,26 @@ def data_ptr_f32(typingctx, arr):
     return sig, codegen
 
 
+@intrinsic
+def prefetch(typingctx, ptr, index):
+    """Hint the CPU to fetch the cache line of ``ptr[index]`` (LLVM ``llvm.prefetch``: read,
+    keep in all levels). Never faults, so an address past the end is harmless."""
+    if not isinstance(ptr, types.CPointer):
+        return None
+    sig = types.void(ptr, index)
+
+    def codegen(context, builder, signature, args):
+        i8p = ir.IntType(8).as_pointer()
+        i32 = ir.IntType(32)
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]),
+                                            "llvm.prefetch.p0")
+        p = builder.bitcast(builder.gep(args[0], [args[1]]), i8p)
+        builder.call(fn, [p, ir.Constant(i32, 0), ir.Constant(i32, 3), ir.Constant(i32, 1)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
 # ---- four boxes at once (SIMD) --------------------------------------------------------------------
 
 @intrinsic

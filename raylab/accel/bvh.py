@@ -60,6 +60,7 @@ References
 .. [5] I. Wald, C. Benthin, S. Boulos, "Getting Rid of Packets — Efficient SIMD Single-Ray
        Traversal using Multi-branching BVHs", IEEE Symposium on Interactive Ray Tracing 2008.
 """
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -68,7 +69,7 @@ from numba import int64, prange, uint64
 from raylab._jit import njit, pjit
 from raylab.accel.aabb import (data_ptr, data_ptr_f32, ray_box_flat, ray_box_tuple, safe_inv_dir, stack_f64, stack_i32,
                                zero_mask)
-from raylab.accel.wide import ROW, collapse_bvh4, hit_prim, traverse4
+from raylab.accel.wide import ROW, collapse_bvh4, hit_prim, traverse4, traverse4_stream
 from raylab.geometry.primitives import intersect_sdf_view, prim_bounds, sdf_view
 from raylab.scene.arrays import EM_NPARAM, MAT_DIFFUSE, MAT_NPARAM, SceneArrays
 
@@ -736,25 +737,61 @@ def occluded_watertight(scene, o, d, tmin, tmax):
 
 # ---- batch queries (tests, benchmarks, lectures) --------------------------------------------------
 
-@pjit
-def _trace_kernel(scene, O, D, tmin, tmax, prim, t, b1, b2):
-    for i in prange(O.shape[0]):
-        p, ti, u, v = intersect(scene, (O[i, 0], O[i, 1], O[i, 2]), (D[i, 0], D[i, 1], D[i, 2]), tmin[i], tmax[i])
-        prim[i] = p
-        t[i] = ti
-        b1[i] = u
-        b2[i] = v
+CHUNK = 1024
+"""Rays per work item of the batch queries; each chunk is traced one ray at a time or
+interleaved (:func:`~raylab.accel.wide.traverse4_stream`) by its coherence."""
+COHERENT_DIR = 0.05
+COHERENT_ORG = 0.01
+"""A chunk is coherent when consecutive rays differ on average by less than COHERENT_DIR in
+unit direction (L1) and COHERENT_ORG·(scene extent) in origin (L1): camera rays in pixel order
+(~1e-3 at 1024²) are, random or bounced rays (~1) are not."""
+
+
+@njit(_nrt=False)
+def _chunk_coherent(O, D, lo, hi, extent):
+    """Mean L1 change of unit direction and origin between consecutive rays of [lo, hi) against
+    COHERENT_DIR and COHERENT_ORG·extent."""
+    if hi - lo < 2:
+        return True
+    dd = 0.0
+    do = 0.0
+    ip = 1.0 / math.sqrt(D[lo, 0] * D[lo, 0] + D[lo, 1] * D[lo, 1] + D[lo, 2] * D[lo, 2])
+    for i in range(lo + 1, hi):
+        ic = 1.0 / math.sqrt(D[i, 0] * D[i, 0] + D[i, 1] * D[i, 1] + D[i, 2] * D[i, 2])
+        for a in range(3):
+            dd += abs(D[i, a] * ic - D[i - 1, a] * ip)
+            do += abs(O[i, a] - O[i - 1, a])
+        ip = ic
+    m = hi - lo - 1
+    return dd < COHERENT_DIR * m and do < COHERENT_ORG * extent * m
 
 
 @pjit
-def _trace_kernel_wt(scene, O, D, tmin, tmax, prim, t, b1, b2):
-    for i in prange(O.shape[0]):
-        p, ti, u, v = intersect_watertight(scene, (O[i, 0], O[i, 1], O[i, 2]), (D[i, 0], D[i, 1], D[i, 2]),
-                                           tmin[i], tmax[i])
-        prim[i] = p
-        t[i] = ti
-        b1[i] = u
-        b2[i] = v
+def _batch_kernel(scene, O, D, tmin, tmax, prim, t, b1, b2, any_hit, watertight, coherent, extent):
+    # coherent: 1 one ray at a time, 0 interleaved, -1 chosen per chunk by _chunk_coherent
+    n = O.shape[0]
+    nt = uint64(scene.tri_p0.shape[0])
+    ns = uint64(scene.sph_c.shape[0])
+    # SDF objects are tested after the BVH pass of each ray (_run), which the interleaved
+    # traversal does not do
+    can_stream = scene.sdf_code.shape[0] == 0 and scene.bvh4_node.shape[0] > 0
+    for c in prange((n + CHUNK - 1) // CHUNK):
+        lo = c * CHUNK
+        hi = min(n, lo + CHUNK)
+        single = not can_stream or coherent == 1 or (coherent < 0 and _chunk_coherent(O, D, lo, hi, extent))
+        if single:
+            for i in range(lo, hi):
+                p, ti, u, v = _run(scene, (O[i, 0], O[i, 1], O[i, 2]), (D[i, 0], D[i, 1], D[i, 2]), tmin[i], tmax[i],
+                                   any_hit, watertight)
+                prim[i] = p
+                t[i] = ti
+                b1[i] = u
+                b2[i] = v
+        else:
+            traverse4_stream(data_ptr(scene.bvh4_node), data_ptr_f32(scene.bvh4_node), data_ptr(scene.bvh_prims),
+                             data_ptr(scene.tri_p0), data_ptr(scene.tri_e1), data_ptr(scene.tri_e2),
+                             data_ptr(scene.sph_c), data_ptr(scene.sph_r), nt, ns, O, D, tmin, tmax, lo, hi, prim, t,
+                             b1, b2, any_hit, watertight)
 
 
 @pjit
@@ -773,22 +810,27 @@ def _trace_kernel_binary(scene, O, D, tmin, tmax, prim, t, b1, b2):
         b2[i] = v
 
 
-@pjit
-def _occluded_kernel(scene, O, D, tmin, tmax, out):
-    for i in prange(O.shape[0]):
-        out[i] = occluded(scene, (O[i, 0], O[i, 1], O[i, 2]), (D[i, 0], D[i, 1], D[i, 2]), tmin[i], tmax[i])
-
-
-@pjit
-def _occluded_kernel_wt(scene, O, D, tmin, tmax, out):
-    for i in prange(O.shape[0]):
-        out[i] = occluded_watertight(scene, (O[i, 0], O[i, 1], O[i, 2]), (D[i, 0], D[i, 1], D[i, 2]),
-                                     tmin[i], tmax[i])
-
-
 def empty_hits(n):
     """Output arrays ``(prim, t, b1, b2)`` of a batch closest-hit query of ``n`` rays."""
     return np.empty(n, np.int64), np.empty(n), np.empty(n), np.empty(n)
+
+
+@njit
+def _first_bad_ray(O, D, tmin, tmax):
+    """``(kind, ray)`` of the first invalid ray, kind 0 when all are valid: 1 a NaN/inf origin
+    or direction, 2 a zero direction, 3 a NaN tmin/tmax (one pass instead of five NumPy ones:
+    the checks cost a third of a query of a small scene)."""
+    for i in range(O.shape[0]):
+        zero = True
+        for a in range(3):
+            if not (np.isfinite(O[i, a]) and np.isfinite(D[i, a])):
+                return 1, i
+            zero = zero and D[i, a] == 0.0
+        if zero:
+            return 2, i
+        if np.isnan(tmin[i]) or np.isnan(tmax[i]):
+            return 3, i
+    return 0, -1
 
 
 def as_rays(o, d, tmin=0.0, tmax=np.inf, name="trace"):
@@ -801,14 +843,13 @@ def as_rays(o, d, tmin=0.0, tmax=np.inf, name="trace"):
     n = O.shape[0]
     O = np.ascontiguousarray(O)
     D = np.ascontiguousarray(D)
-    if not (np.all(np.isfinite(O)) and np.all(np.isfinite(D))):
-        raise ValueError(f"{name}: ray origins/directions contain NaN or inf")
-    if np.any(~np.any(D != 0.0, axis=1)):
-        raise ValueError(f"{name}: some ray directions are zero")
     tmin = np.ascontiguousarray(np.broadcast_to(np.asarray(tmin, np.float64), (n,)))
     tmax = np.ascontiguousarray(np.broadcast_to(np.asarray(tmax, np.float64), (n,)))
-    if np.any(np.isnan(tmin)) or np.any(np.isnan(tmax)):
-        raise ValueError(f"{name}: tmin/tmax contain NaN")
+    kind, i = _first_bad_ray(O, D, tmin, tmax)
+    if kind:
+        what = {1: "origin/direction contains NaN or inf", 2: "direction is zero", 3: "tmin/tmax is NaN"}[kind]
+        raise ValueError(f"{name}: ray {i}: {what} (o = {O[i].tolist()}, d = {D[i].tolist()}, "
+                         f"tmin = {tmin[i]}, tmax = {tmax[i]})")
     return O, D, tmin, tmax
 
 
@@ -836,17 +877,32 @@ def check_scene_arrays(scene):
         raise ValueError(f"SceneArrays.bvh_prims has {scene.bvh_prims.shape[0]} entries for {P} primitives")
 
 
-def trace(scene, o, d, tmin=0.0, tmax=np.inf, watertight=False):
+def _batch(scene, o, d, tmin, tmax, watertight, coherent, any_hit, name):
+    check_scene_arrays(scene)
+    if coherent not in (None, True, False):
+        raise ValueError(f"{name}: coherent must be None (choose per chunk), True or False, got {coherent!r}")
+    O, D, t0, t1 = as_rays(o, d, tmin, tmax, name)
+    prim, t, b1, b2 = empty_hits(O.shape[0])
+    extent = float(np.max(scene.bounds_hi - scene.bounds_lo)) if scene.bvh4_node.shape[0] else 0.0
+    _batch_kernel(scene, O, D, t0, t1, prim, t, b1, b2, any_hit, bool(watertight),
+                  -1 if coherent is None else int(coherent), extent if np.isfinite(extent) else 0.0)
+    return prim, t, b1, b2
+
+
+def trace(scene, o, d, tmin=0.0, tmax=np.inf, watertight=False, coherent=None):
     """Closest hits of many rays (parallel over rays): returns ``(prim, t, b1, b2)`` arrays.
 
     ``o``, ``d`` are (N, 3) (or broadcastable); ``tmin``/``tmax`` scalars or (N,). ``prim = -1``
     and ``t = inf`` for misses. ``watertight=True`` uses :func:`intersect_watertight`.
+
+    ``coherent`` says how chunks of :data:`CHUNK` rays are traversed, like Embree's coherent /
+    incoherent query flags: ``True`` one ray at a time (:func:`intersect`, best for rays that
+    follow similar paths, such as camera rays in pixel order), ``False`` 16 rays interleaved
+    (:func:`~raylab.accel.wide.traverse4_stream`, best for incoherent rays in a large scene,
+    whose traversal waits on memory), ``None`` chosen per chunk from how much consecutive rays
+    differ (:data:`COHERENT_DIR`). The hits are the same in every mode.
     """
-    check_scene_arrays(scene)
-    O, D, t0, t1 = as_rays(o, d, tmin, tmax, "trace")
-    prim, t, b1, b2 = empty_hits(O.shape[0])
-    (_trace_kernel_wt if watertight else _trace_kernel)(scene, O, D, t0, t1, prim, t, b1, b2)
-    return prim, t, b1, b2
+    return _batch(scene, o, d, tmin, tmax, watertight, coherent, False, "trace")
 
 
 def trace_binary(scene, o, d, tmin=0.0, tmax=np.inf):
@@ -861,13 +917,10 @@ def trace_binary(scene, o, d, tmin=0.0, tmax=np.inf):
     return prim, t, b1, b2
 
 
-def trace_occluded(scene, o, d, tmin=0.0, tmax=np.inf, watertight=False):
-    """Any-hit (:func:`occluded`) of many rays: a bool array of shape (N,)."""
-    check_scene_arrays(scene)
-    O, D, t0, t1 = as_rays(o, d, tmin, tmax, "trace_occluded")
-    out = np.empty(O.shape[0], np.bool_)
-    (_occluded_kernel_wt if watertight else _occluded_kernel)(scene, O, D, t0, t1, out)
-    return out
+def trace_occluded(scene, o, d, tmin=0.0, tmax=np.inf, watertight=False, coherent=None):
+    """Any-hit (:func:`occluded`) of many rays: a bool array of shape (N,); ``coherent`` as in
+    :func:`trace`."""
+    return _batch(scene, o, d, tmin, tmax, watertight, coherent, True, "trace_occluded")[0] >= 0
 
 
 def bvh_stats(bvh):

@@ -42,7 +42,7 @@ import numpy as np
 from numba import int64, uint64
 
 from raylab._jit import njit
-from raylab.accel.aabb import FAR_SCALE, _slab, ray_box4, safe_inv_dir, stack_f64, stack_i32, zero_mask
+from raylab.accel.aabb import FAR_SCALE, _slab, prefetch, ray_box4, safe_inv_dir, stack_f64, stack_i32, zero_mask
 from raylab.geometry.sphere import intersect_sphere
 from raylab.geometry.triangle import intersect_triangle_mt, intersect_triangle_watertight
 
@@ -238,6 +238,78 @@ def hit_prim(prim, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax, watertight
     return False, np.inf, 0.0, 0.0
 
 
+@njit(inline="always")
+def _visit4(pn, pf, child, near, far, o, inv, zm, tmin, tmax, hc, hk, ht, stack_c, stack_k, stack_t, sp, step):
+    """Test the 4 boxes of node ``child``; push every hit child but the nearest (entries
+    ``sp, sp + step, …``) and return ``(hit, child, count, sp)`` of the nearest."""
+    base = uint64(child) * uint64(ROW)
+    if zm == 0:
+        m, tv = ray_box4(pf, base, near, far, o, inv, tmin, tmax)
+    else:
+        m, tv = _ray_box4_scalar(pf, base, o, inv, zm, tmin, tmax)
+    # hit children sorted near to far (insertion into at most 4 entries)
+    nh = 0
+    for k in range(4):
+        if m & (1 << k):
+            t0 = tv[k]
+            j = nh
+            while j > 0 and ht[j - 1] > t0:
+                ht[j] = ht[j - 1]
+                hc[j] = hc[j - 1]
+                hk[j] = hk[j - 1]
+                j -= 1
+            ht[j] = t0
+            hc[j] = pn[base + uint64(CHILD + k)]
+            hk[j] = pn[base + uint64(COUNT + k)]
+            nh += 1
+    for j in range(nh - 1, 0, -1):
+        stack_c[sp] = hc[j]
+        stack_k[sp] = hk[j]
+        stack_t[sp] = ht[j]
+        sp += step
+    return nh > 0, int64(hc[0]), int64(hk[0]), sp
+
+
+@njit(inline="always")
+def _pop(stack_c, stack_k, stack_t, sp, bottom, step, best_t):
+    """Pop the next entry that can still hold a hit closer than ``best_t``:
+    ``(found, child, count, sp)``."""
+    while sp > bottom:
+        sp -= step
+        if stack_t[sp] <= best_t:
+            return True, int64(stack_c[sp]), int64(stack_k[sp]), sp
+    return False, int64(0), int64(0), sp
+
+
+@njit(inline="always")
+def _leaf(child, count, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, best_prim, best_t, bb1, bb2, any_hit,
+          watertight):
+    """Test the primitives of a leaf (``count`` > 0: triangles ``child …``; < 0: ids from
+    ``bvh_prims``), keeping the closest hit; an any-hit query stops at the first."""
+    first = uint64(child)
+    last = first + uint64(count if count > 0 else -count)
+    for j in range(first, last):
+        prim = j if count > 0 else uint64(pprims[j])
+        hit, t, u, v = hit_prim(prim, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, best_t, watertight)
+        if hit:
+            best_t = t
+            best_prim = int64(prim)
+            bb1 = u
+            bb2 = v
+            if any_hit:
+                break
+    return best_prim, best_t, bb1, bb2
+
+
+@njit(inline="always")
+def _planes(inv):
+    """Rows of the entry (near) and exit (far) planes per axis, by the sign of the direction."""
+    nx = uint64(0) if inv[0] >= 0.0 else uint64(4)
+    ny = uint64(8) if inv[1] >= 0.0 else uint64(12)
+    nz = uint64(16) if inv[2] >= 0.0 else uint64(20)
+    return (nx, ny, nz), (uint64(4) - nx, uint64(20) - ny, uint64(36) - nz)
+
+
 @njit(_nrt=False)
 def traverse4(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax, any_hit, watertight):
     """Closest (or any) hit by BVH4 stack traversal over raw pointers (flags: compile-time).
@@ -254,12 +326,7 @@ def traverse4(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax,
     bb2 = 0.0
     inv = safe_inv_dir(d)
     zm = zero_mask(d)
-    # rows of the entry (near) and exit (far) planes per axis, by the sign of the direction
-    nx = uint64(0) if inv[0] >= 0.0 else uint64(4)
-    ny = uint64(8) if inv[1] >= 0.0 else uint64(12)
-    nz = uint64(16) if inv[2] >= 0.0 else uint64(20)
-    near = (nx, ny, nz)
-    far = (uint64(4) - nx, uint64(20) - ny, uint64(36) - nz)
+    near, far = _planes(inv)
     # STACK entries each (the stack intrinsics need an integer literal)
     stack_c = stack_i32(192)
     stack_k = stack_i32(192)
@@ -272,63 +339,171 @@ def traverse4(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax,
     count = int64(0)
     while True:
         if count == 0:
-            base = uint64(child) * uint64(ROW)
-            if zm == 0:
-                m, tv = ray_box4(pf, base, near, far, o, inv, tmin, best_t)
-            else:
-                m, tv = _ray_box4_scalar(pf, base, o, inv, zm, tmin, best_t)
-            # hit children sorted near to far (insertion into at most 4 entries)
-            nh = 0
-            for k in range(4):
-                if m & (1 << k):
-                    t0 = tv[k]
-                    j = nh
-                    while j > 0 and ht[j - 1] > t0:
-                        ht[j] = ht[j - 1]
-                        hc[j] = hc[j - 1]
-                        hk[j] = hk[j - 1]
-                        j -= 1
-                    ht[j] = t0
-                    hc[j] = pn[base + uint64(CHILD + k)]
-                    hk[j] = pn[base + uint64(COUNT + k)]
-                    nh += 1
-            for j in range(nh - 1, 0, -1):
-                stack_c[sp] = hc[j]
-                stack_k[sp] = hk[j]
-                stack_t[sp] = ht[j]
-                sp += 1
-            if nh > 0:
-                child = int64(hc[0])
-                count = int64(hk[0])
+            hit, child, count, sp = _visit4(pn, pf, child, near, far, o, inv, zm, tmin, best_t, hc, hk, ht,
+                                            stack_c, stack_k, stack_t, sp, 1)
+            if hit:
                 continue
         else:
-            if count > 0:
-                first = uint64(child)
-                last = first + uint64(count)
-            else:
-                first = uint64(child)
-                last = first + uint64(-count)
-            for j in range(first, last):
-                prim = j if count > 0 else uint64(pprims[j])
-                hit, t, u, v = hit_prim(prim, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, best_t, watertight)
-                if hit:
-                    if any_hit:
-                        return int64(prim), t, u, v
-                    best_t = t
-                    best_prim = int64(prim)
-                    bb1 = u
-                    bb2 = v
-        # pop the next node that can still hold a closer hit
-        found = False
-        while sp > 0:
-            sp -= 1
-            if stack_t[sp] <= best_t:
-                child = int64(stack_c[sp])
-                count = int64(stack_k[sp])
-                found = True
+            best_prim, best_t, bb1, bb2 = _leaf(child, count, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin,
+                                                best_prim, best_t, bb1, bb2, any_hit, watertight)
+            if any_hit and best_prim >= 0:
                 break
+        found, child, count, sp = _pop(stack_c, stack_k, stack_t, sp, 0, 1, best_t)
         if not found:
             break
     if best_prim < 0:
         return int64(-1), np.inf, 0.0, 0.0
     return best_prim, best_t, bb1, bb2
+
+
+SLOTS = 16
+SYNC = False
+"""Rays in flight per thread in :func:`traverse4_stream`."""
+
+
+@njit(inline="always")
+def _prefetch_next(pn, pprims, pp0, pe1, pe2, child, count):
+    """Ask for the data the next step of a ray reads: the two cache lines of a node row, the
+    first and last line of a direct leaf's triangles, or the id list of another leaf."""
+    if count == 0:
+        base = uint64(child) * uint64(ROW)
+        prefetch(pn, base)
+        prefetch(pn, base + uint64(16))
+    elif count > 0:
+        q = uint64(child) * uint64(3)
+        q2 = q + uint64(3 * count - 1)
+        prefetch(pp0, q)
+        prefetch(pe1, q)
+        prefetch(pe2, q)
+        prefetch(pp0, q2)
+        prefetch(pe1, q2)
+        prefetch(pe2, q2)
+    else:
+        prefetch(pprims, uint64(child))
+
+
+@njit(_nrt=False)
+def traverse4_stream(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, O, D, T0, T1, lo, hi, prim_out, t_out, b1_out,
+                     b2_out, any_hit, watertight):
+    """:func:`traverse4` of the rays ``lo … hi − 1`` with SLOTS rays in flight, interleaved
+    one node (or leaf) visit at a time; results into the ``*_out`` arrays.
+
+    Why. An incoherent ray's traversal is a chain of dependent loads, each a likely cache miss
+    once the tree outgrows the caches; a single ray keeps about one miss in flight. Here each
+    step ends by prefetching what that ray reads next and moves on to the next slot, so SLOTS
+    misses overlap (memory-level parallelism, the CPU analogue of the many rays in flight on a
+    GPU; cf. Aila & Laine 2009, Barringer & Akenine-Möller 2014). The hits are exactly those of
+    :func:`traverse4`: same tests, same order per ray. It pays off on incoherent rays (2.4× on
+    random rays in a 1.31 M-triangle mesh); on coherent rays, whose paths the branch predictor
+    learns one ray at a time, interleaving costs up to 2× (:func:`raylab.accel.bvh.trace`
+    picks per chunk).
+    """
+    s_ray = stack_i32(16)        # SLOTS entries (the stack intrinsics need integer literals)
+    s_zm = stack_i32(16)
+    s_c = stack_i32(16)
+    s_k = stack_i32(16)
+    s_sp = stack_i32(16)
+    s_prim = stack_i32(16)
+    s_tmin = stack_f64(16)
+    s_best = stack_f64(16)
+    s_b1 = stack_f64(16)
+    s_b2 = stack_f64(16)
+    s_o = stack_f64(48)
+    s_d = stack_f64(48)
+    s_inv = stack_f64(48)
+    # one traversal stack per slot, interleaved: entry e of slot i at e·SLOTS + i (STACK·SLOTS)
+    stack_c = stack_i32(3072)
+    stack_k = stack_i32(3072)
+    stack_t = stack_f64(3072)
+    hc = stack_i32(4)
+    hk = stack_i32(4)
+    ht = stack_f64(4)
+    K = SLOTS
+    nxt = lo
+    active = 0
+    for i in range(K):
+        s_ray[i] = -1
+        if nxt < hi:
+            _start(i, nxt - lo, O, D, T0, T1, nxt, s_ray, s_zm, s_c, s_k, s_sp, s_prim, s_tmin, s_best, s_o, s_d,
+                   s_inv)
+            nxt += 1
+            active += 1
+    while active > 0:
+        for i in range(K):
+            if s_ray[i] < 0:
+                continue
+            o = (s_o[3 * i], s_o[3 * i + 1], s_o[3 * i + 2])
+            inv = (s_inv[3 * i], s_inv[3 * i + 1], s_inv[3 * i + 2])
+            tmin = s_tmin[i]
+            best_t = s_best[i]
+            child = int64(s_c[i])
+            count = int64(s_k[i])
+            sp = int64(s_sp[i])
+            more = False
+            if count == 0:
+                near, far = _planes(inv)
+                more, child, count, sp = _visit4(pn, pf, child, near, far, o, inv, s_zm[i], tmin, best_t, hc, hk,
+                                                 ht, stack_c, stack_k, stack_t, sp, K)
+            else:
+                d = (s_d[3 * i], s_d[3 * i + 1], s_d[3 * i + 2])
+                best_prim, best_t, bb1, bb2 = _leaf(child, count, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin,
+                                                    int64(s_prim[i]), best_t, s_b1[i], s_b2[i], any_hit, watertight)
+                s_prim[i] = best_prim
+                s_b1[i] = bb1
+                s_b2[i] = bb2
+                if any_hit and best_prim >= 0:
+                    sp = i     # an any-hit query is answered: empty the stack
+            if not more:
+                more, child, count, sp = _pop(stack_c, stack_k, stack_t, sp, i, K, best_t)
+            if more:
+                _prefetch_next(pn, pprims, pp0, pe1, pe2, child, count)
+                s_best[i] = best_t
+                s_c[i] = child
+                s_k[i] = count
+                s_sp[i] = sp
+                continue
+            # this ray is done: write it out and start the next one in its slot
+            r = lo + s_ray[i]
+            if s_prim[i] >= 0:
+                prim_out[r] = s_prim[i]
+                t_out[r] = best_t
+                b1_out[r] = s_b1[i]
+                b2_out[r] = s_b2[i]
+            else:
+                prim_out[r] = -1
+                t_out[r] = np.inf
+                b1_out[r] = 0.0
+                b2_out[r] = 0.0
+            s_ray[i] = -1
+            active -= 1
+            if not SYNC and nxt < hi:
+                _start(i, nxt - lo, O, D, T0, T1, nxt, s_ray, s_zm, s_c, s_k, s_sp, s_prim, s_tmin, s_best, s_o, s_d,
+                       s_inv)
+                nxt += 1
+                active += 1
+        if SYNC and active == 0:
+            for i in range(K):
+                if nxt < hi:
+                    _start(i, nxt - lo, O, D, T0, T1, nxt, s_ray, s_zm, s_c, s_k, s_sp, s_prim, s_tmin, s_best, s_o,
+                           s_d, s_inv)
+                    nxt += 1
+                    active += 1
+
+
+@njit(inline="always")
+def _start(i, rel, O, D, T0, T1, r, s_ray, s_zm, s_c, s_k, s_sp, s_prim, s_tmin, s_best, s_o, s_d, s_inv):
+    """Load ray ``r`` into slot ``i`` of :func:`traverse4_stream`, at the root."""
+    d = (D[r, 0], D[r, 1], D[r, 2])
+    inv = safe_inv_dir(d)
+    for a in range(3):
+        s_o[3 * i + a] = O[r, a]
+        s_d[3 * i + a] = d[a]
+        s_inv[3 * i + a] = inv[a]
+    s_ray[i] = rel
+    s_zm[i] = zero_mask(d)
+    s_c[i] = 0
+    s_k[i] = 0
+    s_sp[i] = i
+    s_prim[i] = -1
+    s_tmin[i] = T0[r]
+    s_best[i] = T1[r]

@@ -243,6 +243,8 @@ def test_spheres_and_sdf_prims_dispatch():
     nt = v.shape[0]
     assert (p == nt).sum() > 30 and (p == nt + 1).sum() > 30 and ((p >= 0) & (p < nt)).sum() > 300
     assert np.array_equal(trace_occluded(scene, O, D, 0.0, 2.0), trace_occluded_brute(scene, O, D, 0.0, 2.0))
+    # the interleaved traversal has no SDF pass: a scene with SDF objects traces one ray at a time
+    assert np.array_equal(trace(scene, O, D, coherent=False)[1], t)
 
 
 def test_trace_rejects_bad_rays():

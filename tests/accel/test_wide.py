@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from raylab.accel.aabb import data_ptr, ray_box, ray_box4, safe_inv_dir, zero_mask
-from raylab.accel.bvh import scene_from_triangles, trace, trace_binary
+from raylab.accel.bvh import CHUNK, _chunk_coherent, scene_from_triangles, trace, trace_binary, trace_occluded
 from raylab.accel.wide import CHILD, COUNT, bvh4_stats
 from raylab.bench.accel import box_rays, pinhole_rays, random_soup, sphere_mesh
 from raylab.geometry.primitives import scene_prim_bounds
@@ -129,3 +129,55 @@ def test_ray_box4_equals_the_scalar_slab_test():
     assert 0.1 < bits.mean() < 0.9
     flat = np.any(e == 0.0, axis=2)
     assert bits[flat].sum() > 1000 and bits[face, 0].sum() > 300
+
+
+def _modes(scene, O, D, tmin, tmax, **kw):
+    """trace / trace_occluded one ray at a time (coherent=True) and interleaved (coherent=False)."""
+    one = trace(scene, O, D, tmin, tmax, coherent=True, **kw)
+    many = trace(scene, O, D, tmin, tmax, coherent=False, **kw)
+    occ = [trace_occluded(scene, O, D, tmin, tmax, coherent=c, **kw) for c in (True, False)]
+    return one, many, occ
+
+
+@pytest.mark.parametrize("watertight", [False, True])
+@pytest.mark.parametrize("reorder", [False, True])
+def test_interleaved_traversal_gives_the_same_hits(watertight, reorder):
+    """traverse4_stream (16 rays in flight) answers every ray exactly as traverse4 does, bit for
+    bit: random and coherent rays, rays along the axes (the scalar box test), per-ray
+    tmin/tmax, spheres, indirect leaves (reorder=False) and a batch that is not a multiple of the
+    slot or chunk size."""
+    v = sphere_mesh(5120)
+    s = scene_from_triangles(np.concatenate([v, random_soup(500, seed=4)]), reorder=reorder,
+                             spheres=[((0.2, 0.1, 0.0), 0.3), ((-0.4, 0.3, 0.2), 0.2)])
+    rng = np.random.default_rng(11)
+    Or, Dr = box_rays(-np.ones(3), np.ones(3), 3001, seed=9)
+    Oc, Dc = pinhole_rays(v, 40)
+    Oa = rng.uniform(-1, 1, (700, 3))
+    Da = np.zeros((700, 3))
+    Da[np.arange(700), rng.integers(0, 3, 700)] = rng.choice([-1.0, 1.0], 700)
+    O = np.concatenate([Or, Oc, Oa])
+    D = np.concatenate([Dr, Dc, Da])
+    n = O.shape[0]
+    tmin = rng.uniform(0.0, 0.2, n)
+    tmax = np.where(rng.random(n) < 0.3, rng.uniform(0.2, 1.0, n), np.inf)
+    one, many, occ = _modes(s, O, D, tmin, tmax, watertight=watertight)
+    for a, b in zip(one, many):
+        assert np.array_equal(a, b)
+    assert np.array_equal(occ[0], occ[1]) and np.array_equal(occ[0], one[0] >= 0)
+    assert 0.3 < (one[0] >= 0).mean() < 0.99 and (one[0] >= s.tri_p0.shape[0]).any()   # spheres hit too
+    # the automatic choice keeps the hits as well
+    auto = trace(s, O, D, tmin, tmax, watertight=watertight)
+    assert all(np.array_equal(a, b) for a, b in zip(one, auto))
+
+
+def test_coherence_is_detected_per_chunk():
+    """Camera rays in pixel order count as coherent, random rays as incoherent (bvh.trace picks the
+    traversal by it); scenes with SDF objects always take the one-ray path."""
+    v = sphere_mesh(1280)
+    O, D = pinhole_rays(v, 64)
+    R = box_rays(-np.ones(3), np.ones(3), 4096)
+    coh = [_chunk_coherent(O, D, lo, min(O.shape[0], lo + CHUNK), 2.0) for lo in range(0, O.shape[0], CHUNK)]
+    rnd = [_chunk_coherent(*R, lo, lo + CHUNK, 2.0) for lo in range(0, 4096, CHUNK)]
+    assert all(coh) and not any(rnd)
+    with pytest.raises(ValueError, match="coherent must be"):
+        trace(scene_from_triangles(v), O, D, coherent="yes")
