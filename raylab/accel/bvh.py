@@ -36,6 +36,15 @@ Traversal — :func:`intersect`, :func:`occluded`
     leaves; SDF objects (few, and sphere-traced with the Numba runtime) are tested after the BVH
     pass against their boxes, with the closest hit so far as tmax.
 
+Batch queries — :func:`trace`, :func:`trace_occluded`
+    Parallel over chunks of :data:`CHUNK` rays. A chunk of coherent rays (consecutive rays alike,
+    :func:`_chunk_coherent`: camera rays in pixel order) is traced one ray at a time; any other
+    chunk, in a scene too big for the caches (:data:`STREAM_MIN_BYTES`), 16 rays at a time,
+    interleaved (:func:`~raylab.accel.wide.traverse4_stream`), which overlaps their cache
+    misses: 2.2–2.7× on random rays in a 1.31 M-triangle mesh, and 1.6× slower on camera rays. ``coherent=True`` / ``False`` forces one way, like Embree's coherent /
+    incoherent query flags. The hits do not depend on the choice. Rays are validated in one pass
+    first (NaN, inf, zero directions; the error names the first bad ray).
+
 Cost of a query in Numba (``raylab bench-accel``): the queries are compiled without the Numba
 runtime (``_nrt=False``) because a function taking the SceneArrays tuple would otherwise
 incref/decref its ~30 arrays on every call (3–5× the cost of the traversal), and the traversal
@@ -745,6 +754,11 @@ COHERENT_ORG = 0.01
 """A chunk is coherent when consecutive rays differ on average by less than COHERENT_DIR in
 unit direction (L1) and COHERENT_ORG·(scene extent) in origin (L1): camera rays in pixel order
 (~1e-3 at 1024²) are, random or bounced rays (~1) are not."""
+STREAM_MIN_BYTES = 4 << 20
+"""Interleave incoherent rays only in scenes whose BVH4 and triangles take at least this much
+memory (twice this machine's 2 MB L2 per core): in a scene that stays in cache there are no
+misses to overlap, and interleaving cost 15–20 % on random rays at 1 280 triangles (0.2 MB) and
+broke even at 20 480 (2.2 MB; ``raylab bench-accel``)."""
 
 
 @njit(_nrt=False)
@@ -767,8 +781,9 @@ def _chunk_coherent(O, D, lo, hi, extent):
 
 
 @pjit
-def _batch_kernel(scene, O, D, tmin, tmax, prim, t, b1, b2, any_hit, watertight, coherent, extent):
-    # coherent: 1 one ray at a time, 0 interleaved, -1 chosen per chunk by _chunk_coherent
+def _batch_kernel(scene, O, D, tmin, tmax, prim, t, b1, b2, any_hit, watertight, coherent, extent, big):
+    # coherent: 1 one ray at a time, 0 interleaved, -1 interleaved for the chunks _chunk_coherent
+    # finds incoherent when the scene is big (STREAM_MIN_BYTES)
     n = O.shape[0]
     nt = uint64(scene.tri_p0.shape[0])
     ns = uint64(scene.sph_c.shape[0])
@@ -778,8 +793,11 @@ def _batch_kernel(scene, O, D, tmin, tmax, prim, t, b1, b2, any_hit, watertight,
     for c in prange((n + CHUNK - 1) // CHUNK):
         lo = c * CHUNK
         hi = min(n, lo + CHUNK)
-        single = not can_stream or coherent == 1 or (coherent < 0 and _chunk_coherent(O, D, lo, hi, extent))
-        if single:
+        if coherent < 0:
+            single = not big or _chunk_coherent(O, D, lo, hi, extent)
+        else:
+            single = coherent == 1
+        if single or not can_stream:
             for i in range(lo, hi):
                 p, ti, u, v = _run(scene, (O[i, 0], O[i, 1], O[i, 2]), (D[i, 0], D[i, 1], D[i, 2]), tmin[i], tmax[i],
                                    any_hit, watertight)
@@ -884,8 +902,9 @@ def _batch(scene, o, d, tmin, tmax, watertight, coherent, any_hit, name):
     O, D, t0, t1 = as_rays(o, d, tmin, tmax, name)
     prim, t, b1, b2 = empty_hits(O.shape[0])
     extent = float(np.max(scene.bounds_hi - scene.bounds_lo)) if scene.bvh4_node.shape[0] else 0.0
+    big = scene.bvh4_node.nbytes + 3 * scene.tri_p0.nbytes >= STREAM_MIN_BYTES
     _batch_kernel(scene, O, D, t0, t1, prim, t, b1, b2, any_hit, bool(watertight),
-                  -1 if coherent is None else int(coherent), extent if np.isfinite(extent) else 0.0)
+                  -1 if coherent is None else int(coherent), extent if np.isfinite(extent) else 0.0, big)
     return prim, t, b1, b2
 
 
@@ -900,7 +919,8 @@ def trace(scene, o, d, tmin=0.0, tmax=np.inf, watertight=False, coherent=None):
     follow similar paths, such as camera rays in pixel order), ``False`` 16 rays interleaved
     (:func:`~raylab.accel.wide.traverse4_stream`, best for incoherent rays in a large scene,
     whose traversal waits on memory), ``None`` chosen per chunk from how much consecutive rays
-    differ (:data:`COHERENT_DIR`). The hits are the same in every mode.
+    differ (:data:`COHERENT_DIR`) and from the scene's size (:data:`STREAM_MIN_BYTES`). The
+    hits are the same in every mode.
     """
     return _batch(scene, o, d, tmin, tmax, watertight, coherent, False, "trace")
 

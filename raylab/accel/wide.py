@@ -30,6 +30,18 @@ Node row — ``SceneArrays.bvh4_node``, int32 (N, 32)
     * ``count < 0``: any other leaf, the primitives ``bvh_prims[child : child − count]``;
     * an unused slot has an empty box (lo = +inf, hi = −inf), which every slab test rejects.
 
+Traversal
+    :func:`traverse4` answers one ray (the renderer's queries: ``bvh.intersect`` / ``occluded``).
+    :func:`traverse4_stream` answers a batch with SLOTS = 16 rays in flight, one node visit of
+    each in turn, prefetching what each reads next: an incoherent ray waits on memory at almost
+    every level of a tree that outgrows the caches, and interleaving overlaps 16 such waits
+    (measured on the 1.31 M-triangle sphere: random rays 0.9 → 2.0–2.1 Mrays/s per thread).
+    Coherent rays gain nothing from it — camera rays traced twice per scanline, the second time
+    from cache, run only 1.07× faster, so they are not waiting on memory — and lose the branch
+    predictor's help, which follows one ray's path well (3.2 → 2.0 Mrays/s). Batch queries
+    (``bvh.trace``) therefore pick per chunk of rays. Same tests in the same order per ray:
+    the hits are identical either way.
+
 References
 ----------
 .. [1] H. Dammertz, J. Hanika, A. Keller, "Shallow Bounding Volume Hierarchies for Fast SIMD Ray
@@ -37,6 +49,8 @@ References
 .. [2] I. Wald, C. Benthin, S. Boulos, "Getting Rid of Packets — Efficient SIMD Single-Ray
        Traversal using Multi-branching BVHs", IEEE Symposium on Interactive Ray Tracing 2008.
 .. [3] I. Wald et al., "Embree: A Kernel Framework for Efficient CPU Ray Tracing", ACM TOG 33(4), 2014.
+.. [4] T. Aila, S. Laine, "Understanding the Efficiency of Ray Traversal on GPUs", HPG 2009.
+.. [5] R. Barringer, T. Akenine-Möller, "Dynamic Ray Stream Traversal", ACM TOG 33(4), 2014.
 """
 import numpy as np
 from numba import int64, uint64
@@ -357,7 +371,6 @@ def traverse4(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax,
 
 
 SLOTS = 16
-SYNC = False
 """Rays in flight per thread in :func:`traverse4_stream`."""
 
 
@@ -392,11 +405,9 @@ def traverse4_stream(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, O, D, T0, 
     once the tree outgrows the caches; a single ray keeps about one miss in flight. Here each
     step ends by prefetching what that ray reads next and moves on to the next slot, so SLOTS
     misses overlap (memory-level parallelism, the CPU analogue of the many rays in flight on a
-    GPU; cf. Aila & Laine 2009, Barringer & Akenine-Möller 2014). The hits are exactly those of
-    :func:`traverse4`: same tests, same order per ray. It pays off on incoherent rays (2.4× on
-    random rays in a 1.31 M-triangle mesh); on coherent rays, whose paths the branch predictor
-    learns one ray at a time, interleaving costs up to 2× (:func:`raylab.accel.bvh.trace`
-    picks per chunk).
+    GPU [4, 5]). The hits are exactly those of :func:`traverse4`: same tests, same order per
+    ray. It pays off on incoherent rays and costs coherent ones (module docstring);
+    :func:`raylab.accel.bvh.trace` picks per chunk.
     """
     s_ray = stack_i32(16)        # SLOTS entries (the stack intrinsics need integer literals)
     s_zm = stack_i32(16)
@@ -476,18 +487,11 @@ def traverse4_stream(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, O, D, T0, 
                 b2_out[r] = 0.0
             s_ray[i] = -1
             active -= 1
-            if not SYNC and nxt < hi:
+            if nxt < hi:
                 _start(i, nxt - lo, O, D, T0, T1, nxt, s_ray, s_zm, s_c, s_k, s_sp, s_prim, s_tmin, s_best, s_o, s_d,
                        s_inv)
                 nxt += 1
                 active += 1
-        if SYNC and active == 0:
-            for i in range(K):
-                if nxt < hi:
-                    _start(i, nxt - lo, O, D, T0, T1, nxt, s_ray, s_zm, s_c, s_k, s_sp, s_prim, s_tmin, s_best, s_o,
-                           s_d, s_inv)
-                    nxt += 1
-                    active += 1
 
 
 @njit(inline="always")
