@@ -207,6 +207,15 @@ def stack_i32(typingctx, n):
 
 
 @intrinsic
+def stack_i64(typingctx, n):
+    """``stack_i64(n)``: as :func:`stack_i32`, int64."""
+    if not isinstance(n, types.IntegerLiteral):
+        return None
+    arrty, codegen = _stack_array_codegen(types.int64, int(n.literal_value))
+    return arrty(n), codegen
+
+
+@intrinsic
 def stack_f64(typingctx, n):
     """``stack_f64(n)``: as :func:`stack_i32`, float64."""
     if not isinstance(n, types.IntegerLiteral):
@@ -271,6 +280,60 @@ def prefetch(typingctx, ptr, index):
 
 # ---- four boxes at once (SIMD) --------------------------------------------------------------------
 
+def _box4_codegen(interval):
+    """LLVM IR of :func:`ray_box4` (``interval=False``: args ``o, inv``) and of
+    :func:`ray_box4_interval` (``True``: args ``o_entry, o_exit, inv_lo, inv_hi``)."""
+
+    def codegen(context, builder, signature, args):
+        pf, base, near, far = args[:4]
+        tmin, tmax = args[-2:]
+        i32 = ir.IntType(32)
+        f64 = ir.DoubleType()
+        v4f = ir.VectorType(ir.FloatType(), 4)
+        v4d = ir.VectorType(f64, 4)
+        undef = ir.Constant(v4d, ir.Undefined)
+        lane0 = ir.Constant(ir.VectorType(i32, 4), [0, 0, 0, 0])
+        zero = ir.Constant(v4d, [0.0] * 4)
+
+        def splat(x):
+            return builder.shuffle_vector(builder.insert_element(undef, x, ir.Constant(i32, 0)), undef, lane0)
+
+        def dist(rows, axis, entry):
+            p = builder.gep(pf, [builder.add(base, builder.extract_value(rows, axis))])
+            plane = builder.fpext(builder.load(builder.bitcast(p, v4f.as_pointer()), align=4), v4d)
+            if not interval:
+                o, inv = args[4:6]
+                return builder.fmul(builder.fsub(plane, splat(builder.extract_value(o, axis))),
+                                    splat(builder.extract_value(inv, axis)))
+            o_entry, o_exit, inv_lo, inv_hi = args[4:8]
+            v = builder.fsub(plane, splat(builder.extract_value(o_entry if entry else o_exit, axis)))
+            lo = splat(builder.extract_value(inv_lo, axis))
+            hi = splat(builder.extract_value(inv_hi, axis))
+            pos = builder.fcmp_ordered(">=", v, zero)
+            # the smallest entry / largest exit distance over the packet's inverse directions
+            return builder.fmul(v, builder.select(pos, lo, hi) if entry else builder.select(pos, hi, lo))
+
+        def vmax(a, b):
+            return builder.select(builder.fcmp_ordered(">", a, b), a, b)
+
+        def vmin(a, b):
+            return builder.select(builder.fcmp_ordered("<", a, b), a, b)
+
+        t0 = vmax(vmax(dist(near, 0, True), dist(near, 1, True)), vmax(dist(near, 2, True), splat(tmin)))
+        t1 = vmin(vmin(dist(far, 0, False), dist(far, 1, False)), dist(far, 2, False))
+        t1 = vmin(builder.fmul(t1, splat(ir.Constant(f64, FAR_SCALE))), splat(tmax))
+        hit = builder.fcmp_ordered("<=", t0, t1)
+        mask = builder.zext(builder.bitcast(hit, ir.IntType(4)), ir.IntType(64))
+        tn = [builder.extract_element(t0, ir.Constant(i32, k)) for k in range(4)]
+        tup = context.make_tuple(builder, signature.return_type.types[1], tn)
+        return context.make_tuple(builder, signature.return_type, [mask, tup])
+
+    return codegen
+
+
+_BOX4_RESULT = types.Tuple((types.int64, types.UniTuple(types.float64, 4)))
+
+
 @intrinsic
 def ray_box4(typingctx, pf, base, near, far, o, inv, tmin, tmax):
     """Slab test of one ray against the 4 boxes of a BVH4 node, in 4-wide SIMD.
@@ -288,40 +351,22 @@ def ray_box4(typingctx, pf, base, near, far, o, inv, tmin, tmax):
     LLVM IR: LLVM's vectorisers do not turn the equivalent scalar loop into SIMD code (measured),
     and the vector form made the BVH4 traversal 1.15–1.3× faster on the 1.31 M-triangle sphere.
     """
-    ret = types.Tuple((types.int64, types.UniTuple(types.float64, 4)))
-    sig = ret(pf, base, near, far, o, inv, tmin, tmax)
+    return _BOX4_RESULT(pf, base, near, far, o, inv, tmin, tmax), _box4_codegen(False)
 
-    def codegen(context, builder, signature, args):
-        pf, base, near, far, o, inv, tmin, tmax = args
-        i32 = ir.IntType(32)
-        f64 = ir.DoubleType()
-        v4f = ir.VectorType(ir.FloatType(), 4)
-        v4d = ir.VectorType(f64, 4)
-        undef = ir.Constant(v4d, ir.Undefined)
-        lane0 = ir.Constant(ir.VectorType(i32, 4), [0, 0, 0, 0])
 
-        def splat(x):
-            return builder.shuffle_vector(builder.insert_element(undef, x, ir.Constant(i32, 0)), undef, lane0)
+@intrinsic
+def ray_box4_interval(typingctx, pf, base, near, far, o_entry, o_exit, inv_lo, inv_hi, tmin, tmax):
+    """:func:`ray_box4` for a packet of rays at once: bit i is set when *some* ray of the packet
+    may hit box i, ``t_i`` is at most the entry distance of every ray (interval arithmetic over
+    the packet's bounds; the frustum test of packet tracers, Wald et al. 2001, Reshetov et al. 2005).
 
-        def dist(rows, axis):
-            p = builder.gep(pf, [builder.add(base, builder.extract_value(rows, axis))])
-            plane = builder.fpext(builder.load(builder.bitcast(p, v4f.as_pointer()), align=4), v4d)
-            return builder.fmul(builder.fsub(plane, splat(builder.extract_value(o, axis))),
-                                splat(builder.extract_value(inv, axis)))
-
-        def vmax(a, b):
-            return builder.select(builder.fcmp_ordered(">", a, b), a, b)
-
-        def vmin(a, b):
-            return builder.select(builder.fcmp_ordered("<", a, b), a, b)
-
-        t0 = vmax(vmax(dist(near, 0), dist(near, 1)), vmax(dist(near, 2), splat(tmin)))
-        t1 = vmin(vmin(dist(far, 0), dist(far, 1)), dist(far, 2))
-        t1 = vmin(builder.fmul(t1, splat(ir.Constant(f64, FAR_SCALE))), splat(tmax))
-        hit = builder.fcmp_ordered("<=", t0, t1)
-        mask = builder.zext(builder.bitcast(hit, ir.IntType(4)), ir.IntType(64))
-        tn = [builder.extract_element(t0, ir.Constant(i32, k)) for k in range(4)]
-        tup = context.make_tuple(builder, signature.return_type.types[1], tn)
-        return context.make_tuple(builder, signature.return_type, [mask, tup])
-
-    return sig, codegen
+    The rays share the sign of each direction component (so ``near``/``far`` are common);
+    ``inv_lo``/``inv_hi`` bound their inverse directions per axis, ``o_entry``/``o_exit`` are the
+    origin bounds that minimise the entry and maximise the exit distance (the upper origin bound
+    on axes with d > 0, the lower one on the others, and the reverse). Each distance is
+    ``(plane − o)·inv`` with the extreme o and inv, rounded exactly like one ray's in
+    :func:`ray_box4`; rounding is monotone, so the packet's entry is at most, and its exit at
+    least, what each ray computes: a box that any ray's own test hits is hit here.
+    """
+    sig = _BOX4_RESULT(pf, base, near, far, o_entry, o_exit, inv_lo, inv_hi, tmin, tmax)
+    return sig, _box4_codegen(True)

@@ -77,8 +77,8 @@ from numba import int64, prange, uint64
 
 from raylab._jit import njit, pjit
 from raylab.accel.aabb import (data_ptr, data_ptr_f32, ray_box_flat, ray_box_tuple, safe_inv_dir, stack_f64, stack_i32,
-                               zero_mask)
-from raylab.accel.wide import ROW, collapse_bvh4, hit_prim, traverse4, traverse4_stream
+                               stack_i64, zero_mask)
+from raylab.accel.wide import ROW, collapse_bvh4, hit_prim, traverse4, traverse4_packet, traverse4_stream
 from raylab.geometry.primitives import intersect_sdf_view, prim_bounds, sdf_view
 from raylab.scene.arrays import EM_NPARAM, MAT_DIFFUSE, MAT_NPARAM, SceneArrays
 
@@ -780,36 +780,75 @@ def _chunk_coherent(O, D, lo, hi, extent):
     return dd < COHERENT_DIR * m and do < COHERENT_ORG * extent * m
 
 
+MODES = {"auto": -1, "single": 0, "packet": 1, "stream": 2}
+"""Traversal modes of the batch queries (:func:`trace`)."""
+STRIP = 8
+"""Rays per packet when the rays come as a flat list (consecutive rays; 8 measured best)."""
+TILE = 4
+"""Packets of TILE × TILE rays when the rays come as an image (H, W, 3)."""
+
+
+@njit(_nrt=False)
+def _trace_single(scene, O, D, tmin, tmax, i, prim, t, b1, b2, any_hit, watertight):
+    prim[i], t[i], b1[i], b2[i] = _run(scene, (O[i, 0], O[i, 1], O[i, 2]), (D[i, 0], D[i, 1], D[i, 2]), tmin[i],
+                                       tmax[i], any_hit, watertight)
+
+
+@njit(_nrt=False)
+def _trace_packet(scene, O, D, tmin, tmax, idx, n, prim, t, b1, b2, watertight):
+    ok = traverse4_packet(data_ptr(scene.bvh4_node), data_ptr_f32(scene.bvh4_node), data_ptr(scene.bvh_prims),
+                          data_ptr(scene.tri_p0), data_ptr(scene.tri_e1), data_ptr(scene.tri_e2),
+                          data_ptr(scene.sph_c), data_ptr(scene.sph_r), uint64(scene.tri_p0.shape[0]),
+                          uint64(scene.sph_c.shape[0]), O, D, tmin, tmax, idx, n, prim, t, b1, b2, watertight)
+    if not ok:     # mixed direction signs (rays around an axis): one at a time
+        for j in range(n):
+            _trace_single(scene, O, D, tmin, tmax, idx[j], prim, t, b1, b2, False, watertight)
+
+
 @pjit
-def _batch_kernel(scene, O, D, tmin, tmax, prim, t, b1, b2, any_hit, watertight, coherent, extent, big):
-    # coherent: 1 one ray at a time, 0 interleaved, -1 interleaved for the chunks _chunk_coherent
-    # finds incoherent when the scene is big (STREAM_MIN_BYTES)
+def _batch_kernel(scene, O, D, tmin, tmax, prim, t, b1, b2, any_hit, watertight, mode, extent, big, width):
+    # Work items are chunks of CHUNK consecutive rays, or bands of TILE image rows when the rays
+    # come as an image of this width (> 0). mode: MODES; auto takes packets for coherent chunks,
+    # interleaving for the others when the scene is big (STREAM_MIN_BYTES), else one at a time.
     n = O.shape[0]
-    nt = uint64(scene.tri_p0.shape[0])
-    ns = uint64(scene.sph_c.shape[0])
-    # SDF objects are tested after the BVH pass of each ray (_run), which the interleaved
-    # traversal does not do
-    can_stream = scene.sdf_code.shape[0] == 0 and scene.bvh4_node.shape[0] > 0
-    for c in prange((n + CHUNK - 1) // CHUNK):
-        lo = c * CHUNK
-        hi = min(n, lo + CHUNK)
-        if coherent < 0:
-            single = not big or _chunk_coherent(O, D, lo, hi, extent)
-        else:
-            single = coherent == 1
-        if single or not can_stream:
+    size = TILE * width if width > 0 else CHUNK
+    # the interleaved traversal has no SDF pass (_run tests SDF objects after the BVH), the
+    # packets no any-hit queries: those take the one-ray path
+    bvh_only = scene.sdf_code.shape[0] == 0 and scene.bvh4_node.shape[0] > 0
+    for c in prange((n + size - 1) // size):
+        lo = c * size
+        hi = min(n, lo + size)
+        how = mode
+        if how < 0:
+            how = 1 if _chunk_coherent(O, D, lo, hi, extent) else (2 if big else 0)
+        if not bvh_only or (how == 1 and any_hit):
+            how = 0
+        if how == 0:
             for i in range(lo, hi):
-                p, ti, u, v = _run(scene, (O[i, 0], O[i, 1], O[i, 2]), (D[i, 0], D[i, 1], D[i, 2]), tmin[i], tmax[i],
-                                   any_hit, watertight)
-                prim[i] = p
-                t[i] = ti
-                b1[i] = u
-                b2[i] = v
-        else:
+                _trace_single(scene, O, D, tmin, tmax, i, prim, t, b1, b2, any_hit, watertight)
+        elif how == 2:
             traverse4_stream(data_ptr(scene.bvh4_node), data_ptr_f32(scene.bvh4_node), data_ptr(scene.bvh_prims),
                              data_ptr(scene.tri_p0), data_ptr(scene.tri_e1), data_ptr(scene.tri_e2),
-                             data_ptr(scene.sph_c), data_ptr(scene.sph_r), nt, ns, O, D, tmin, tmax, lo, hi, prim, t,
-                             b1, b2, any_hit, watertight)
+                             data_ptr(scene.sph_c), data_ptr(scene.sph_r), uint64(scene.tri_p0.shape[0]),
+                             uint64(scene.sph_c.shape[0]), O, D, tmin, tmax, lo, hi, prim, t, b1, b2, any_hit,
+                             watertight)
+        else:
+            idx = stack_i64(16)   # PACKET
+            if width > 0:
+                rows = (hi - lo) // width
+                for x0 in range(0, width, TILE):
+                    k = 0
+                    for y in range(rows):
+                        for x in range(x0, min(width, x0 + TILE)):
+                            idx[k] = lo + y * width + x
+                            k += 1
+                    _trace_packet(scene, O, D, tmin, tmax, idx, k, prim, t, b1, b2, watertight)
+            else:
+                for p0 in range(lo, hi, STRIP):
+                    k = min(STRIP, hi - p0)
+                    for j in range(k):
+                        idx[j] = p0 + j
+                    _trace_packet(scene, O, D, tmin, tmax, idx, k, prim, t, b1, b2, watertight)
 
 
 @pjit
@@ -861,8 +900,9 @@ def as_rays(o, d, tmin=0.0, tmax=np.inf, name="trace"):
     n = O.shape[0]
     O = np.ascontiguousarray(O)
     D = np.ascontiguousarray(D)
-    tmin = np.ascontiguousarray(np.broadcast_to(np.asarray(tmin, np.float64), (n,)))
-    tmax = np.ascontiguousarray(np.broadcast_to(np.asarray(tmax, np.float64), (n,)))
+    # one per ray, also when given in the rays' image shape (H, W)
+    tmin = np.ascontiguousarray(np.broadcast_to(np.ravel(np.asarray(tmin, np.float64)), (n,)))
+    tmax = np.ascontiguousarray(np.broadcast_to(np.ravel(np.asarray(tmax, np.float64)), (n,)))
     kind, i = _first_bad_ray(O, D, tmin, tmax)
     if kind:
         what = {1: "origin/direction contains NaN or inf", 2: "direction is zero", 3: "tmin/tmax is NaN"}[kind]
@@ -895,34 +935,42 @@ def check_scene_arrays(scene):
         raise ValueError(f"SceneArrays.bvh_prims has {scene.bvh_prims.shape[0]} entries for {P} primitives")
 
 
-def _batch(scene, o, d, tmin, tmax, watertight, coherent, any_hit, name):
+def _batch(scene, o, d, tmin, tmax, watertight, mode, any_hit, name):
     check_scene_arrays(scene)
-    if coherent not in (None, True, False):
-        raise ValueError(f"{name}: coherent must be None (choose per chunk), True or False, got {coherent!r}")
+    if mode not in MODES:
+        raise ValueError(f"{name}: mode must be one of {sorted(MODES)}, got {mode!r}")
+    shape = np.broadcast_shapes(np.shape(o), np.shape(d))
+    width = shape[1] if len(shape) == 3 else 0      # rays as an image (H, W, 3): square packets
     O, D, t0, t1 = as_rays(o, d, tmin, tmax, name)
     prim, t, b1, b2 = empty_hits(O.shape[0])
     extent = float(np.max(scene.bounds_hi - scene.bounds_lo)) if scene.bvh4_node.shape[0] else 0.0
     big = scene.bvh4_node.nbytes + 3 * scene.tri_p0.nbytes >= STREAM_MIN_BYTES
-    _batch_kernel(scene, O, D, t0, t1, prim, t, b1, b2, any_hit, bool(watertight),
-                  -1 if coherent is None else int(coherent), extent if np.isfinite(extent) else 0.0, big)
+    _batch_kernel(scene, O, D, t0, t1, prim, t, b1, b2, any_hit, bool(watertight), MODES[mode],
+                  extent if np.isfinite(extent) else 0.0, big, width)
     return prim, t, b1, b2
 
 
-def trace(scene, o, d, tmin=0.0, tmax=np.inf, watertight=False, coherent=None):
-    """Closest hits of many rays (parallel over rays): returns ``(prim, t, b1, b2)`` arrays.
+def trace(scene, o, d, tmin=0.0, tmax=np.inf, watertight=False, mode="auto"):
+    """Closest hits of many rays (parallel over rays): returns ``(prim, t, b1, b2)`` arrays of
+    one entry per ray (flattened).
 
-    ``o``, ``d`` are (N, 3) (or broadcastable); ``tmin``/``tmax`` scalars or (N,). ``prim = -1``
-    and ``t = inf`` for misses. ``watertight=True`` uses :func:`intersect_watertight`.
+    ``o``, ``d`` are (N, 3), or an image of rays (H, W, 3), or broadcastable; ``tmin``/``tmax``
+    scalars or one per ray. ``prim = -1`` and ``t = inf`` for misses. ``watertight=True`` uses
+    :func:`intersect_watertight`.
 
-    ``coherent`` says how chunks of :data:`CHUNK` rays are traversed, like Embree's coherent /
-    incoherent query flags: ``True`` one ray at a time (:func:`intersect`, best for rays that
-    follow similar paths, such as camera rays in pixel order), ``False`` 16 rays interleaved
-    (:func:`~raylab.accel.wide.traverse4_stream`, best for incoherent rays in a large scene,
-    whose traversal waits on memory), ``None`` chosen per chunk from how much consecutive rays
-    differ (:data:`COHERENT_DIR`) and from the scene's size (:data:`STREAM_MIN_BYTES`). The
-    hits are the same in every mode.
+    ``mode`` says how each chunk of rays is traversed (the closest hits are the same in every
+    mode; a different primitive may be reported among ones hit at exactly the same t):
+
+    * ``"single"``: one ray at a time (:func:`intersect`, what the renderer does per path);
+    * ``"packet"``: coherent rays in packets (:func:`~raylab.accel.wide.traverse4_packet`):
+      4×4 rays of an image, else 8 consecutive rays;
+    * ``"stream"``: 16 rays interleaved (:func:`~raylab.accel.wide.traverse4_stream`), for
+      incoherent rays in a scene bigger than the caches, whose traversal waits on memory;
+    * ``"auto"``: packets for chunks whose consecutive rays are alike (:data:`COHERENT_DIR`:
+      camera rays in pixel order), else ``stream`` in a big scene (:data:`STREAM_MIN_BYTES`),
+      else ``single`` — like Embree's coherent / incoherent query flags, but chosen per chunk.
     """
-    return _batch(scene, o, d, tmin, tmax, watertight, coherent, False, "trace")
+    return _batch(scene, o, d, tmin, tmax, watertight, mode, False, "trace")
 
 
 def trace_binary(scene, o, d, tmin=0.0, tmax=np.inf):
@@ -937,10 +985,11 @@ def trace_binary(scene, o, d, tmin=0.0, tmax=np.inf):
     return prim, t, b1, b2
 
 
-def trace_occluded(scene, o, d, tmin=0.0, tmax=np.inf, watertight=False, coherent=None):
-    """Any-hit (:func:`occluded`) of many rays: a bool array of shape (N,); ``coherent`` as in
-    :func:`trace`."""
-    return _batch(scene, o, d, tmin, tmax, watertight, coherent, True, "trace_occluded")[0] >= 0
+def trace_occluded(scene, o, d, tmin=0.0, tmax=np.inf, watertight=False, mode="auto"):
+    """Any-hit (:func:`occluded`) of many rays: a bool array, one entry per ray; ``mode`` as in
+    :func:`trace` (packets are not used for any-hit queries: ``"packet"`` traces one ray at a
+    time)."""
+    return _batch(scene, o, d, tmin, tmax, watertight, mode, True, "trace_occluded")[0] >= 0
 
 
 def bvh_stats(bvh):

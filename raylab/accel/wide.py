@@ -56,7 +56,8 @@ import numpy as np
 from numba import int64, uint64
 
 from raylab._jit import njit
-from raylab.accel.aabb import FAR_SCALE, _slab, prefetch, ray_box4, safe_inv_dir, stack_f64, stack_i32, zero_mask
+from raylab.accel.aabb import (FAR_SCALE, _slab, prefetch, ray_box4, ray_box4_interval, safe_inv_dir, stack_f64,
+                               stack_i32, zero_mask)
 from raylab.geometry.sphere import intersect_sphere
 from raylab.geometry.triangle import intersect_triangle_mt, intersect_triangle_watertight
 
@@ -511,3 +512,183 @@ def _start(i, rel, O, D, T0, T1, r, s_ray, s_zm, s_c, s_k, s_sp, s_prim, s_tmin,
     s_prim[i] = -1
     s_tmin[i] = T0[r]
     s_best[i] = T1[r]
+
+
+PACKET = 16
+"""Most rays in a packet of :func:`traverse4_packet`."""
+
+
+@njit(_nrt=False)
+def traverse4_packet(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, O, D, T0, T1, idx, n, prim_out, t_out, b1_out,
+                     b2_out, watertight):
+    """Closest hits of the ``n`` ≤ PACKET coherent rays ``idx[:n]``, traversed as one packet.
+
+    Why. Neighbouring camera rays visit almost the same nodes, and a single ray pays a full
+    node visit (box test, ordering, stack) at each. Here the packet pays one: the 4 boxes are
+    tested against the packet's bounds (:func:`~raylab.accel.aabb.ray_box4_interval`, a frustum
+    test) and the children are ordered by the packet's entry distance. Only at a node with leaf
+    children does each ray test the 4 boxes itself (:func:`ray_box4`, with its own closest hit
+    as tmax), so a ray tests the triangles of the leaves its own ray hits, as in
+    :func:`traverse4`. Measured on the 1.31 M-triangle sphere (1024² camera rays, one thread):
+    4×4-pixel packets 1.6–1.7× a ray at a time, 8-ray strips of a scanline 1.2×.
+
+    Every box any ray of the packet hits is visited (the frustum test is conservative) and
+    entries are dropped only when they are farther than every ray's closest hit, so each ray
+    gets its closest hit; among primitives hit at exactly the same t (a shared edge) it may
+    report another one than :func:`traverse4`. Returns False, writing nothing, when the rays do
+    not share the sign of every direction component or one has a zero component (the caller
+    traces them one at a time).
+    """
+    r_o = stack_f64(48)          # PACKET rays (the stack intrinsics need integer literals)
+    r_d = stack_f64(48)
+    r_inv = stack_f64(48)
+    r_tmin = stack_f64(16)
+    best = stack_f64(16)
+    bprim = stack_i32(16)
+    bb1 = stack_f64(16)
+    bb2 = stack_f64(16)
+    q0 = idx[0]
+    d0 = (D[q0, 0], D[q0, 1], D[q0, 2])
+    if zero_mask(d0) != 0:
+        return False
+    inv_lo = safe_inv_dir(d0)
+    inv_hi = inv_lo
+    o_lo = (O[q0, 0], O[q0, 1], O[q0, 2])
+    o_hi = o_lo
+    tmin = T0[q0]
+    for r in range(n):
+        q = idx[r]
+        d = (D[q, 0], D[q, 1], D[q, 2])
+        if zero_mask(d) != 0 or (d[0] > 0.0) != (d0[0] > 0.0) or (d[1] > 0.0) != (d0[1] > 0.0) or \
+                (d[2] > 0.0) != (d0[2] > 0.0):
+            return False
+        inv = safe_inv_dir(d)
+        o = (O[q, 0], O[q, 1], O[q, 2])
+        for a in range(3):
+            r_o[3 * r + a] = o[a]
+            r_d[3 * r + a] = d[a]
+            r_inv[3 * r + a] = inv[a]
+        inv_lo = (min(inv_lo[0], inv[0]), min(inv_lo[1], inv[1]), min(inv_lo[2], inv[2]))
+        inv_hi = (max(inv_hi[0], inv[0]), max(inv_hi[1], inv[1]), max(inv_hi[2], inv[2]))
+        o_lo = (min(o_lo[0], o[0]), min(o_lo[1], o[1]), min(o_lo[2], o[2]))
+        o_hi = (max(o_hi[0], o[0]), max(o_hi[1], o[1]), max(o_hi[2], o[2]))
+        r_tmin[r] = T0[q]
+        tmin = min(tmin, T0[q])
+        best[r] = T1[q]
+        bprim[r] = -1
+    # the origin bound giving the smallest entry (largest exit) distance on each axis
+    o_entry = (o_hi[0] if d0[0] > 0.0 else o_lo[0], o_hi[1] if d0[1] > 0.0 else o_lo[1],
+               o_hi[2] if d0[2] > 0.0 else o_lo[2])
+    o_exit = (o_lo[0] if d0[0] > 0.0 else o_hi[0], o_lo[1] if d0[1] > 0.0 else o_hi[1],
+              o_lo[2] if d0[2] > 0.0 else o_hi[2])
+    near, far = _planes(inv_lo)
+    t_far = best[0]              # the packet's tmax: the farthest closest hit of its rays
+    for r in range(1, n):
+        t_far = max(t_far, best[r])
+    stack_c = stack_i32(192)     # STACK entries
+    stack_k = stack_i32(192)
+    stack_m = stack_i32(192)
+    stack_t = stack_f64(192)
+    hc = stack_i32(4)
+    hk = stack_i32(4)
+    hm = stack_i32(4)
+    ht = stack_f64(4)
+    every = (1 << n) - 1
+    sp = 0
+    child = int64(0)
+    count = int64(0)
+    rays = every
+    while True:
+        if count == 0:
+            base = uint64(child) * uint64(ROW)
+            m, tv = ray_box4_interval(pf, base, near, far, o_entry, o_exit, inv_lo, inv_hi, tmin, t_far)
+            leaves = 0
+            for k in range(4):
+                if (m >> k) & 1 and pn[base + uint64(COUNT + k)] != 0:
+                    leaves |= 1 << k
+            # rays per child: the whole packet for interior children, for a leaf the rays whose
+            # own box test hits it
+            m0 = every
+            m1 = every
+            m2 = every
+            m3 = every
+            if leaves:
+                l0 = 0
+                l1 = 0
+                l2 = 0
+                l3 = 0
+                for r in range(n):
+                    mr, _ = ray_box4(pf, base, near, far, (r_o[3 * r], r_o[3 * r + 1], r_o[3 * r + 2]),
+                                     (r_inv[3 * r], r_inv[3 * r + 1], r_inv[3 * r + 2]), r_tmin[r], best[r])
+                    l0 |= (mr & 1) << r
+                    l1 |= ((mr >> 1) & 1) << r
+                    l2 |= ((mr >> 2) & 1) << r
+                    l3 |= ((mr >> 3) & 1) << r
+                m0 = l0 if leaves & 1 else every
+                m1 = l1 if leaves & 2 else every
+                m2 = l2 if leaves & 4 else every
+                m3 = l3 if leaves & 8 else every
+            lane_rays = (m0, m1, m2, m3)
+            nh = 0
+            for k in range(4):
+                if (m >> k) & 1 and lane_rays[k] != 0:
+                    t0 = tv[k]
+                    j = nh
+                    while j > 0 and ht[j - 1] > t0:
+                        ht[j] = ht[j - 1]
+                        hc[j] = hc[j - 1]
+                        hk[j] = hk[j - 1]
+                        hm[j] = hm[j - 1]
+                        j -= 1
+                    ht[j] = t0
+                    hc[j] = pn[base + uint64(CHILD + k)]
+                    hk[j] = pn[base + uint64(COUNT + k)]
+                    hm[j] = lane_rays[k]
+                    nh += 1
+            for j in range(nh - 1, 0, -1):
+                stack_c[sp] = hc[j]
+                stack_k[sp] = hk[j]
+                stack_m[sp] = hm[j]
+                stack_t[sp] = ht[j]
+                sp += 1
+            if nh > 0:
+                child = int64(hc[0])
+                count = int64(hk[0])
+                rays = hm[0]
+                continue
+        else:
+            for r in range(n):
+                if (rays >> r) & 1:
+                    o = (r_o[3 * r], r_o[3 * r + 1], r_o[3 * r + 2])
+                    d = (r_d[3 * r], r_d[3 * r + 1], r_d[3 * r + 2])
+                    p, best[r], bb1[r], bb2[r] = _leaf(child, count, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d,
+                                                       r_tmin[r], int64(bprim[r]), best[r], bb1[r], bb2[r], False,
+                                                       watertight)
+                    bprim[r] = p
+            t_far = best[0]
+            for r in range(1, n):
+                t_far = max(t_far, best[r])
+        found = False
+        while sp > 0:
+            sp -= 1
+            if stack_t[sp] <= t_far:
+                child = int64(stack_c[sp])
+                count = int64(stack_k[sp])
+                rays = stack_m[sp]
+                found = True
+                break
+        if not found:
+            break
+    for r in range(n):
+        q = idx[r]
+        if bprim[r] >= 0:
+            prim_out[q] = bprim[r]
+            t_out[q] = best[r]
+            b1_out[q] = bb1[r]
+            b2_out[q] = bb2[r]
+        else:
+            prim_out[q] = -1
+            t_out[q] = np.inf
+            b1_out[q] = 0.0
+            b2_out[q] = 0.0
+    return True

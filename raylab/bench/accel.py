@@ -185,10 +185,11 @@ def bench_bvh(n_tris=(1280, 20480, 327680, 1310720), threads=(1, 2), width=1024,
     single-thread throughput on the same rays and the ratios raylab/embree. ``bvh2_coherent`` /
     ``bvh2_random``: one thread through the binary tree the BVH4 is collapsed from
     (:func:`~raylab.accel.bvh.trace_binary`), the baseline of the wide layout in the same run.
-    ``trace`` picks its traversal per chunk of rays (one ray at a time for the coherent rays,
-    16 interleaved for the random ones); ``one_ray_random`` and ``interleaved_coherent`` are the
-    other choice on the same rays, one thread — ``one_ray_random`` is what a renderer tracing one
-    path at a time gets.
+    ``trace`` picks its traversal per chunk of rays: 4×4-ray packets for the camera rays,
+    passed as the image they are, 16 rays interleaved for the random ones. One thread, the same
+    rays: ``coherent_list`` the camera rays as a flat list (packets of 8 consecutive rays),
+    ``single_coherent`` / ``single_random`` one ray at a time (what a renderer tracing one path
+    at a time gets).
     """
     from raylab.accel.bvh import build_bvh, bvh_stats, scene_from_triangles, trace, trace_binary
     from raylab.accel.wide import bvh4_stats, collapse_bvh4
@@ -211,22 +212,24 @@ def bench_bvh(n_tris=(1280, 20480, 327680, 1310720), threads=(1, 2), width=1024,
         row.update({k: x for k, x in bvh4_stats(nodes4).items() if k in ("nodes4", "bytes4")})
         rays = {"coherent": pinhole_rays(v, width), "random": box_rays(v.reshape(-1, 3).min(0), v.reshape(-1, 3).max(0),
                                                                       n_random)}
+        # the camera rays go to trace() as the image they are (4×4-ray packets); the same rays in
+        # the same order as a flat list for the other columns and peers
+        image = tuple(a.reshape(width, width, 3) for a in rays["coherent"])
         for k in threads:
             set_threads(k)
             for name, (O, D) in rays.items():
-                t, (prim, *_) = _best(lambda: trace(scene, O, D), reps)
+                t, (prim, *_) = _best(lambda: trace(scene, *(image if name == "coherent" else (O, D))), reps)
                 row[f"{name}_{k}t"] = O.shape[0] / t / 1e6
                 row[f"{name}_hit"] = float((prim >= 0).mean())
             if k == 1:
                 for name, (O, D) in rays.items():
                     t, _ = _best(lambda: trace_binary(scene, O, D), reps)
                     row[f"bvh2_{name}"] = O.shape[0] / t / 1e6
-                # the traversal mode trace() did not choose for these rays (the hits are the same)
-                for name, col, coherent in (("random", "one_ray_random", True),
-                                            ("coherent", "interleaved_coherent", False)):
-                    O, D = rays[name]
-                    t, _ = _best(lambda: trace(scene, O, D, coherent=coherent), reps)
-                    row[col] = O.shape[0] / t / 1e6
+                    t, _ = _best(lambda: trace(scene, O, D, mode="single"), reps)
+                    row[f"single_{name}"] = O.shape[0] / t / 1e6
+                O, D = rays["coherent"]
+                t, _ = _best(lambda: trace(scene, O, D), reps)
+                row["coherent_list"] = O.shape[0] / t / 1e6
         set_threads(None)
         if embree:
             em = _embree_tracer(v)
@@ -275,7 +278,7 @@ def compare_structures(v, O, D, kinds=("grid", "kdtree", "bvh", "bvh4"), reps=2,
             build = lambda: scene_from_triangles(v, reorder=False)  # noqa: E731
             # one ray at a time for both, like the grid and the kd-tree (and the renderer)
             query = (lambda s: trace_binary(s, O, D)) if kind == "bvh" else (  # noqa: E731
-                lambda s: trace(s, O, D, coherent=True))
+                lambda s: trace(s, O, D, mode="single"))
         else:
             raise ValueError(f"compare_structures: unknown structure {kind!r}")
         s = build()          # warm-up / compile
@@ -300,13 +303,15 @@ def format_table(rows, header=True):
     """Plain-text table of :func:`bench_bvh` rows."""
     cols = [("tris", "{:>9d}"), ("build_s", "{:>8.3f}"), ("build_mtris_s", "{:>8.2f}"),
             ("coherent_1t", "{:>7.2f}"), ("coherent_2t", "{:>7.2f}"), ("random_1t", "{:>7.2f}"),
-            ("random_2t", "{:>7.2f}"), ("interleaved_coherent", "{:>7.2f}"), ("one_ray_random", "{:>7.2f}"),
+            ("random_2t", "{:>7.2f}"), ("coherent_list", "{:>7.2f}"), ("single_coherent", "{:>7.2f}"),
+            ("single_random", "{:>7.2f}"),
             ("bvh2_coherent", "{:>7.2f}"), ("bvh2_random", "{:>7.2f}"),
             ("embree_build_s", "{:>8.3f}"), ("embree_coherent", "{:>7.2f}"), ("embree_random", "{:>7.2f}"),
             ("ratio_coherent", "{:>6.2f}"), ("ratio_random", "{:>6.2f}")]
     names = {"tris": "tris", "build_s": "build s", "build_mtris_s": "Mtri/s", "coherent_1t": "coh 1t",
              "coherent_2t": "coh 2t", "random_1t": "rnd 1t", "random_2t": "rnd 2t",
-             "interleaved_coherent": "il coh", "one_ray_random": "one rnd", "bvh2_coherent": "bin coh",
+             "coherent_list": "coh lst", "single_coherent": "1ray co", "single_random": "1ray rn",
+             "bvh2_coherent": "bin coh",
              "bvh2_random": "bin rnd", "embree_build_s": "emb bld",
              "embree_coherent": "emb coh", "embree_random": "emb rnd", "ratio_coherent": "r coh",
              "ratio_random": "r rnd"}
@@ -344,8 +349,9 @@ def main(argv=None):
     ap.add_argument("--json", default=None, help="write the rows as JSON here")
     args = ap.parse_args(argv)
     print("BVH: build + collapse to BVH4 [s, Mtris/s], closest hit [Mrays/s] for coherent (camera) and random "
-          "rays; il coh / one rnd = the traversal trace() did not choose (16 rays interleaved / one ray at a "
-          "time, 1 thread); bin = the binary tree (1 thread), emb = embreex (1 thread), r = raylab 1t / embree")
+          "rays (camera rays as an image: 4x4 packets; random rays: 16 interleaved); 1 thread on the same rays: "
+          "coh lst = camera rays as a flat list (8-ray packets), 1ray = one ray at a time, bin = the binary "
+          "tree, emb = embreex; r = raylab 1t / embree")
     rows = bench_bvh(args.sizes, threads=args.threads, width=args.width, n_random=args.rays, reps=args.reps,
                      embree=not args.no_embree, max_leaf=args.max_leaf, progress=print)
     if len(rows) > 1:

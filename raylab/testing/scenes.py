@@ -1,4 +1,4 @@
-"""Minimal ``SceneArrays`` for unit-testing kernels in isolation.
+"""Minimal ``SceneArrays`` for unit-testing kernels in isolation, and checks of query results.
 
 A BSDF kernel only reads the material table, so a test (yours or raylab's) can call
 ``bsdf_sample(material_scene([diffuse(0.5)]), 0, ...)`` without building geometry.
@@ -24,3 +24,22 @@ def material_scene(specs):
         env_em=np.int64(-1), bounds_lo=np.zeros(3), bounds_hi=np.zeros(3),
         bvh_lo=z3, bvh_hi=z3, bvh_offset=i32, bvh_count=i32, bvh_axis=i32, bvh_prims=i32,
         bvh4_node=np.zeros((0, 32), np.int32))
+
+
+def prim_distance(scene, prim, o, d, tmin=0.0, tmax=np.inf, watertight=False):
+    """Distance along the ray to the one primitive ``prim`` (triangle or sphere) of ``scene``,
+    inf on a miss: checks that a primitive a query reports (say one of two hit at the same t on
+    a shared edge) is really hit there."""
+    from raylab.geometry.sphere import intersect_sphere
+    from raylab.geometry.triangle import intersect_triangle_mt, intersect_triangle_watertight
+    o, d = tuple(map(float, o)), tuple(map(float, d))
+    tmin, tmax = float(tmin), float(tmax)
+    if prim < scene.n_tri:
+        p0, e1, e2 = (tuple(map(float, a[prim])) for a in (scene.tri_p0, scene.tri_e1, scene.tri_e2))
+        if watertight:
+            p1 = tuple(a + b for a, b in zip(p0, e1))
+            p2 = tuple(a + b for a, b in zip(p0, e2))
+            return intersect_triangle_watertight(o, d, p0, p1, p2, tmin, tmax)[1]
+        return intersect_triangle_mt(o, d, p0, e1, e2, tmin, tmax)[1]
+    k = prim - scene.n_tri
+    return intersect_sphere(o, d, tuple(map(float, scene.sph_c[k])), float(scene.sph_r[k]), tmin, tmax)[1]

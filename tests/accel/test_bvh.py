@@ -13,6 +13,7 @@ from raylab.accel.bvh import (BVH, MAX_DEPTH, attach_bvh, build_bvh, bvh_stats, 
                               trace, trace_occluded)
 from raylab.bench.accel import box_rays, clustered_soup, lattice_rays, lattice_soup, random_soup, snap_dyadic, sphere_mesh
 from raylab.geometry.primitives import prim_bounds, scene_prim_bounds
+from raylab.testing.scenes import prim_distance
 
 
 def _bvh_of(scene):
@@ -59,26 +60,10 @@ def _agree(scene, O, D, tmin=0.0, tmax=np.inf, watertight=False, max_ties=0.01):
     assert (t[hit] != tb[hit]).mean() <= max_ties
     # where the two report different primitives, the BVH's is a closest hit too (a tie)
     for i in np.flatnonzero(~same):
-        ti = _prim_t(scene, int(p[i]), O[i], D[i], float(np.broadcast_to(tmin, t.shape)[i]),
+        ti = prim_distance(scene, int(p[i]), O[i], D[i], float(np.broadcast_to(tmin, t.shape)[i]),
                      float(np.broadcast_to(tmax, t.shape)[i]), watertight)
         assert ti == t[i] and np.isclose(ti, tb[i], rtol=1e-13, atol=0.0), (i, p[i], pb[i], ti, tb[i])
     return p, t
-
-
-def _prim_t(scene, prim, o, d, tmin, tmax, watertight):
-    """Distance to one primitive (triangle or sphere) along the ray, inf on a miss."""
-    from raylab.geometry.sphere import intersect_sphere
-    from raylab.geometry.triangle import intersect_triangle_mt, intersect_triangle_watertight
-    o, d = tuple(map(float, o)), tuple(map(float, d))
-    if prim < scene.n_tri:
-        p0, e1, e2 = (tuple(map(float, a[prim])) for a in (scene.tri_p0, scene.tri_e1, scene.tri_e2))
-        if watertight:
-            p1 = tuple(a + b for a, b in zip(p0, e1))
-            p2 = tuple(a + b for a, b in zip(p0, e2))
-            return intersect_triangle_watertight(o, d, p0, p1, p2, tmin, tmax)[1]
-        return intersect_triangle_mt(o, d, p0, e1, e2, tmin, tmax)[1]
-    k = prim - scene.n_tri
-    return intersect_sphere(o, d, tuple(map(float, scene.sph_c[k])), float(scene.sph_r[k]), tmin, tmax)[1]
 
 
 def test_build_single_and_identical_prims():
@@ -244,7 +229,7 @@ def test_spheres_and_sdf_prims_dispatch():
     assert (p == nt).sum() > 30 and (p == nt + 1).sum() > 30 and ((p >= 0) & (p < nt)).sum() > 300
     assert np.array_equal(trace_occluded(scene, O, D, 0.0, 2.0), trace_occluded_brute(scene, O, D, 0.0, 2.0))
     # the interleaved traversal has no SDF pass: a scene with SDF objects traces one ray at a time
-    assert np.array_equal(trace(scene, O, D, coherent=False)[1], t)
+    assert np.array_equal(trace(scene, O, D, mode="stream")[1], t)
 
 
 def test_trace_rejects_bad_rays():

@@ -9,6 +9,7 @@ from raylab.accel.aabb import data_ptr, ray_box, ray_box4, safe_inv_dir, zero_ma
 from raylab.accel.bvh import CHUNK, _chunk_coherent, scene_from_triangles, trace, trace_binary, trace_occluded
 from raylab.accel.wide import CHILD, COUNT, bvh4_stats
 from raylab.bench.accel import box_rays, pinhole_rays, random_soup, sphere_mesh
+from raylab.testing.scenes import prim_distance
 from raylab.geometry.primitives import scene_prim_bounds
 
 
@@ -132,10 +133,10 @@ def test_ray_box4_equals_the_scalar_slab_test():
 
 
 def _modes(scene, O, D, tmin, tmax, **kw):
-    """trace / trace_occluded one ray at a time (coherent=True) and interleaved (coherent=False)."""
-    one = trace(scene, O, D, tmin, tmax, coherent=True, **kw)
-    many = trace(scene, O, D, tmin, tmax, coherent=False, **kw)
-    occ = [trace_occluded(scene, O, D, tmin, tmax, coherent=c, **kw) for c in (True, False)]
+    """trace / trace_occluded one ray at a time (mode="single") and interleaved (mode="stream")."""
+    one = trace(scene, O, D, tmin, tmax, mode="single", **kw)
+    many = trace(scene, O, D, tmin, tmax, mode="stream", **kw)
+    occ = [trace_occluded(scene, O, D, tmin, tmax, mode=m, **kw) for m in ("single", "stream")]
     return one, many, occ
 
 
@@ -172,12 +173,44 @@ def test_interleaved_traversal_gives_the_same_hits(watertight, reorder):
 
 def test_coherence_is_detected_per_chunk():
     """Camera rays in pixel order count as coherent, random rays as incoherent (bvh.trace picks the
-    traversal by it); scenes with SDF objects always take the one-ray path."""
+    traversal by it)."""
     v = sphere_mesh(1280)
     O, D = pinhole_rays(v, 64)
     R = box_rays(-np.ones(3), np.ones(3), 4096)
     coh = [_chunk_coherent(O, D, lo, min(O.shape[0], lo + CHUNK), 2.0) for lo in range(0, O.shape[0], CHUNK)]
     rnd = [_chunk_coherent(*R, lo, lo + CHUNK, 2.0) for lo in range(0, 4096, CHUNK)]
     assert all(coh) and not any(rnd)
-    with pytest.raises(ValueError, match="coherent must be"):
-        trace(scene_from_triangles(v), O, D, coherent="yes")
+    with pytest.raises(ValueError, match="mode must be"):
+        trace(scene_from_triangles(v), O, D, mode="yes")
+
+
+@pytest.mark.parametrize("watertight", [False, True])
+@pytest.mark.parametrize("image", [False, True])
+def test_packets_give_the_closest_hits(watertight, image):
+    """traverse4_packet (4×4 rays of an image, or 8 consecutive rays) finds every ray's closest
+    hit: the same t as one ray at a time, and where it reports another primitive, that one is
+    hit at that same t (a tie on a shared edge). Camera rays over a mesh, spheres and a soup,
+    with per-ray tmin/tmax; packets that straddle a change of direction sign (the image's
+    centre lines) take the one-ray path."""
+    v = sphere_mesh(20480)
+    s = scene_from_triangles(np.concatenate([v, random_soup(300, seed=6, size=0.05)]),
+                             spheres=[((0.43, 0.27, 1.37), 0.15)])     # between the camera and the mesh
+    O, D = pinhole_rays(v, 96, direction=(0.1, 0.2, 1.0))
+    rng = np.random.default_rng(12)
+    n = O.shape[0]
+    tmin = rng.uniform(0.0, 0.5, n)
+    tmax = np.where(rng.random(n) < 0.2, rng.uniform(1.0, 3.0, n), np.inf)
+    ref = trace(s, O, D, tmin, tmax, watertight=watertight, mode="single")
+    shape = (96, 96, 3) if image else (n, 3)
+    got = trace(s, O.reshape(shape), D.reshape(shape), tmin, tmax, watertight=watertight, mode="packet")
+    assert np.array_equal(got[1], ref[1])
+    hit = ref[0] >= 0
+    assert 0.3 < hit.mean() < 0.95 and (ref[0] >= s.n_tri).any()
+    same = got[0] == ref[0]
+    assert same.mean() > 0.99
+    assert np.array_equal(got[2][same], ref[2][same]) and np.array_equal(got[3][same], ref[3][same])
+    for i in np.flatnonzero(~same):
+        assert prim_distance(s, int(got[0][i]), O[i], D[i], tmin[i], tmax[i], watertight) == ref[1][i]
+    # the automatic choice takes packets for these coherent rays
+    auto = trace(s, O.reshape(shape), D.reshape(shape), tmin, tmax, watertight=watertight)
+    assert np.array_equal(auto[1], ref[1])
