@@ -54,6 +54,7 @@ References
 """
 import numpy as np
 from numba import int64, uint64
+from numba.cpython.unsafe.numbers import trailing_zeros
 
 from raylab._jit import njit
 from raylab.accel.aabb import (FAR_SCALE, _slab, prefetch, ray_box4, ray_box4_interval, safe_inv_dir, stack_f64,
@@ -286,6 +287,49 @@ def _visit4(pn, pf, child, near, far, o, inv, zm, tmin, tmax, hc, hk, ht, stack_
 
 
 @njit(inline="always")
+def _visit4_bits(pn, pf, child, near, far, o, inv, zm, tmin, tmax, hc, hk, ht, t4, stack_c, stack_k, stack_t, sp, step):
+    """:func:`_visit4` looping over the set bits of the hit mask only, for incoherent rays.
+
+    Same order and result. For an incoherent ray a branch per lane on the mask is a coin flip;
+    this loop made the interleaved traversal of random rays 1.15× faster, and coherent rays one
+    at a time 1.7× slower (their per-lane branches are predicted, the loop's trip count less
+    so) — hence two versions. ``t4`` holds the entry distances so that a lane is read by index:
+    indexing the tuple by a variable compiles to a branch per lane.
+    """
+    base = uint64(child) * uint64(ROW)
+    if zm == 0:
+        m, tv = ray_box4(pf, base, near, far, o, inv, tmin, tmax)
+    else:
+        m, tv = _ray_box4_scalar(pf, base, o, inv, zm, tmin, tmax)
+    t4[0] = tv[0]
+    t4[1] = tv[1]
+    t4[2] = tv[2]
+    t4[3] = tv[3]
+    nh = 0
+    mm = m
+    while mm:
+        k = trailing_zeros(mm)
+        mm &= mm - 1
+        t0 = t4[k]
+        j = nh
+        while j > 0 and ht[j - 1] > t0:
+            ht[j] = ht[j - 1]
+            hc[j] = hc[j - 1]
+            hk[j] = hk[j - 1]
+            j -= 1
+        ht[j] = t0
+        hc[j] = pn[base + uint64(CHILD) + uint64(k)]
+        hk[j] = pn[base + uint64(COUNT) + uint64(k)]
+        nh += 1
+    for j in range(nh - 1, 0, -1):
+        stack_c[sp] = hc[j]
+        stack_k[sp] = hk[j]
+        stack_t[sp] = ht[j]
+        sp += step
+    return nh > 0, int64(hc[0]), int64(hk[0]), sp
+
+
+@njit(inline="always")
 def _pop(stack_c, stack_k, stack_t, sp, bottom, step, best_t):
     """Pop the next entry that can still hold a hit closer than ``best_t``:
     ``(found, child, count, sp)``."""
@@ -430,6 +474,7 @@ def traverse4_stream(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, O, D, T0, 
     hc = stack_i32(4)
     hk = stack_i32(4)
     ht = stack_f64(4)
+    t4 = stack_f64(4)
     K = SLOTS
     nxt = lo
     active = 0
@@ -454,8 +499,8 @@ def traverse4_stream(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, O, D, T0, 
             more = False
             if count == 0:
                 near, far = _planes(inv)
-                more, child, count, sp = _visit4(pn, pf, child, near, far, o, inv, s_zm[i], tmin, best_t, hc, hk,
-                                                 ht, stack_c, stack_k, stack_t, sp, K)
+                more, child, count, sp = _visit4_bits(pn, pf, child, near, far, o, inv, s_zm[i], tmin, best_t, hc, hk,
+                                                      ht, t4, stack_c, stack_k, stack_t, sp, K)
             else:
                 d = (s_d[3 * i], s_d[3 * i + 1], s_d[3 * i + 2])
                 best_prim, best_t, bb1, bb2 = _leaf(child, count, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin,
