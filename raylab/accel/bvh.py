@@ -37,13 +37,15 @@ Traversal — :func:`intersect`, :func:`occluded`
     pass against their boxes, with the closest hit so far as tmax.
 
 Batch queries — :func:`trace`, :func:`trace_occluded`
-    Parallel over chunks of :data:`CHUNK` rays. A chunk of coherent rays (consecutive rays alike,
-    :func:`_chunk_coherent`: camera rays in pixel order) is traced one ray at a time; any other
-    chunk, in a scene too big for the caches (:data:`STREAM_MIN_BYTES`), 16 rays at a time,
-    interleaved (:func:`~raylab.accel.wide.traverse4_stream`), which overlaps their cache
-    misses: 2.2–2.7× on random rays in a 1.31 M-triangle mesh, and 1.6× slower on camera rays. ``coherent=True`` / ``False`` forces one way, like Embree's coherent /
-    incoherent query flags. The hits do not depend on the choice. Rays are validated in one pass
-    first (NaN, inf, zero directions; the error names the first bad ray).
+    Parallel over chunks of :data:`CHUNK` rays (bands of :data:`TILE` rows for rays given as an
+    image). A chunk whose consecutive rays are alike (:func:`_chunk_coherent`: camera rays in
+    pixel order) is traced in packets (:func:`~raylab.accel.wide.traverse4_packet`: 4×4 rays of
+    an image, else 8 consecutive rays); any other chunk, in a scene too big for the caches
+    (:data:`STREAM_MIN_BYTES`), 16 rays at a time, interleaved
+    (:func:`~raylab.accel.wide.traverse4_stream`); else one ray at a time. ``mode`` forces one
+    way, like Embree's coherent / incoherent query flags; :mod:`raylab.accel.wide` has the
+    measurements. Rays are validated in one pass first (NaN, inf, zero directions; the error
+    names the first bad ray).
 
 Cost of a query in Numba (``raylab bench-accel``): the queries are compiled without the Numba
 runtime (``_nrt=False``) because a function taking the SceneArrays tuple would otherwise

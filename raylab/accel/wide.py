@@ -30,17 +30,26 @@ Node row — ``SceneArrays.bvh4_node``, int32 (N, 32)
     * ``count < 0``: any other leaf, the primitives ``bvh_prims[child : child − count]``;
     * an unused slot has an empty box (lo = +inf, hi = −inf), which every slab test rejects.
 
-Traversal
-    :func:`traverse4` answers one ray (the renderer's queries: ``bvh.intersect`` / ``occluded``).
-    :func:`traverse4_stream` answers a batch with SLOTS = 16 rays in flight, one node visit of
-    each in turn, prefetching what each reads next: an incoherent ray waits on memory at almost
-    every level of a tree that outgrows the caches, and interleaving overlaps 16 such waits
-    (measured on the 1.31 M-triangle sphere: random rays 0.9 → 2.0–2.1 Mrays/s per thread).
-    Coherent rays gain nothing from it — camera rays traced twice per scanline, the second time
-    from cache, run only 1.07× faster, so they are not waiting on memory — and lose the branch
-    predictor's help, which follows one ray's path well (3.2 → 2.0 Mrays/s). Batch queries
-    (``bvh.trace``) therefore pick per chunk of rays. Same tests in the same order per ray:
-    the hits are identical either way.
+Traversal — three ways, the same closest hits
+    :func:`traverse4` answers one ray: the renderer's queries (``bvh.intersect`` /
+    ``occluded``), and batches in small scenes.
+
+    :func:`traverse4_packet` answers up to 16 coherent rays (4×4 pixels of an image, or 8
+    consecutive rays) together: one frustum test of each node's 4 boxes for the packet, each
+    ray's own box test only at nodes with leaf children. Camera rays on the 1.31 M-triangle
+    sphere are not waiting on memory (traced twice per scanline, the second pass from cache runs
+    only 1.07× faster), they pay for a full node visit each: shared visits make 4×4 packets
+    1.45–1.6× faster than a ray at a time (8-ray strips 1.15–1.2×).
+
+    :func:`traverse4_stream` answers a batch with 16 rays in flight, one node visit of each in
+    turn, prefetching what each reads next: an incoherent ray waits on memory at almost every
+    level of a tree that outgrows the caches, and interleaving overlaps 16 such waits (random
+    rays on that sphere 2.3–3.2× a ray at a time; in a scene that stays in cache it costs 15 %). On coherent rays it loses the branch predictor,
+    which follows one ray's path well (0.6× a ray at a time).
+
+    ``bvh.trace`` picks per chunk of rays. The interleaved traversal makes the same tests in the
+    same order per ray (bit-identical results); a packet may report another primitive among
+    ones hit at exactly the same t (shared edges).
 
 References
 ----------
@@ -51,6 +60,10 @@ References
 .. [3] I. Wald et al., "Embree: A Kernel Framework for Efficient CPU Ray Tracing", ACM TOG 33(4), 2014.
 .. [4] T. Aila, S. Laine, "Understanding the Efficiency of Ray Traversal on GPUs", HPG 2009.
 .. [5] R. Barringer, T. Akenine-Möller, "Dynamic Ray Stream Traversal", ACM TOG 33(4), 2014.
+.. [6] I. Wald, P. Slusallek, C. Benthin, M. Wagner, "Interactive Rendering with Coherent Ray
+       Tracing", Computer Graphics Forum 20(3), 2001 (ray packets).
+.. [7] A. Reshetov, A. Soupikov, J. Hurley, "Multi-Level Ray Tracing Algorithm", ACM TOG 24(3),
+       2005 (frustum culling of packets).
 """
 import numpy as np
 from numba import int64, uint64
@@ -571,7 +584,7 @@ def traverse4_packet(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, O, D, T0, 
     Why. Neighbouring camera rays visit almost the same nodes, and a single ray pays a full
     node visit (box test, ordering, stack) at each. Here the packet pays one: the 4 boxes are
     tested against the packet's bounds (:func:`~raylab.accel.aabb.ray_box4_interval`, a frustum
-    test) and the children are ordered by the packet's entry distance. Only at a node with leaf
+    test [6, 7]) and the children are ordered by the packet's entry distance. Only at a node with leaf
     children does each ray test the 4 boxes itself (:func:`ray_box4`, with its own closest hit
     as tmax), so a ray tests the triangles of the leaves its own ray hits, as in
     :func:`traverse4`. Measured on the 1.31 M-triangle sphere (1024² camera rays, one thread):
