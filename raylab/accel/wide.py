@@ -268,39 +268,59 @@ def hit_prim(prim, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax, watertight
 
 
 @njit(inline="always")
-def _visit4(pn, pf, child, near, far, o, inv, zm, tmin, tmax, hc, hk, ht, stack_c, stack_k, stack_t, sp, step):
-    """Test the 4 boxes of node ``child``; push every hit child but the nearest (entries
-    ``sp, sp + step, …``) and return ``(hit, child, count, sp)`` of the nearest."""
-    base = uint64(child) * uint64(ROW)
-    if zm == 0:
-        m, tv = ray_box4(pf, base, near, far, o, inv, tmin, tmax)
-    else:
-        m, tv = _ray_box4_scalar(pf, base, o, inv, zm, tmin, tmax)
-    # hit children sorted near to far (insertion into at most 4 entries)
-    nh = 0
-    for k in range(4):
-        if m & (1 << k):
-            t0 = tv[k]
-            j = nh
-            while j > 0 and ht[j - 1] > t0:
-                ht[j] = ht[j - 1]
-                hc[j] = hc[j - 1]
-                hk[j] = hk[j - 1]
-                j -= 1
-            ht[j] = t0
-            hc[j] = pn[base + uint64(CHILD + k)]
-            hk[j] = pn[base + uint64(COUNT + k)]
-            nh += 1
-    for j in range(nh - 1, 0, -1):
-        stack_c[sp] = hc[j]
-        stack_k[sp] = hk[j]
-        stack_t[sp] = ht[j]
-        sp += step
-    return nh > 0, int64(hc[0]), int64(hk[0]), sp
+def _insert(ht, hl, nh, t, lane):
+    """Insert ``(t, lane)`` into the ``nh`` entries of ``ht``/``hl`` kept sorted by ``t`` (a tie
+    keeps the earlier lane first); returns ``nh + 1``."""
+    j = nh
+    while j > 0 and ht[j - 1] > t:
+        ht[j] = ht[j - 1]
+        hl[j] = hl[j - 1]
+        j -= 1
+    ht[j] = t
+    hl[j] = lane
+    return nh + 1
 
 
 @njit(inline="always")
-def _visit4_bits(pn, pf, child, near, far, o, inv, zm, tmin, tmax, hc, hk, ht, t4, stack_c, stack_k, stack_t, sp, step):
+def _push_sorted(pn, base, ht, hl, nh, stack_c, stack_k, stack_t, sp, step):
+    """Push the hit children ``hl[1:nh]`` farthest first (entries ``sp, sp + step, …``) and
+    return ``(hit, child, count, sp)`` of the nearest, ``hl[0]``."""
+    for j in range(nh - 1, 0, -1):
+        q = base + uint64(hl[j])
+        stack_c[sp] = pn[q + uint64(CHILD)]
+        stack_k[sp] = pn[q + uint64(COUNT)]
+        stack_t[sp] = ht[j]
+        sp += step
+    if nh == 0:
+        return False, int64(0), int64(0), sp
+    q = base + uint64(hl[0])
+    return True, int64(pn[q + uint64(CHILD)]), int64(pn[q + uint64(COUNT)]), sp
+
+
+@njit(inline="always")
+def _box4(pf, base, near, far, o, inv, zm, tmin, tmax):
+    if zm == 0:
+        return ray_box4(pf, base, near, far, o, inv, tmin, tmax)
+    return _ray_box4_scalar(pf, base, o, inv, zm, tmin, tmax)
+
+
+@njit(inline="always")
+def _visit4(pn, pf, child, near, far, o, inv, zm, tmin, tmax, ht, hl, stack_c, stack_k, stack_t, sp, step):
+    """Test the 4 boxes of node ``child``; push every hit child but the nearest (entries
+    ``sp, sp + step, …``) and return ``(hit, child, count, sp)`` of the nearest. The hit
+    children are sorted near to far by insertion, a branch per lane (predicted well for
+    coherent rays, one at a time)."""
+    base = uint64(child) * uint64(ROW)
+    m, tv = _box4(pf, base, near, far, o, inv, zm, tmin, tmax)
+    nh = 0
+    for k in range(4):
+        if m & (1 << k):
+            nh = _insert(ht, hl, nh, tv[k], k)
+    return _push_sorted(pn, base, ht, hl, nh, stack_c, stack_k, stack_t, sp, step)
+
+
+@njit(inline="always")
+def _visit4_bits(pn, pf, child, near, far, o, inv, zm, tmin, tmax, ht, hl, t4, stack_c, stack_k, stack_t, sp, step):
     """:func:`_visit4` looping over the set bits of the hit mask only, for incoherent rays.
 
     Same order and result. For an incoherent ray a branch per lane on the mask is a coin flip;
@@ -310,10 +330,7 @@ def _visit4_bits(pn, pf, child, near, far, o, inv, zm, tmin, tmax, hc, hk, ht, t
     indexing the tuple by a variable compiles to a branch per lane.
     """
     base = uint64(child) * uint64(ROW)
-    if zm == 0:
-        m, tv = ray_box4(pf, base, near, far, o, inv, tmin, tmax)
-    else:
-        m, tv = _ray_box4_scalar(pf, base, o, inv, zm, tmin, tmax)
+    m, tv = _box4(pf, base, near, far, o, inv, zm, tmin, tmax)
     t4[0] = tv[0]
     t4[1] = tv[1]
     t4[2] = tv[2]
@@ -323,23 +340,8 @@ def _visit4_bits(pn, pf, child, near, far, o, inv, zm, tmin, tmax, hc, hk, ht, t
     while mm:
         k = trailing_zeros(mm)
         mm &= mm - 1
-        t0 = t4[k]
-        j = nh
-        while j > 0 and ht[j - 1] > t0:
-            ht[j] = ht[j - 1]
-            hc[j] = hc[j - 1]
-            hk[j] = hk[j - 1]
-            j -= 1
-        ht[j] = t0
-        hc[j] = pn[base + uint64(CHILD) + uint64(k)]
-        hk[j] = pn[base + uint64(COUNT) + uint64(k)]
-        nh += 1
-    for j in range(nh - 1, 0, -1):
-        stack_c[sp] = hc[j]
-        stack_k[sp] = hk[j]
-        stack_t[sp] = ht[j]
-        sp += step
-    return nh > 0, int64(hc[0]), int64(hk[0]), sp
+        nh = _insert(ht, hl, nh, t4[k], k)
+    return _push_sorted(pn, base, ht, hl, nh, stack_c, stack_k, stack_t, sp, step)
 
 
 @njit(inline="always")
@@ -403,16 +405,15 @@ def traverse4(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax,
     stack_c = stack_i32(192)
     stack_k = stack_i32(192)
     stack_t = stack_f64(192)
-    hc = stack_i32(4)
-    hk = stack_i32(4)
+    hl = stack_i32(4)
     ht = stack_f64(4)
     sp = 0
     child = int64(0)
     count = int64(0)
     while True:
         if count == 0:
-            hit, child, count, sp = _visit4(pn, pf, child, near, far, o, inv, zm, tmin, best_t, hc, hk, ht,
-                                            stack_c, stack_k, stack_t, sp, 1)
+            hit, child, count, sp = _visit4(pn, pf, child, near, far, o, inv, zm, tmin, best_t, ht, hl, stack_c,
+                                            stack_k, stack_t, sp, 1)
             if hit:
                 continue
         else:
@@ -484,8 +485,7 @@ def traverse4_stream(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, O, D, T0, 
     stack_c = stack_i32(3072)
     stack_k = stack_i32(3072)
     stack_t = stack_f64(3072)
-    hc = stack_i32(4)
-    hk = stack_i32(4)
+    hl = stack_i32(4)
     ht = stack_f64(4)
     t4 = stack_f64(4)
     K = SLOTS
@@ -512,8 +512,8 @@ def traverse4_stream(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, O, D, T0, 
             more = False
             if count == 0:
                 near, far = _planes(inv)
-                more, child, count, sp = _visit4_bits(pn, pf, child, near, far, o, inv, s_zm[i], tmin, best_t, hc, hk,
-                                                      ht, t4, stack_c, stack_k, stack_t, sp, K)
+                more, child, count, sp = _visit4_bits(pn, pf, child, near, far, o, inv, s_zm[i], tmin, best_t, ht,
+                                                      hl, t4, stack_c, stack_k, stack_t, sp, K)
             else:
                 d = (s_d[3 * i], s_d[3 * i + 1], s_d[3 * i + 2])
                 best_prim, best_t, bb1, bb2 = _leaf(child, count, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin,
@@ -647,10 +647,9 @@ def traverse4_packet(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, O, D, T0, 
     stack_k = stack_i32(192)
     stack_m = stack_i32(192)
     stack_t = stack_f64(192)
-    hc = stack_i32(4)
-    hk = stack_i32(4)
-    hm = stack_i32(4)
+    hl = stack_i32(4)
     ht = stack_f64(4)
+    lm = stack_i32(4)           # rays per lane
     every = (1 << n) - 1
     sp = 0
     child = int64(0)
@@ -686,33 +685,19 @@ def traverse4_packet(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, O, D, T0, 
                 m1 = l1 if leaves & 2 else every
                 m2 = l2 if leaves & 4 else every
                 m3 = l3 if leaves & 8 else every
-            lane_rays = (m0, m1, m2, m3)
+            lm[0] = m0
+            lm[1] = m1
+            lm[2] = m2
+            lm[3] = m3
             nh = 0
             for k in range(4):
-                if (m >> k) & 1 and lane_rays[k] != 0:
-                    t0 = tv[k]
-                    j = nh
-                    while j > 0 and ht[j - 1] > t0:
-                        ht[j] = ht[j - 1]
-                        hc[j] = hc[j - 1]
-                        hk[j] = hk[j - 1]
-                        hm[j] = hm[j - 1]
-                        j -= 1
-                    ht[j] = t0
-                    hc[j] = pn[base + uint64(CHILD + k)]
-                    hk[j] = pn[base + uint64(COUNT + k)]
-                    hm[j] = lane_rays[k]
-                    nh += 1
-            for j in range(nh - 1, 0, -1):
-                stack_c[sp] = hc[j]
-                stack_k[sp] = hk[j]
-                stack_m[sp] = hm[j]
-                stack_t[sp] = ht[j]
-                sp += 1
-            if nh > 0:
-                child = int64(hc[0])
-                count = int64(hk[0])
-                rays = hm[0]
+                if (m >> k) & 1 and lm[k] != 0:
+                    nh = _insert(ht, hl, nh, tv[k], k)
+            for j in range(1, nh):       # the ray masks beside the entries _push_sorted writes
+                stack_m[sp + nh - 1 - j] = lm[hl[j]]
+            hit, child, count, sp = _push_sorted(pn, base, ht, hl, nh, stack_c, stack_k, stack_t, sp, 1)
+            if hit:
+                rays = lm[hl[0]]
                 continue
         else:
             for r in range(n):
