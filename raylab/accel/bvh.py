@@ -797,60 +797,79 @@ def _trace_single(scene, O, D, tmin, tmax, i, prim, t, b1, b2, any_hit, watertig
 
 
 @njit(_nrt=False)
-def _trace_packet(scene, O, D, tmin, tmax, idx, n, prim, t, b1, b2, watertight):
+def _trace_packet(scene, O, D, tmin, tmax, idx, n, prim, t, b1, b2, any_hit, watertight):
     ok = traverse4_packet(data_ptr(scene.bvh4_node), data_ptr_f32(scene.bvh4_node), data_ptr(scene.bvh_prims),
                           data_ptr(scene.tri_p0), data_ptr(scene.tri_e1), data_ptr(scene.tri_e2),
                           data_ptr(scene.sph_c), data_ptr(scene.sph_r), uint64(scene.tri_p0.shape[0]),
                           uint64(scene.sph_c.shape[0]), O, D, tmin, tmax, idx, n, prim, t, b1, b2, watertight)
     if not ok:     # mixed direction signs (rays around an axis): one at a time
         for j in range(n):
-            _trace_single(scene, O, D, tmin, tmax, idx[j], prim, t, b1, b2, False, watertight)
+            _trace_single(scene, O, D, tmin, tmax, idx[j], prim, t, b1, b2, any_hit, watertight)
 
 
 @pjit
-def _batch_kernel(scene, O, D, tmin, tmax, prim, t, b1, b2, any_hit, watertight, mode, extent, big, width):
-    # Work items are chunks of CHUNK consecutive rays, or bands of TILE image rows when the rays
-    # come as an image of this width (> 0). mode: MODES; auto takes packets for coherent chunks,
-    # interleaving for the others when the scene is big (STREAM_MIN_BYTES), else one at a time.
+def _chunk_modes(O, D, size, mode, extent, big, bvh_only, any_hit):
+    """The traversal of each chunk of ``size`` rays (MODES values; ``mode`` −1: chosen here)."""
     n = O.shape[0]
-    size = TILE * width if width > 0 else CHUNK
-    # the interleaved traversal has no SDF pass (_run tests SDF objects after the BVH), the
-    # packets no any-hit queries: those take the one-ray path
-    bvh_only = scene.sdf_code.shape[0] == 0 and scene.bvh4_node.shape[0] > 0
-    for c in prange((n + size - 1) // size):
-        lo = c * size
-        hi = min(n, lo + size)
+    out = np.empty((n + size - 1) // size, np.int8)
+    for c in prange(out.shape[0]):
         how = mode
         if how < 0:
-            how = 1 if _chunk_coherent(O, D, lo, hi, extent) else (2 if big else 0)
+            how = 1 if _chunk_coherent(O, D, c * size, min(n, (c + 1) * size), extent) else (2 if big else 0)
+        # the interleaved and packet traversals have no SDF pass (_run tests SDF objects after the
+        # BVH), the packets no any-hit queries: those chunks take the one-ray path
         if not bvh_only or (how == 1 and any_hit):
             how = 0
-        if how == 0:
-            for i in range(lo, hi):
-                _trace_single(scene, O, D, tmin, tmax, i, prim, t, b1, b2, any_hit, watertight)
-        elif how == 2:
-            traverse4_stream(data_ptr(scene.bvh4_node), data_ptr_f32(scene.bvh4_node), data_ptr(scene.bvh_prims),
-                             data_ptr(scene.tri_p0), data_ptr(scene.tri_e1), data_ptr(scene.tri_e2),
-                             data_ptr(scene.sph_c), data_ptr(scene.sph_r), uint64(scene.tri_p0.shape[0]),
-                             uint64(scene.sph_c.shape[0]), O, D, tmin, tmax, lo, hi, prim, t, b1, b2, any_hit,
-                             watertight)
+        out[c] = how
+    return out
+
+
+# One kernel per traversal, each run over its chunks: a first query compiles only the
+# traversals it uses (all three in one kernel took 50 s to compile cold).
+
+@pjit
+def _batch_single(scene, O, D, tmin, tmax, prim, t, b1, b2, any_hit, watertight, chunks, size):
+    n = O.shape[0]
+    for j in prange(chunks.shape[0]):
+        for i in range(chunks[j] * size, min(n, (chunks[j] + 1) * size)):
+            _trace_single(scene, O, D, tmin, tmax, i, prim, t, b1, b2, any_hit, watertight)
+
+
+@pjit
+def _batch_stream(scene, O, D, tmin, tmax, prim, t, b1, b2, any_hit, watertight, chunks, size):
+    n = O.shape[0]
+    for j in prange(chunks.shape[0]):
+        traverse4_stream(data_ptr(scene.bvh4_node), data_ptr_f32(scene.bvh4_node), data_ptr(scene.bvh_prims),
+                         data_ptr(scene.tri_p0), data_ptr(scene.tri_e1), data_ptr(scene.tri_e2),
+                         data_ptr(scene.sph_c), data_ptr(scene.sph_r), uint64(scene.tri_p0.shape[0]),
+                         uint64(scene.sph_c.shape[0]), O, D, tmin, tmax, chunks[j] * size,
+                         min(n, (chunks[j] + 1) * size), prim, t, b1, b2, any_hit, watertight)
+
+
+@pjit
+def _batch_packet(scene, O, D, tmin, tmax, prim, t, b1, b2, any_hit, watertight, chunks, size, width):
+    # packets of TILE × TILE rays of a band of TILE image rows (width > 0), else of STRIP
+    # consecutive rays
+    n = O.shape[0]
+    for j in prange(chunks.shape[0]):
+        lo = chunks[j] * size
+        hi = min(n, lo + size)
+        idx = stack_i64(16)   # PACKET
+        if width > 0:
+            rows = (hi - lo) // width
+            for x0 in range(0, width, TILE):
+                k = int64(0)
+                for y in range(rows):
+                    for x in range(x0, min(width, x0 + TILE)):
+                        idx[k] = lo + y * width + x
+                        k += 1
+                _trace_packet(scene, O, D, tmin, tmax, idx, k, prim, t, b1, b2, any_hit, watertight)
         else:
-            idx = stack_i64(16)   # PACKET
-            if width > 0:
-                rows = (hi - lo) // width
-                for x0 in range(0, width, TILE):
-                    k = 0
-                    for y in range(rows):
-                        for x in range(x0, min(width, x0 + TILE)):
-                            idx[k] = lo + y * width + x
-                            k += 1
-                    _trace_packet(scene, O, D, tmin, tmax, idx, k, prim, t, b1, b2, watertight)
-            else:
-                for p0 in range(lo, hi, STRIP):
-                    k = min(STRIP, hi - p0)
-                    for j in range(k):
-                        idx[j] = p0 + j
-                    _trace_packet(scene, O, D, tmin, tmax, idx, k, prim, t, b1, b2, watertight)
+            for p0 in range(lo, hi, STRIP):
+                k = int64(min(STRIP, hi - p0))
+                for q in range(k):
+                    idx[q] = p0 + q
+                _trace_packet(scene, O, D, tmin, tmax, idx, k, prim, t, b1, b2, any_hit, watertight)
 
 
 @pjit
@@ -947,8 +966,15 @@ def _batch(scene, o, d, tmin, tmax, watertight, mode, any_hit, name):
     prim, t, b1, b2 = empty_hits(O.shape[0])
     extent = float(np.max(scene.bounds_hi - scene.bounds_lo)) if scene.bvh4_node.shape[0] else 0.0
     big = scene.bvh4_node.nbytes + 3 * scene.tri_p0.nbytes >= STREAM_MIN_BYTES
-    _batch_kernel(scene, O, D, t0, t1, prim, t, b1, b2, any_hit, bool(watertight), MODES[mode],
-                  extent if np.isfinite(extent) else 0.0, big, width)
+    # bands of TILE image rows, else CHUNK consecutive rays
+    size = TILE * width if width > 0 else CHUNK
+    bvh_only = scene.sdf_code.shape[0] == 0 and scene.bvh4_node.shape[0] > 0
+    modes = _chunk_modes(O, D, size, MODES[mode], extent if np.isfinite(extent) else 0.0, big, bvh_only, any_hit)
+    args = (scene, O, D, t0, t1, prim, t, b1, b2, any_hit, bool(watertight))
+    for how, kernel in ((0, _batch_single), (1, _batch_packet), (2, _batch_stream)):
+        chunks = np.flatnonzero(modes == how)
+        if chunks.size:
+            kernel(*args, chunks, size, *((width,) if how == 1 else ()))
     return prim, t, b1, b2
 
 
