@@ -25,6 +25,10 @@ what the renderer traverses.
    as the grid, and good everywhere — "the most practical".
 4. Engineering on top of the structure: the BVH4 answers the same queries 1.3–2.0x faster than the
    binary tree it is collapsed from (half the depth, one 128-byte row per node, SIMD box tests).
+5. How the rays are fed matters as much, once the mesh outgrows the caches: coherent camera rays
+   traced in 4×4 packets share their node visits, incoherent rays traced 16 at a time overlap
+   their cache misses — each against tracing one ray at a time (``raylab.accel.trace(mode=...)``;
+   every mode returns the same closest hits).
 
 Run: ``python lectures/06_acceleration.py [--fast] [--out DIR] [--seed S]``.
 Writes ``06_uniform.png`` (build time and ray throughput against scene size),
@@ -118,7 +122,33 @@ def main(argv=None):
           "(the BVH is the practical choice)")
     w4 = np.array(uni["bvh4"]["mrays"]) / np.array(uni["bvh"]["mrays"])
     print(f"  BVH4 / binary BVH throughput on uniform scenes: {', '.join(f'{r:.1f}x' for r in w4)}")
+
+    # ---- 5. one ray at a time, packets, interleaved ----
+    from raylab.accel.bvh import scene_from_triangles, trace
+    from raylab.bench.accel import sphere_mesh
+    v = sphere_mesh(20480 if args.fast else 327680)
+    scene = scene_from_triangles(v)
+    w = 128 if args.fast else 512
+    cam = tuple(a.reshape(w, w, 3) for a in pinhole_rays(v, width=w))
+    rnd = box_rays(v.reshape(-1, 3).min(0), v.reshape(-1, 3).max(0), n_rays, seed=args.seed + 2)
+    print(f"\n  feeding the BVH4 ({v.shape[0]} triangles, "
+          f"{(scene.bvh4_node.nbytes + 3 * scene.tri_p0.nbytes) / 2 ** 20:.0f} MB): Mrays/s, all threads")
+    for name, rays, mode in (("camera rays", cam, "packet"), ("random rays", rnd, "stream")):
+        rate = {}
+        for m in ("single", mode):
+            trace(scene, *rays, mode=m)            # compile / warm up
+            t = min(_timed(lambda: trace(scene, *rays, mode=m)) for _ in range(reps + 1))
+            rate[m] = rays[0].size / 3 / t / 1e6
+        print(f"  {name:>12s}: one at a time {rate['single']:6.2f}, {mode:>6s} {rate[mode]:6.2f} "
+              f"({rate[mode] / rate['single']:.2f}x)")
     print(f"  wrote {out / '06_uniform.png'} and {out / '06_stadium.png'}")
+
+
+def _timed(f):
+    import time
+    t0 = time.perf_counter()
+    f()
+    return time.perf_counter() - t0
 
 
 if __name__ == "__main__":

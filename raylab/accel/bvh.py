@@ -960,8 +960,10 @@ def _batch(scene, o, d, tmin, tmax, watertight, mode, any_hit, name):
     check_scene_arrays(scene)
     if mode not in MODES:
         raise ValueError(f"{name}: mode must be one of {sorted(MODES)}, got {mode!r}")
+    # rays as an image (H, W, 3): square packets, work items of TILE rows (at least 8 of them, so
+    # that the threads have work to share; a flatter image is taken as a list)
     shape = np.broadcast_shapes(np.shape(o), np.shape(d))
-    width = shape[1] if len(shape) == 3 else 0      # rays as an image (H, W, 3): square packets
+    width = shape[1] if len(shape) == 3 and shape[0] >= 8 * TILE else 0
     O, D, t0, t1 = as_rays(o, d, tmin, tmax, name)
     prim, t, b1, b2 = empty_hits(O.shape[0])
     extent = float(np.max(scene.bounds_hi - scene.bounds_lo)) if scene.bvh4_node.shape[0] else 0.0
@@ -991,7 +993,7 @@ def trace(scene, o, d, tmin=0.0, tmax=np.inf, watertight=False, mode="auto"):
 
     * ``"single"``: one ray at a time (:func:`intersect`, what the renderer does per path);
     * ``"packet"``: coherent rays in packets (:func:`~raylab.accel.wide.traverse4_packet`):
-      4×4 rays of an image, else 8 consecutive rays;
+      4×4 rays of an image (at least 32 rows), else 8 consecutive rays;
     * ``"stream"``: 16 rays interleaved (:func:`~raylab.accel.wide.traverse4_stream`), for
       incoherent rays in a scene bigger than the caches, whose traversal waits on memory;
     * ``"auto"``: packets for chunks whose consecutive rays are alike (:data:`COHERENT_DIR`:
