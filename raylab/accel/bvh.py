@@ -749,8 +749,7 @@ def occluded_watertight(scene, o, d, tmin, tmax):
 # ---- batch queries (tests, benchmarks, lectures) --------------------------------------------------
 
 CHUNK = 1024
-"""Rays per work item of the batch queries; each chunk is traced one ray at a time or
-interleaved (:func:`~raylab.accel.wide.traverse4_stream`) by its coherence."""
+"""Rays per work item of the batch queries (:func:`trace`), each traversed one way (``mode``)."""
 COHERENT_DIR = 0.05
 COHERENT_ORG = 0.01
 """A chunk is coherent when consecutive rays differ on average by less than COHERENT_DIR in

@@ -44,8 +44,9 @@ Traversal — three ways, the same closest hits
     :func:`traverse4_stream` answers a batch with 16 rays in flight, one node visit of each in
     turn, prefetching what each reads next: an incoherent ray waits on memory at almost every
     level of a tree that outgrows the caches, and interleaving overlaps 16 such waits (random
-    rays on that sphere 2.3–3.2× a ray at a time; in a scene that stays in cache it costs 15 %). On coherent rays it loses the branch predictor,
-    which follows one ray's path well (0.6× a ray at a time).
+    rays on that sphere 2.3–3.2× a ray at a time; in a scene that stays in cache it costs 15 %).
+    On coherent rays it loses the branch predictor, which follows one ray's path well (0.6× a
+    ray at a time).
 
     ``bvh.trace`` picks per chunk of rays. The interleaved traversal makes the same tests in the
     same order per ray (bit-identical results); a packet may report another primitive among

@@ -251,7 +251,8 @@ def compare_structures(v, O, D, kinds=("grid", "kdtree", "bvh", "bvh4"), reps=2,
 
     Kinds: ``grid``, ``kdtree``, ``bvh`` (the binary SAH tree, scalar traversal like the other two)
     and ``bvh4`` (the same tree collapsed to 4-wide nodes, what the renderer traverses; its build
-    time includes the collapse), all four one ray at a time. Returns ``{kind: {"build_s", "query_s", "mrays_s", "hits"}}``;
+    time includes the collapse), all four one ray at a time.
+    Returns ``{kind: {"build_s", "query_s", "mrays_s", "hits"}}``;
     the hits of all kinds are checked to agree (same ``t`` for every ray), so the comparison is
     between equal answers.
     """
