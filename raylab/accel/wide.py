@@ -105,11 +105,7 @@ def _f32_up(x):
 
 
 @njit
-def _collapse_kernel(lo, hi, off, cnt, prims, n_tri, max_depth):
-    n = lo.shape[0]
-    # at most one wide node per binary interior node (+1 for a tree that is a single leaf); every
-    # word of a used row is written, and the untouched tail of np.empty costs no memory
-    nodes = np.empty((max(n // 2 + 1, 1), ROW), np.int32)
+def _collapse_kernel(lo, hi, off, cnt, prims, n_tri, max_depth, nodes):
     boxes = nodes.view(np.float32)
     # pending wide nodes: (binary node, parent row, parent slot); DFS keeps the stack short
     cap = 3 * max_depth + 8
@@ -198,7 +194,11 @@ def collapse_bvh4(bvh, n_tri):
     from raylab.accel.bvh import MAX_DEPTH
     if bvh.lo.shape[0] == 0:
         return np.zeros((0, ROW), np.int32)
-    return _collapse_kernel(bvh.lo, bvh.hi, bvh.offset, bvh.count, bvh.prims, int(n_tri), MAX_DEPTH)
+    # at most one wide node per binary interior node (+1 for a tree that is a single leaf); every
+    # word of a used row is written, and the untouched tail of np.empty costs no memory (NumPy's
+    # buffer, on huge pages, rather than the kernel's)
+    nodes = np.empty((bvh.lo.shape[0] // 2 + 1, ROW), np.int32)
+    return _collapse_kernel(bvh.lo, bvh.hi, bvh.offset, bvh.count, bvh.prims, int(n_tri), MAX_DEPTH, nodes)
 
 
 def bvh4_stats(nodes):
