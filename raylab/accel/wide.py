@@ -195,10 +195,18 @@ def collapse_bvh4(bvh, n_tri):
     if bvh.lo.shape[0] == 0:
         return np.zeros((0, ROW), np.int32)
     # at most one wide node per binary interior node (+1 for a tree that is a single leaf); every
-    # word of a used row is written, and the untouched tail of np.empty costs no memory (NumPy's
-    # buffer, on huge pages, rather than the kernel's)
-    nodes = np.empty((bvh.lo.shape[0] // 2 + 1, ROW), np.int32)
+    # word of a used row is written, and the untouched tail costs no memory
+    nodes = _aligned_rows(bvh.lo.shape[0] // 2 + 1)
     return _collapse_kernel(bvh.lo, bvh.hi, bvh.offset, bvh.count, bvh.prims, int(n_tri), MAX_DEPTH, nodes)
+
+
+def _aligned_rows(n):
+    """An uninitialised int32 (n, ROW) array whose rows start on 128-byte boundaries, so that a
+    node is exactly two cache lines. (NumPy aligns big buffers to 16 bytes only: rows that
+    straddle three lines made random rays 1.45× slower.) NumPy's buffer is on huge pages."""
+    buf = np.empty(n * ROW * 4 + 128, np.uint8)
+    skip = -buf.ctypes.data % 128
+    return buf[skip:skip + n * ROW * 4].view(np.int32).reshape(n, ROW)
 
 
 def bvh4_stats(nodes):

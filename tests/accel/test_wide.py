@@ -35,6 +35,7 @@ def test_collapse_covers_every_prim_once_inside_its_boxes(reorder):
                              reorder=reorder)
     nodes = s.bvh4_node
     assert nodes.dtype == np.int32 and nodes.shape[1] == 32
+    assert nodes.ctypes.data % 128 == 0      # a node row is exactly two cache lines
     root = [p for k in range(4) if _slot_box(nodes, 0, k) is not None for p in _slot_prims(nodes, s.bvh_prims, 0, k)]
     assert sorted(root) == list(range(s.n_prim))
     # every float32 child box contains the float64 boxes of the primitives below it
