@@ -438,6 +438,22 @@ def traverse4(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax,
     return best_prim, best_t, bb1, bb2
 
 
+
+@njit(inline="always")
+def _write_hit(r, prim, t, b1, b2, prim_out, t_out, b1_out, b2_out):
+    """Store ray ``r``'s result as :func:`traverse4` returns it (prim −1, t inf on a miss)."""
+    if prim >= 0:
+        prim_out[r] = prim
+        t_out[r] = t
+        b1_out[r] = b1
+        b2_out[r] = b2
+    else:
+        prim_out[r] = -1
+        t_out[r] = np.inf
+        b1_out[r] = 0.0
+        b2_out[r] = 0.0
+
+
 SLOTS = 16
 """Rays in flight per thread in :func:`traverse4_stream`."""
 
@@ -542,17 +558,7 @@ def traverse4_stream(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, O, D, T0, 
                 s_sp[i] = sp
                 continue
             # this ray is done: write it out and start the next one in its slot
-            r = lo + s_ray[i]
-            if s_prim[i] >= 0:
-                prim_out[r] = s_prim[i]
-                t_out[r] = best_t
-                b1_out[r] = s_b1[i]
-                b2_out[r] = s_b2[i]
-            else:
-                prim_out[r] = -1
-                t_out[r] = np.inf
-                b1_out[r] = 0.0
-                b2_out[r] = 0.0
+            _write_hit(lo + s_ray[i], s_prim[i], best_t, s_b1[i], s_b2[i], prim_out, t_out, b1_out, b2_out)
             s_ray[i] = -1
             active -= 1
             if nxt < hi:
@@ -732,15 +738,5 @@ def traverse4_packet(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, O, D, T0, 
         if not found:
             break
     for r in range(n):
-        q = idx[r]
-        if bprim[r] >= 0:
-            prim_out[q] = bprim[r]
-            t_out[q] = best[r]
-            b1_out[q] = bb1[r]
-            b2_out[q] = bb2[r]
-        else:
-            prim_out[q] = -1
-            t_out[q] = np.inf
-            b1_out[q] = 0.0
-            b2_out[q] = 0.0
+        _write_hit(idx[r], bprim[r], best[r], bb1[r], bb2[r], prim_out, t_out, b1_out, b2_out)
     return True
