@@ -125,7 +125,7 @@ def main(argv=None):
 
     # ---- 5. one ray at a time, packets, interleaved ----
     from raylab.accel.bvh import scene_from_triangles, trace
-    from raylab.bench.accel import sphere_mesh
+    from raylab.bench.accel import best_time, sphere_mesh
     v = sphere_mesh(20480 if args.fast else 327680)
     scene = scene_from_triangles(v)
     w = 128 if args.fast else 512
@@ -137,18 +137,11 @@ def main(argv=None):
         rate = {}
         for m in ("single", mode):
             trace(scene, *rays, mode=m)            # compile / warm up
-            t = min(_timed(lambda: trace(scene, *rays, mode=m)) for _ in range(reps + 1))
+            t, _ = best_time(lambda: trace(scene, *rays, mode=m), reps + 1)
             rate[m] = rays[0].size / 3 / t / 1e6
         print(f"  {name:>12s}: one at a time {rate['single']:6.2f}, {mode:>6s} {rate[mode]:6.2f} "
               f"({rate[mode] / rate['single']:.2f}x)")
     print(f"  wrote {out / '06_uniform.png'} and {out / '06_stadium.png'}")
-
-
-def _timed(f):
-    import time
-    t0 = time.perf_counter()
-    f()
-    return time.perf_counter() - t0
 
 
 if __name__ == "__main__":

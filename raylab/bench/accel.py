@@ -144,7 +144,8 @@ def box_rays(lo, hi, n=1 << 20, seed=1):
 
 # ---- timing ---------------------------------------------------------------------------------------
 
-def _best(f, reps):
+def best_time(f, reps):
+    """``(seconds, result)``: the fastest of ``reps`` wall-clock runs of ``f()`` and its last result."""
     best = math.inf
     out = None
     for _ in range(reps):
@@ -203,8 +204,8 @@ def bench_bvh(n_tris=(1280, 20480, 327680, 1310720), threads=(1, 2), width=1024,
         lo, hi = prim_bounds(p0, v[:, 1] - p0, v[:, 2] - p0)
         build_bvh(lo[:64], hi[:64])
         set_threads(1)
-        t_build, bvh = _best(lambda: build_bvh(lo, hi, max_leaf=max_leaf), reps)
-        t_collapse, nodes4 = _best(lambda: collapse_bvh4(bvh, v.shape[0]), reps)
+        t_build, bvh = best_time(lambda: build_bvh(lo, hi, max_leaf=max_leaf), reps)
+        t_collapse, nodes4 = best_time(lambda: collapse_bvh4(bvh, v.shape[0]), reps)
         scene = scene_from_triangles(v, max_leaf=max_leaf)
         row = {"tris": int(v.shape[0]), "build_s": t_build + t_collapse, "collapse_s": t_collapse,
                "build_mtris_s": v.shape[0] / (t_build + t_collapse) / 1e6}
@@ -218,17 +219,17 @@ def bench_bvh(n_tris=(1280, 20480, 327680, 1310720), threads=(1, 2), width=1024,
         for k in threads:
             set_threads(k)
             for name, (O, D) in rays.items():
-                t, (prim, *_) = _best(lambda: trace(scene, *(image if name == "coherent" else (O, D))), reps)
+                t, (prim, *_) = best_time(lambda: trace(scene, *(image if name == "coherent" else (O, D))), reps)
                 row[f"{name}_{k}t"] = O.shape[0] / t / 1e6
                 row[f"{name}_hit"] = float((prim >= 0).mean())
             if k == 1:
                 for name, (O, D) in rays.items():
-                    t, _ = _best(lambda: trace_binary(scene, O, D), reps)
+                    t, _ = best_time(lambda: trace_binary(scene, O, D), reps)
                     row[f"bvh2_{name}"] = O.shape[0] / t / 1e6
-                    t, _ = _best(lambda: trace(scene, O, D, mode="single"), reps)
+                    t, _ = best_time(lambda: trace(scene, O, D, mode="single"), reps)
                     row[f"single_{name}"] = O.shape[0] / t / 1e6
                 O, D = rays["coherent"]
-                t, _ = _best(lambda: trace(scene, O, D), reps)
+                t, _ = best_time(lambda: trace(scene, O, D), reps)
                 row["coherent_list"] = O.shape[0] / t / 1e6
         set_threads(None)
         if embree:
@@ -236,7 +237,7 @@ def bench_bvh(n_tris=(1280, 20480, 327680, 1310720), threads=(1, 2), width=1024,
             if em is not None:
                 row["embree_build_s"] = em[0]
                 for name, (O, D) in rays.items():
-                    t, ids = _best(lambda: em[1](O, D), reps)
+                    t, ids = best_time(lambda: em[1](O, D), reps)
                     row[f"embree_{name}"] = O.shape[0] / t / 1e6
                     row[f"ratio_{name}"] = row[f"{name}_1t"] / row[f"embree_{name}"]
                     row[f"embree_{name}_hit"] = float((np.asarray(ids) >= 0).mean())
@@ -285,12 +286,12 @@ def compare_structures(v, O, D, kinds=("grid", "kdtree", "bvh", "bvh4"), reps=2,
         s = build()          # warm-up / compile
         query(s)
         if kind == "bvh":
-            tb, _ = _best(lambda: build_bvh(lo, hi), reps)
+            tb, _ = best_time(lambda: build_bvh(lo, hi), reps)
         elif kind == "bvh4":
-            tb, _ = _best(lambda: collapse_bvh4(build_bvh(lo, hi), v.shape[0]), reps)
+            tb, _ = best_time(lambda: collapse_bvh4(build_bvh(lo, hi), v.shape[0]), reps)
         else:
-            tb, s = _best(build, reps)
-        tq, (prim, t, _, _) = _best(lambda: query(s), reps)
+            tb, s = best_time(build, reps)
+        tq, (prim, t, _, _) = best_time(lambda: query(s), reps)
         if ref_t is None:
             ref_t = t
         elif not np.array_equal(t, ref_t):
