@@ -229,6 +229,140 @@ def pixel_importance(cam, d):
 
 
 @njit
+def camera_pdf_dir(cam, d):
+    """Solid-angle density of the direction of :func:`generate_ray` at a uniform film position.
+
+    With (fx, fy) uniform over the whole film [0, W)×[0, H), the unit direction ``d`` of the
+    primary ray has density p(ω) = 1/(A_film·cos³θ) per steradian, A_film = 4·tan_half_x·tan_half_y
+    the film's area on the plane at unit distance and θ the angle between ``d`` and ``forward``;
+    0 behind the camera or where ``d`` misses the film. Per pixel (fx, fy uniform in one pixel)
+    the density is W·H times this.
+
+    Notes
+    -----
+    A film point at unit distance along ``forward`` with offset (x, y) lies at distance
+    r = 1/cos θ from the eye and is seen at angle θ from its own normal ``forward``, so
+    dω = cos θ dA_film / r² = cos³θ dA_film and p(ω) = p(A_film)/cos³θ (Lecture §12; the camera
+    side of the s = 0, t ≥ 2 strategies of BDPT).
+
+    References
+    ----------
+    .. [1] E. Veach, PhD thesis, Stanford, 1997, §10.
+    .. [2] M. Pharr, W. Jakob, G. Humphreys, pbrt-v4, ``PerspectiveCamera::PDF_We``.
+    """
+    f = cam.forward
+    c = d[0] * f[0] + d[1] * f[1] + d[2] * f[2]
+    if not c > 0.0:
+        return 0.0
+    # ---- film position of d (the test of project, without the near/far planes) ----
+    r = cam.right
+    u = cam.up
+    x = (d[0] * r[0] + d[1] * r[1] + d[2] * r[2]) / (c * cam.tan_half_x)
+    y = (d[0] * u[0] + d[1] * u[1] + d[2] * u[2]) / (c * cam.tan_half_y)
+    fx = 0.5 * (x + 1.0) * cam.width
+    fy = 0.5 * (1.0 - y) * cam.height
+    if not (fx >= 0.0 and fx < cam.width and fy >= 0.0 and fy < cam.height):
+        return 0.0
+    a_film = 4.0 * cam.tan_half_x * cam.tan_half_y
+    return 1.0 / (a_film * c * c * c)
+
+
+@njit
+def sample_camera_connection(cam, p):
+    """Connect the scene point ``p`` to the pinhole eye (light tracing, BDPT t = 1).
+
+    Returns
+    -------
+    ok : bool
+        False when ``p`` is behind the camera, off the film, closer to the eye than the near
+        plane or beyond the far plane (the test of :func:`project`), or at the eye.
+    fx, fy : float
+        Film position of ``p`` (as :func:`project`); the splat goes to pixel (int(fx), int(fy)).
+    wi : 3-tuple
+        Unit direction from ``p`` towards ``cam.origin``.
+    dist : float
+        |cam.origin − p|.
+    t_vis : float
+        Length of the segment from ``p`` along ``wi`` that must be unoccluded: dist − near/cos θ.
+        Camera rays start on the near plane, so geometry between the eye and the near plane is
+        clipped and does not block the connection (Mitsuba's convention).
+    importance : float
+        W_e(−wi)·cos θ/dist² (:func:`pixel_importance` times the camera half of the geometry
+        term), θ the angle between −wi and ``forward``.
+
+    Notes
+    -----
+    A light sub-path with throughput ``beta`` that reaches ``p`` contributes
+    beta·f(p, wo → wi)·|cos θ_p|·importance to its pixel, f·|cos θ_p| the BSDF and cosine at
+    ``p`` towards the eye; the pixel is the mean of these splats over the N light paths traced
+    (Lecture §12). This is pbrt-v4's ``PerspectiveCamera::SampleWi`` for a pinhole (the lens
+    area is a delta, so pdf = 1 and no lens cosine).
+
+    References
+    ----------
+    .. [1] E. Veach, PhD thesis, Stanford, 1997, §10.2 (light tracing) and §10.3.
+    .. [2] M. Pharr, W. Jakob, G. Humphreys, pbrt-v4, ``PerspectiveCamera::SampleWi``.
+    """
+    fail = (False, -1.0, -1.0, (0.0, 0.0, 1.0), 0.0, 0.0, 0.0)
+    ok, fx, fy = project(cam, p)
+    if not ok:
+        return fail
+    vx = cam.origin[0] - p[0]
+    vy = cam.origin[1] - p[1]
+    vz = cam.origin[2] - p[2]
+    dist = math.sqrt(vx * vx + vy * vy + vz * vz)
+    if not dist > 0.0:
+        return fail
+    inv = 1.0 / dist
+    wi = (vx * inv, vy * inv, vz * inv)
+    d = (-wi[0], -wi[1], -wi[2])
+    f = cam.forward
+    cos_cam = d[0] * f[0] + d[1] * f[1] + d[2] * f[2]
+    if not cos_cam > 0.0:
+        return fail
+    # ---- the ray from the eye starts on the near plane [Mitsuba perspective sample_direction] ----
+    t_vis = dist - cam.near / cos_cam
+    importance = pixel_importance(cam, d) * cos_cam * inv * inv
+    return True, fx, fy, wi, dist, t_vis, importance
+
+
+@njit
+def camera_pdf_dir_batch(cam, d):
+    """:func:`camera_pdf_dir` for each row of the (N, 3) array ``d`` (tests, plots)."""
+    out = np.zeros(d.shape[0])
+    for i in range(d.shape[0]):
+        out[i] = camera_pdf_dir(cam, (d[i, 0], d[i, 1], d[i, 2]))
+    return out
+
+
+@njit
+def sample_camera_connection_batch(cam, P):
+    """:func:`sample_camera_connection` for each row of the (N, 3) array ``P``.
+
+    Returns ok (N,), fx (N,), fy (N,), wi (N, 3), dist (N,), t_vis (N,), importance (N,).
+    """
+    n = P.shape[0]
+    ok = np.zeros(n, dtype=np.bool_)
+    fx = np.full(n, -1.0)
+    fy = np.full(n, -1.0)
+    wi = np.zeros((n, 3))
+    dist = np.zeros(n)
+    t_vis = np.zeros(n)
+    imp = np.zeros(n)
+    for i in range(n):
+        o, x, y, w, dd, tv, im = sample_camera_connection(cam, (P[i, 0], P[i, 1], P[i, 2]))
+        ok[i] = o
+        fx[i] = x
+        fy[i] = y
+        for k in range(3):
+            wi[i, k] = w[k]
+        dist[i] = dd
+        t_vis[i] = tv
+        imp[i] = im
+    return ok, fx, fy, wi, dist, t_vis, imp
+
+
+@njit
 def _camera_rays_kernel(cam, fx, fy, o, d):
     for i in range(fx.shape[0]):
         oi, di = generate_ray(cam, fx[i], fy[i])

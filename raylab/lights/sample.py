@@ -387,6 +387,107 @@ def sample_emission(scene, u_sel, u1, u2, u3, u4):
     return fail
 
 
+@njit(_nrt=False)
+def emission_pdf(scene, e, p, n, w):
+    """Densities with which :func:`sample_emission` starts a light path at ``p`` along ``w`` on emitter ``e``.
+
+    Parameters
+    ----------
+    scene : SceneArrays
+    e : int
+        Emitter row.
+    p : 3-tuple
+        Origin of the light path (a point on the emitter; ignored where the density is constant).
+    n : 3-tuple
+        Emitter normal at ``p`` (the stored geometric normal: outward for spheres, inward if
+        flipped); only area emitters use it.
+    w : 3-tuple
+        Unit direction the light travels.
+
+    Returns
+    -------
+    pdf_a : float
+        Area density of ``p`` times ``em_pmf[e]``: pmf/A (triangle), pmf/(4πr²) (sphere), pmf
+        (point, spot: a discrete position), pmf/(πR²) (directional, environment: a point on the
+        disk of radius R of the scene's bounding sphere).
+    pdf_w : float
+        Solid-angle density of ``w`` given ``p``: max(n·w, 0)/π (area emitters are one-sided),
+        1/(4π) (point, environment), 1/(2π(1 − cos θcutoff)) inside a spot's cutoff cone and 0
+        outside, 1 for the delta direction of a directional light (by convention; see
+        :func:`emitter_is_delta_dir`).
+
+    Notes
+    -----
+    Equal to the ``pdf_a``, ``pdf_w`` that :func:`sample_emission` returns for what it samples
+    (tested exactly in ``tests/lights/test_emission.py``). How BDPT uses it [Veach97 §10.2;
+    pbrt-v4 ``Vertex::PdfLightOrigin``, ``Vertex::PdfLight``]:
+
+    * s = 0 (a camera sub-path hits emitter ``e`` at ``p`` with normal ``n``, travelling along
+      ``d``): the density with which the light sub-path would have produced this vertex is
+      ``emission_pdf(scene, e, p, n, −d)``; its ``pdf_a`` is the vertex's own (reverse) area
+      density, and ``pdf_w`` converted to area at the previous camera vertex,
+      pdf_w·|cos θ_prev|/dist², is that of the vertex before it.
+    * an escaping camera ray along ``d`` (constant environment): ``p`` is irrelevant (pass any
+      point, and n = −d); ``pdf_a`` = pmf/(πR²) and ``pdf_w`` = 1/(4π). As in pbrt-v4 the two
+      roles swap for a light at infinity: the vertex at infinity gets the direction density
+      em_pmf[e]·pdf_w (solid angle), and the camera vertex x before it the planar density
+      (pdf_a/em_pmf[e])·|cos θ_x| = |cos θ_x|/(πR²) (the pmf counted once, with the origin).
+    * delta lights (:func:`emitter_is_delta_pos`, :func:`emitter_is_delta_dir`) cannot be hit,
+      so s = 0 never applies to them; their densities still enter the MIS weights of the
+      strategies with s ≥ 1.
+
+    References
+    ----------
+    .. [1] E. Veach, PhD thesis, Stanford, 1997, ch. 10.
+    .. [2] M. Pharr, W. Jakob, G. Humphreys, pbrt-v4, ``src/pbrt/lights.cpp`` (``PDF_Le``).
+    """
+    typ = scene.em_type[e]
+    pmf = scene.em_pmf[e]
+    if typ == EM_AREA_TRI:
+        p0, e1, e2, ng = _tri(scene, scene.em_prim[e])
+        area = 0.5 * length(cross(e1, e2))
+        if area <= 0.0:
+            return 0.0, 0.0
+        return pmf / area, cosine_hemisphere_pdf(dot(n, w))
+    if typ == EM_AREA_SPHERE:
+        c, r, flip = _sphere(scene, scene.em_prim[e])
+        area = 4.0 * math.pi * r * r
+        if area <= 0.0:
+            return 0.0, 0.0
+        return pmf / area, cosine_hemisphere_pdf(dot(n, w))
+    if typ == EM_POINT:
+        return pmf, uniform_sphere_pdf()
+    if typ == EM_SPOT:
+        cos_cut = math.cos(scene.em_param[e, 9])
+        if dot(w, _vec(scene, e, 6)) > cos_cut:
+            return pmf, spherical_cap_pdf(cos_cut)
+        return pmf, 0.0
+    if typ == EM_DIRECTIONAL or typ == EM_CONSTANT:
+        c, R = _bounding_sphere(scene)
+        if not (R > 0.0 and R < np.inf):
+            return 0.0, 0.0
+        pdf_a = pmf / (math.pi * R * R)
+        if typ == EM_DIRECTIONAL:
+            return pdf_a, 1.0
+        return pdf_a, uniform_sphere_pdf()
+    return 0.0, 0.0
+
+
+@njit(_nrt=False)
+def emitter_is_delta_pos(scene, e):
+    """True if emitter ``e`` emits from a single point (point and spot lights): its position
+    cannot be hit by a ray, and ``pdf_a`` of :func:`emission_pdf` is a discrete probability."""
+    typ = scene.em_type[e]
+    return typ == EM_POINT or typ == EM_SPOT
+
+
+@njit(_nrt=False)
+def emitter_is_delta_dir(scene, e):
+    """True if emitter ``e`` emits in a single direction (directional light): ``pdf_w`` of
+    :func:`emission_pdf` is 1 by convention and the light cannot be reached by a sampled direction."""
+    return scene.em_type[e] == EM_DIRECTIONAL
+
+
 # ---------------------------------------------------------------------------------------------
 # batch drivers (tests, lecture plots)
 # ---------------------------------------------------------------------------------------------
@@ -458,3 +559,20 @@ def light_pdf_w_batch(scene, e, p_ref, p_lights, n_lights, wis):
                              (n_lights[i, 0], n_lights[i, 1], n_lights[i, 2]),
                              (wis[i, 0], wis[i, 1], wis[i, 2]))
     return out
+
+
+@njit
+def emission_pdf_batch(scene, e, P, N, W):
+    """:func:`emission_pdf` of emitter ``e`` for each row of the (M, 3) arrays ``P``, ``N``, ``W``.
+
+    Returns pdf_a (M,), pdf_w (M,).
+    """
+    m = W.shape[0]
+    pa = np.zeros(m)
+    pw = np.zeros(m)
+    for i in range(m):
+        a, b = emission_pdf(scene, e, (P[i, 0], P[i, 1], P[i, 2]), (N[i, 0], N[i, 1], N[i, 2]),
+                            (W[i, 0], W[i, 1], W[i, 2]))
+        pa[i] = a
+        pw[i] = b
+    return pa, pw
