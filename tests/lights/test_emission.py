@@ -18,7 +18,7 @@ import pytest
 from scipy import integrate
 
 from raylab.lights.sample import (emission_pdf, emission_pdf_batch, emitter_is_delta_dir, emitter_is_delta_pos,
-                                  sample_emission, sample_emission_batch, spot_falloff)
+                                  sample_emission_batch, spot_falloff)
 from raylab.scene import transform as T
 from raylab.scene.arrays import EM_AREA_SPHERE, EM_AREA_TRI, EM_CONSTANT, EM_DIRECTIONAL, EM_POINT, EM_SPOT
 from raylab.scene.builder import Scene, emitter_power, luminance
