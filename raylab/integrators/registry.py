@@ -1,10 +1,38 @@
 """The integrator registry: every rendering method is found by name here.
 
-DESIGN.md: integrators share one contract (a jitted pass that adds a batch of samples into
-per-pixel float64 sum / sum-of-squares buffers) and are looked up by name, so the renderer,
-the CLI, the benchmarks and the lecture scripts never list them by hand. Adding a method
-touches its own module (which calls :func:`register` at import time) and the import list in
-``raylab/integrators/__init__.py``.
+DESIGN.md: integrators are looked up by name, so the renderer, the CLI, the benchmarks and the
+lecture scripts never list them by hand. Adding a method touches its own module (which calls
+:func:`register` at import time) and the import list in ``raylab/integrators/__init__.py``.
+An integrator is one of two kinds, which the driver (:func:`raylab.render.render`) serves
+alike — budgets (``spp``, ``time``, ``rel_error``), progress, the compile probe and the output:
+
+``kind="pixel"``
+    a jitted per-pixel pass that adds a batch of samples into per-pixel float64 sum /
+    sum-of-squares buffers (the path tracers, Whitted, the AOVs): the render-pass contract below.
+``kind="iterative"``
+    a method with its own state and an ``iterate`` step (SmallVCM's ``RunIteration``): light
+    tracing and BDPT splatting to a film, photon passes, PPM statistics, Markov chains, a
+    growing cache. The iterative contract is below; ``spp`` then counts iterations
+    (``Integrator.spp_means`` says what one is).
+
+The iterative contract
+----------------------
+``method`` is an object with four methods, ``ctx`` a :class:`raylab.render.RenderContext`
+(frozen scene, arrays, camera, sampler, params, film, seed):
+
+``init_state(ctx) -> state``
+    Allocate the method's state (NamedTuples or objects holding arrays).
+``warmup(ctx, state) -> None``
+    Run every kernel once on a minimal input (the compile probe: Numba compile or cache load,
+    timed as ``compile_time``). It may write into the film; the driver clears it afterwards.
+``iterate(ctx, state, i) -> rays``
+    Iteration ``i`` (0, 1, ...): write one complete estimate of the image into
+    ``ctx.film.frame`` — independent of the other iterations' estimates, so that their spread is
+    the image's standard error — and return the rays traced. The driver then commits it
+    (``Film.commit``). Random numbers depend on (seed, i, path, dimension) only.
+``finish(ctx, state) -> (image, stderr) or None``
+    None: the image is the mean of the committed iterations (batch means). A method whose
+    iterations are not independent estimates returns its own image and error here.
 
 The render-pass contract
 ------------------------
@@ -58,12 +86,43 @@ class Integrator:
         LT, BDPT, ...); False for debug AOVs and consistent-but-biased methods.
     description : str
         One line for ``raylab integrators``.
+    kind : {"pixel", "iterative"}
+        Which contract the integrator follows (module docstring).
+    method : object, optional
+        The iterative method (``init_state`` / ``warmup`` / ``iterate`` / ``finish``), for
+        ``kind="iterative"``.
+    spp_means : str
+        What ``spp`` counts for this integrator ("samples per pixel", or what an iteration is).
+    misses : tuple of str
+        Light paths the method cannot render, so the generated tests compare it only where they
+        do not matter: ``"specular-seen"`` (what the camera sees through a mirror or glass),
+        ``"env-seen"`` (the environment seen directly), ``"delta-light-seen"``. Light tracing
+        misses all three; an unbiased method with a non-empty ``misses`` is unbiased on the
+        paths it renders.
+    consistent : bool
+        True for biased-but-consistent methods whose error falls with work (photon mapping,
+        PPM, the irradiance cache); the generated consistency tests pick these.
     """
     name: str
     render_pass: Callable
     make_params: Callable
     unbiased: bool
     description: str
+    kind: str = "pixel"
+    method: object = None
+    spp_means: str = "samples per pixel"
+    misses: tuple = ()
+    consistent: bool = False
+
+    def __post_init__(self):
+        if self.kind not in ("pixel", "iterative"):
+            raise ValueError(f"integrator {self.name!r}: kind must be 'pixel' or 'iterative', got {self.kind!r}")
+        if self.kind == "pixel" and self.render_pass is None:
+            raise ValueError(f"integrator {self.name!r}: a per-pixel integrator needs a render_pass")
+        if self.kind == "iterative":
+            for m in ("init_state", "warmup", "iterate", "finish"):
+                if not callable(getattr(self.method, m, None)):
+                    raise ValueError(f"integrator {self.name!r}: an iterative method needs {m}()")
 
 
 def register(integrator):
@@ -85,6 +144,7 @@ def get(name):
         raise ValueError(f"unknown integrator {name!r}; available: {', '.join(names())}") from None
 
 
-def names():
-    """Sorted names of all registered integrators."""
-    return sorted(_REGISTRY)
+def names(unbiased=None, kind=None):
+    """Sorted names of the registered integrators, optionally only the (un)biased ones or one kind."""
+    return sorted(n for n, i in _REGISTRY.items()
+                  if (unbiased is None or i.unbiased == unbiased) and (kind is None or i.kind == kind))

@@ -1,4 +1,8 @@
-"""All unbiased path tracers agree with each other and with Mitsuba 3's cbox reference.
+"""Every registered unbiased integrator agrees with Mitsuba 3's cbox reference and with pt-mis.
+
+The integrators come from the registry (``registry.names(unbiased=True)``): a new unbiased method
+is tested here without touching this file. Iterative methods (light tracing, BDPT) report a
+standard error from batch means over their iterations.
 
 The renders are small (the reference's k×k block mean is what a W/k × H/k box-filtered render
 estimates, shared/refs/README.md) and compared at 8×8 blocks: per block and channel
@@ -20,6 +24,7 @@ import numpy as np
 import pytest
 
 from raylab.bench.metrics import block_mean, block_se
+from raylab.integrators import registry
 from raylab.render import render
 from raylab.scene import load
 
@@ -27,8 +32,20 @@ Z_MAX = 5.5
 MEAN_Z2 = (0.4, 2.2)
 BLOCKS = 8                       # compare on an 8×8 grid of blocks
 # (resolution, spp): about 1, 1, 16 and 32 samples·1024 per block; the implicit-only tracers need
-# more because they find the small light rarely (their block means are heavy-tailed below that)
-BUDGET = {"pt-mis": (32, 64), "pt-nee": (32, 64), "pt-cosine": (8, 16384), "pt-uniform": (8, 32768)}
+# more because they find the small light rarely (their block means are heavy-tailed below that);
+# iterative methods: 256 iterations at 32² (a camera sample and a light path per pixel each)
+SLOW_TO_FIND_THE_LIGHT = {"pt-cosine": (8, 16384), "pt-uniform": (8, 32768)}
+
+
+def _budget(name):
+    if name in SLOW_TO_FIND_THE_LIGHT:
+        return SLOW_TO_FIND_THE_LIGHT[name]
+    return (32, 256) if registry.get(name).kind == "iterative" else (32, 64)
+
+
+UNBIASED = registry.names(unbiased=True)
+BUDGET = {name: _budget(name) for name in UNBIASED}
+SEEDS = {name: 11 + i for i, name in enumerate(UNBIASED)}          # independent renders
 
 
 @pytest.fixture(scope="module")
@@ -42,9 +59,6 @@ def reference(shared_dir):
     se = np.load(shared_dir / "refs" / "cbox_ref_se.npy").astype(np.float64)
     k = ref.shape[0] // BLOCKS
     return block_mean(ref, k), block_se(se, k)
-
-
-SEEDS = {"pt-mis": 11, "pt-nee": 12, "pt-cosine": 13, "pt-uniform": 14}   # independent renders
 
 
 @pytest.fixture(scope="module")
@@ -89,7 +103,7 @@ def test_agrees_with_mitsuba_reference(name, renders, reference):
 
 
 @pytest.mark.statistical
-@pytest.mark.parametrize("name", ["pt-nee", "pt-cosine", "pt-uniform"])
+@pytest.mark.parametrize("name", [n for n in UNBIASED if n != "pt-mis"])
 def test_agrees_with_pt_mis(name, renders):
     x, se, _ = renders[name]
     y, se_y, _ = renders["pt-mis"]

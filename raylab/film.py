@@ -1,0 +1,266 @@
+"""The film: what every integrator writes into, and the statistics read from it (lecture §9).
+
+Two kinds of integrator share one film (``raylab.integrators.registry``):
+
+* a **per-pixel pass** (the path tracers) adds samples to the pixels it owns: per pixel the
+  float64 sum and sum of squares of its samples, its sample count, its non-finite samples and
+  the rays it traced. Mean, sample variance D and standard error σ = sqrt(D/n) follow per pixel
+  (:func:`finish_accumulators`).
+* an **iterative method** (light tracing, BDPT, photon passes, Markov chains, a growing cache;
+  SmallVCM's ``RunIteration``) writes one complete estimate of the image per iteration into
+  ``frame`` — its camera samples and its splats, already normalised by the iteration's number of
+  light paths — and the driver commits it (:meth:`Film.commit`): the per-pixel sum and sum of
+  squares over iterations. The image is the mean of the iteration estimates and its standard
+  error comes from their spread (batch means: the iterations are independent batches of
+  samples, so σ² = D_iter / K with K iterations). A method whose iteration estimates are not
+  independent (progressive photon mapping shrinks its radius) supplies its own image and error
+  instead (``finish`` in the registry contract) and says how.
+
+Splats (light paths landing on any pixel) are recorded per fixed chunk of paths as
+(pixel, RGB) records and added to the frame chunk by chunk in chunk order
+(:func:`add_splat_records`), so the sum is the same floating-point sum whatever the number of
+threads: no atomics and no per-thread films. Measured cost: see ``raylab bench``'s ``lt`` rows.
+"""
+import math
+
+import numpy as np
+from numba import prange
+
+from raylab._jit import njit, pjit
+
+
+class Film:
+    """Accumulators of one render, for ``H·W`` pixels (flat pixel id ``y·W + x``).
+
+    Attributes
+    ----------
+    width, height : int
+    acc_sum, acc_sq : (N, 3) float64
+        Per-pixel sums of samples and of their squares (per-pixel passes), or of iteration
+        estimates (iterative methods).
+    acc_bad : (N,) int64
+        Non-finite samples (or non-finite iteration values) per pixel; not added.
+    acc_rays : (N,) int64
+        Rays traced for each pixel's samples (per-pixel passes; iterative methods count rays in
+        ``rays``).
+    counts : (N,) int64
+        Samples per pixel (per-pixel passes) or iterations committed (iterative methods).
+    frame : (N, 3) float64
+        The current iteration's image estimate (iterative methods), zeroed by :meth:`commit`.
+    frame_bad : (N,) int64
+        Non-finite contributions dropped from ``frame`` in this iteration.
+    rays : int
+        Rays traced by an iterative method.
+    frame_means : list of (3,) arrays
+        The image mean of every committed iteration: batch means of the whole image, whose
+        spread is the standard error of the image mean even where splats make neighbouring
+        pixels correlated (the per-pixel errors would underestimate it).
+    """
+
+    def __init__(self, width, height):
+        self.width = int(width)
+        self.height = int(height)
+        n = self.width * self.height
+        self.acc_sum = np.zeros((n, 3))
+        self.acc_sq = np.zeros((n, 3))
+        self.acc_bad = np.zeros(n, dtype=np.int64)
+        self.acc_rays = np.zeros(n, dtype=np.int64)
+        self.counts = np.zeros(n, dtype=np.int64)
+        self.frame = np.zeros((n, 3))
+        self.frame_bad = np.zeros(n, dtype=np.int64)
+        self.rays = 0
+        self.frame_means = []
+
+    @property
+    def n_pixels(self):
+        return self.width * self.height
+
+    def clear(self):
+        """Forget everything (after the compile probe wrote into the real buffers)."""
+        for a in (self.acc_sum, self.acc_sq, self.frame):
+            a[:] = 0.0
+        for a in (self.acc_bad, self.acc_rays, self.counts, self.frame_bad):
+            a[:] = 0
+        self.rays = 0
+        self.frame_means = []
+
+    def commit(self):
+        """Add the iteration estimate in ``frame`` to the per-pixel moments and clear it."""
+        self.frame_means.append(self.frame.mean(axis=0))
+        _commit_frame(self.frame, self.frame_bad, self.acc_sum, self.acc_sq, self.acc_bad, self.counts)
+
+    def estimate(self):
+        """(image, stderr, counts, bad): the current mean and its standard error, (H, W, ...)."""
+        return finish_accumulators(self.acc_sum, self.acc_sq, self.acc_bad, self.counts, self.width, self.height)
+
+    def rel_error(self):
+        """:func:`mean_relative_error` of the current estimate."""
+        return mean_relative_error(*self.estimate()[:2])
+
+
+@pjit
+def _commit_frame(frame, frame_bad, acc_sum, acc_sq, acc_bad, counts):
+    for p in prange(frame.shape[0]):
+        r = frame[p, 0]
+        g = frame[p, 1]
+        b = frame[p, 2]
+        if math.isfinite(r) and math.isfinite(g) and math.isfinite(b):
+            acc_sum[p, 0] += r
+            acc_sum[p, 1] += g
+            acc_sum[p, 2] += b
+            acc_sq[p, 0] += r * r
+            acc_sq[p, 1] += g * g
+            acc_sq[p, 2] += b * b
+        else:
+            acc_bad[p] += 1
+        acc_bad[p] += frame_bad[p]
+        counts[p] += 1
+        frame[p, 0] = 0.0
+        frame[p, 1] = 0.0
+        frame[p, 2] = 0.0
+        frame_bad[p] = 0
+
+
+# ---------------------------------------------------------------------------------------------
+# Splat records: deterministic splatting from parallel light paths
+# ---------------------------------------------------------------------------------------------
+
+@njit(inline="always")
+def push_splat(rec_pix, rec_rgb, base, k, cap, pixel, r, g, b):
+    """Record a splat of (r, g, b) to flat pixel ``pixel`` in a chunk's record slice.
+
+    The chunk owns records ``base .. base + cap - 1``; ``k`` is how many it holds. Returns the new
+    count, or ``cap + 1`` once the slice is full (the driver then re-runs that chunk with a larger
+    slice, so nothing is lost). A splat is never dropped silently.
+    """
+    if k >= cap:
+        return cap + 1
+    rec_pix[base + k] = pixel
+    rec_rgb[base + k, 0] = r
+    rec_rgb[base + k, 1] = g
+    rec_rgb[base + k, 2] = b
+    return k + 1
+
+
+@njit
+def add_splat_records(frame, frame_bad, rec_pix, rec_rgb, chunk_base, chunk_count):
+    """Add every chunk's records to ``frame`` in chunk order, then record order (serial).
+
+    A record with a non-finite value is not added; it counts in ``frame_bad`` of its pixel.
+    """
+    for c in range(chunk_base.shape[0]):
+        b0 = chunk_base[c]
+        for k in range(b0, b0 + chunk_count[c]):
+            p = rec_pix[k]
+            r = rec_rgb[k, 0]
+            g = rec_rgb[k, 1]
+            b = rec_rgb[k, 2]
+            if math.isfinite(r) and math.isfinite(g) and math.isfinite(b):
+                frame[p, 0] += r
+                frame[p, 1] += g
+                frame[p, 2] += b
+            else:
+                frame_bad[p] += 1
+
+
+class SplatBuffer:
+    """Record storage for ``n_chunks`` chunks of ``cap`` records each (see :func:`push_splat`).
+
+    :meth:`run` calls ``kernel(rec_pix, rec_rgb, base, cap, count)``, which traces every chunk
+    into its own slice and stores its record count (``cap + 1`` when the slice overflowed).
+    After an overflow the capacity doubles and the kernel runs again: it is deterministic per
+    chunk, so it reproduces the same paths, and nothing is lost. The capacity it ends with is
+    kept for the next iteration, so overflows are rare after the first.
+    """
+
+    def __init__(self, n_chunks, cap):
+        self.n_chunks = int(n_chunks)
+        self.cap = max(int(cap), 1)
+        self.reruns = 0
+        self._alloc()
+
+    def _alloc(self):
+        self.rec_pix = np.zeros(self.n_chunks * self.cap, dtype=np.int64)
+        self.rec_rgb = np.zeros((self.n_chunks * self.cap, 3))
+        self.base = np.arange(self.n_chunks, dtype=np.int64) * self.cap
+        self.count = np.zeros(self.n_chunks, dtype=np.int64)
+
+    def run(self, kernel):
+        """Run ``kernel`` until no chunk overflows; returns (rec_pix, rec_rgb, base, count)."""
+        while True:
+            kernel(self.rec_pix, self.rec_rgb, self.base, self.cap, self.count)
+            if int(self.count.max(initial=0)) <= self.cap:
+                return self.rec_pix, self.rec_rgb, self.base, self.count
+            self.cap *= 2
+            self.reruns += 1
+            self._alloc()
+
+
+# ---------------------------------------------------------------------------------------------
+# Statistics of the accumulators
+# ---------------------------------------------------------------------------------------------
+
+def finish_accumulators(acc_sum, acc_sq, acc_bad, counts, width, height):
+    """Mean, standard error, spp and bad-sample images from the per-pixel accumulators.
+
+    Parameters
+    ----------
+    acc_sum, acc_sq : (H*W, 3) float64
+        Sums of the samples and of their squares.
+    acc_bad : (H*W,) int64
+        Non-finite samples per pixel (they were not added: each counts as a zero sample).
+    counts : (H*W,) int64
+        Samples per pixel, bad ones included.
+
+    Returns
+    -------
+    image, stderr : (H, W, 3) float64
+    spp, bad : (H, W) int64
+
+    Notes
+    -----
+    mean = S/n, D = (Q − S²/n)/(n − 1) (the lecture's D) and σ = sqrt(D/n), i.e.
+    σ² = (Q/n − mean²)/(n − 1). Rounding can make Q/n − mean² slightly negative for a pixel
+    whose samples are all equal; it is clamped to 0. Where n < 2 the variance is undefined and
+    the standard error is reported as 0 (and the mean as 0 where n = 0): the ``spp`` image says
+    which pixels those are, and the images never hold inf or NaN.
+    """
+    n = np.asarray(counts, dtype=np.int64)
+    nf = n.astype(np.float64)[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mean = np.where(nf > 0, acc_sum / np.maximum(nf, 1.0), 0.0)
+        var = (acc_sq / np.maximum(nf, 1.0) - mean * mean) / np.maximum(nf - 1.0, 1.0)
+    var = np.where(nf >= 2, np.maximum(var, 0.0), 0.0)
+    stderr = np.sqrt(var)
+    return (mean.reshape(height, width, 3), stderr.reshape(height, width, 3),
+            n.reshape(height, width).copy(), np.asarray(acc_bad, dtype=np.int64).reshape(height, width).copy())
+
+
+def mean_relative_error(image, stderr):
+    """The image's relative error: mean of σ/mean over the pixel channels whose mean is > 0.
+
+    This is the lecture's stopping rule "σ/mean < tolerance" (§9) averaged over the image (the
+    ``mean_rel_se_nonblack`` of the references in ``shared/refs``). Black channels are left out:
+    their relative error is undefined, and a black region has nothing left to estimate. An image
+    with no positive channel has error 0.
+    """
+    image = np.asarray(image, dtype=np.float64)
+    stderr = np.asarray(stderr, dtype=np.float64)
+    mask = image > 0.0
+    if not np.any(mask):
+        return 0.0
+    return float(np.mean(stderr[mask] / image[mask]))
+
+
+def bad_sample_message(bad):
+    """One-line description of the non-finite samples in the per-pixel count image ``bad``,
+    or None if there are none."""
+    bad = np.asarray(bad)
+    total = int(bad.sum())
+    if total == 0:
+        return None
+    pixels = int(np.count_nonzero(bad))
+    ys, xs = np.nonzero(bad.reshape(bad.shape[0], -1) if bad.ndim == 2 else bad.reshape(1, -1))
+    first = f" (first at x={int(xs[0])}, y={int(ys[0])})" if xs.size else ""
+    return (f"{total} non-finite sample{'s' if total != 1 else ''} in {pixels} pixel{'s' if pixels != 1 else ''}"
+            f"{first} were counted as zero; RenderResult.bad has the per-pixel counts")

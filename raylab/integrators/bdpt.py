@@ -1,0 +1,651 @@
+"""Bidirectional path tracing, and the lecture's "PT + LT" (lecture §12).
+
+``bdpt``
+    Per pixel and iteration, a camera sub-path and a light sub-path (:mod:`.subpath`), and every
+    way of joining them: strategy (s, t) uses s light and t camera vertices — s = 0 a camera
+    path that hits an emitter, s = 1 a shadow ray to a sampled light point (next-event
+    estimation), t = 1 a light vertex connected to the eye and splatted to the pixel it projects
+    to (light tracing), s, t ≥ 2 a connection of two surface vertices. The strategies that can
+    produce a path of k segments are combined with the power heuristic β = 2
+    [Veach & Guibas 1995] computed from the densities stored on the vertices
+    [pbrt-v4 ``MISWeight``; Veach 1997 §10.2]. Delta lights (point, spot, directional) and delta
+    BSDF lobes (mirror, glass) are handled by leaving out the strategies that would have to
+    connect at a delta vertex. ``max_depth`` is Mitsuba's: at most that many segments.
+``pt-lt``
+    The same estimator restricted to the strategies s ≤ 1 (a path tracer with next-event
+    estimation: s = 0 and s = 1 for every t) and t = 1 (a light tracer), MIS-weighted among
+    themselves — the lecture's "PT + LT" row, which renders caustics seen directly (LT's strength)
+    and everything a path tracer renders.
+
+Where they fail: BDPT renders caustics seen directly well (t = 1, s = 1 … k), but a caustic
+seen through a mirror or glass (specular–diffuse–specular paths, a pool's floor seen through its
+water) is found only by unidirectional sampling and stays noisy; that is the photon map's job
+(§14). ``lectures/12_light_tracing_bdpt.py`` shows both.
+
+Determinism (§17): the pixels of an iteration are cut into chunks of ``CHUNK_PIXELS`` in tile
+order; each chunk is traced by one thread, which writes its pixels' camera-side values into the
+film's frame (each pixel owned by one chunk) and records its splats; the records are added in
+chunk order afterwards (:mod:`raylab.film`). Scratch vertex arrays are per thread (indexed by
+``numba.get_thread_id()``) and never affect a result. The image is bit-identical for a seed at
+any thread count.
+
+References
+----------
+.. [1] E. Veach, *Robust Monte Carlo Methods for Light Transport Simulation*, PhD thesis,
+       Stanford, 1997, ch. 10.
+.. [2] E. Lafortune, Y. Willems, "Bi-directional path tracing", Compugraphics 1993.
+.. [3] M. Pharr, W. Jakob, G. Humphreys, *Physically Based Rendering*, 4th ed., §13.3.
+"""
+import math
+from typing import NamedTuple
+
+import numba
+import numpy as np
+from numba import prange
+
+from raylab._jit import njit, pjit
+from raylab.accel.bvh import occluded
+from raylab.camera import camera_pdf_dir, sample_camera_connection
+from raylab.core.vec import dot, madd, mul, neg, normalize, sub
+from raylab.film import SplatBuffer, add_splat_records, push_splat
+from raylab.geometry.offset import offset_ray_origin
+from raylab.integrators import registry
+from raylab.integrators.common import camera_sample, check_opts
+from raylab.integrators.subpath import (BETA, DELTA, EM, MAT, NG, NI, NF, NS, P, PDF_FWD, PDF_REV, PRIM, TYPE, V_CAMERA,
+                                        V_ENV, V_SURFACE, WO, convert_density, get3, light_at_infinity,
+                                        light_subpath, random_walk, set3, subpath_capacity, vertex_on_surface)
+from raylab.lights.sample import emission_pdf, emitted, emitter_is_delta_dir, emitter_is_delta_pos, env_radiance, \
+    light_pdf_w, sample_light
+from raylab.materials.bsdf import bsdf_eval, bsdf_pdf, mat_is_delta
+from raylab.sampling.sampler import sample_1d, sample_2d
+from raylab.sampling.streams import CAMERA_DIM0, DIMS_PER_BOUNCE, LIGHT_DIM0
+from raylab.scene.arrays import EM_AREA_SPHERE, EM_AREA_TRI
+
+SHADOW_EPS = 1e-4          # connections stop this fraction short of their end (as the path tracer's shadow rays)
+CHUNK_PIXELS = 256         # one 16×16 tile of the pixel order: the unit of work and of splat order
+STRATEGIES_ALL = 0
+STRATEGIES_PT_LT = 1       # s ≤ 1 or t ≤ 1
+
+
+class BDPTParams(NamedTuple):
+    """Parameters of the bidirectional kernels (plain numbers, one compiled kernel for all).
+
+    max_depth : int        segments per path, -1 unlimited (Mitsuba's convention)
+    rr_depth : int         Russian roulette from this many bounces on
+    strategies : int       ``STRATEGIES_ALL`` (bdpt) or ``STRATEGIES_PT_LT`` (pt-lt)
+    n_light : int          light sub-paths per iteration (one per pixel)
+    cam_scale : float      W·H / n_light: the camera's direction density per pixel, relative to
+                           the light paths' count, as the MIS weights need it [Veach97 §10.3.4]
+    has_env : int          the scene has an environment light (camera rays that escape count)
+    cap_c, cap_l : int     vertex capacity of the camera and light sub-paths
+    pyramid : int          record the (s, t) strategy images of paths up to this many segments (0: none)
+    """
+    max_depth: int
+    rr_depth: int
+    strategies: int
+    n_light: int
+    cam_scale: float
+    has_env: int
+    cap_c: int
+    cap_l: int
+    pyramid: int
+
+
+def strategy_index(s, t):
+    """Row of strategy (s, t) in the pyramid of per-strategy images: paths of k = s + t − 1
+    segments take rows (k − 1)(k + 2)/2 + s, s = 0 … k."""
+    k = s + t - 1
+    return (k - 1) * (k + 2) // 2 + s
+
+
+@njit(inline="always")
+def _strategy_index(s, t):
+    k = s + t - 1
+    return (k - 1) * (k + 2) // 2 + s
+
+
+def n_strategies(max_segments):
+    """Rows of the pyramid for paths of 1 … ``max_segments`` segments."""
+    return max_segments * (max_segments + 3) // 2
+
+
+@njit(inline="always")
+def _allowed(strategies, s, t):
+    return strategies == STRATEGIES_ALL or s <= 1 or t <= 1
+
+
+@njit(inline="always")
+def _remap0(x):
+    return x if x != 0.0 else 1.0
+
+
+# ---------------------------------------------------------------------------------------------
+# MIS weight [pbrt-v4 MISWeight, power heuristic]
+# ---------------------------------------------------------------------------------------------
+
+@njit(_nrt=False)
+def mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, qs_fwd, qs_rev, qsm_rev, light_delta, strategies):
+    """Power-heuristic weight of strategy (s, t) for the path its connection makes.
+
+    Parameters
+    ----------
+    cv, ci, t : camera sub-path and the number of its vertices used (pt = vertex t − 1)
+    lv, li, s : light sub-path and the number of its vertices used (qs = vertex s − 1)
+    pt_rev, ptm_rev : reverse densities of pt and of the camera vertex before it, as the light
+        side of this connection would produce them
+    qs_fwd : forward density of qs (for s = 1: that of the light point the shadow ray sampled)
+    qs_rev, qsm_rev : reverse densities of qs and of the light vertex before it, as the camera
+        side would produce them
+    light_delta : the light is a delta light (no strategy may hit it)
+    strategies : which strategies take part (``STRATEGIES_ALL`` or ``STRATEGIES_PT_LT``)
+
+    Notes
+    -----
+    w_{s,t} = 1 / Σ_{s'} (p_{s'}/p_s)², the ratios built vertex by vertex from the stored forward
+    and reverse densities: moving the connection one vertex towards the camera multiplies by
+    p_rev/p_fwd of the vertex that changes sides [Veach97 eq. 10.9]. A strategy is left out when
+    it would connect at a delta vertex (its density is a delta); zero densities are remapped to
+    1 for the product, as in pbrt. pt and qs count as non-delta (they are the connection).
+    """
+    if s + t == 2:
+        return 1.0
+    total = 0.0
+    # ---- camera side: strategies (s + t − i, i), i = t − 1 … 1 ----
+    ri = 1.0
+    for i in range(t - 1, 0, -1):
+        if i == t - 1:
+            rev = pt_rev
+        elif i == t - 2:
+            rev = ptm_rev
+        else:
+            rev = cv[i, PDF_REV]
+        ri *= _remap0(rev) / _remap0(cv[i, PDF_FWD])
+        delta_i = i != t - 1 and ci[i, DELTA] != 0
+        if not delta_i and ci[i - 1, DELTA] == 0 and _allowed(strategies, s + t - i, i):
+            total += ri * ri
+    # ---- light side: strategies (i, s + t − i), i = s − 1 … 0 ----
+    ri = 1.0
+    for i in range(s - 1, -1, -1):
+        if i == s - 1:
+            rev = qs_rev
+            fwd = qs_fwd
+        elif i == s - 2:
+            rev = qsm_rev
+            fwd = lv[i, PDF_FWD]
+        else:
+            rev = lv[i, PDF_REV]
+            fwd = lv[i, PDF_FWD]
+        ri *= _remap0(rev) / _remap0(fwd)
+        delta_i = i != s - 1 and li[i, DELTA] != 0
+        delta_before = li[i - 1, DELTA] != 0 if i > 0 else light_delta
+        if not delta_i and not delta_before and _allowed(strategies, i, s + t - i):
+            total += ri * ri
+    return 1.0 / (1.0 + total)
+
+
+# ---------------------------------------------------------------------------------------------
+# light-side densities
+# ---------------------------------------------------------------------------------------------
+
+@njit(_nrt=False)
+def emitter_normal(scene, e, x, wi):
+    """Normal of emitter ``e`` at the light point ``x`` reached along ``wi`` (from the receiver);
+    −wi for lights without a surface (so that |cos| = 1)."""
+    t = scene.em_type[e]
+    if t == EM_AREA_TRI:
+        k = scene.em_prim[e]
+        return (scene.tri_ng[k, 0], scene.tri_ng[k, 1], scene.tri_ng[k, 2])
+    if t == EM_AREA_SPHERE:
+        k = scene.em_prim[e] - scene.tri_p0.shape[0]
+        n = normalize(sub(x, (scene.sph_c[k, 0], scene.sph_c[k, 1], scene.sph_c[k, 2])))
+        return neg(n) if scene.sph_flip[k] != 0 else n
+    return neg(wi)
+
+
+@njit(_nrt=False)
+def nee_pdf_area(scene, e, x_ref, x, n):
+    """Density with which next-event estimation from ``x_ref`` picks the light point ``x`` of
+    emitter ``e``, per unit area at ``x`` (per solid angle for a light at infinity; the
+    selection probability for delta lights). Equals the emission density for triangles; for a
+    sphere seen from outside it is the cone sampling's [pbrt-v3 §14.2.2], which is why BDPT's
+    s = 1 strategy needs it separately (module :func:`bdpt_sample`)."""
+    if emitter_is_delta_pos(scene, e) or emitter_is_delta_dir(scene, e):
+        return scene.em_pmf[e]
+    d = sub(x, x_ref)
+    d2 = dot(d, d)
+    if not d2 > 0.0:
+        return 0.0
+    w = mul(d, 1.0 / math.sqrt(d2))
+    pw = light_pdf_w(scene, e, x_ref, x, n, w)
+    if light_at_infinity(scene, e):
+        return pw
+    return pw * abs(dot(n, w)) / d2
+
+
+@njit(_nrt=False)
+def _planar_pdf(scene, e):
+    """Density per unit area of the disk a light at infinity starts its paths on (no pmf)."""
+    pmf = scene.em_pmf[e]
+    if not pmf > 0.0:
+        return 0.0
+    pa, pw = emission_pdf(scene, e, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), (0.0, 0.0, 1.0))
+    return pa / pmf
+
+
+# ---------------------------------------------------------------------------------------------
+# one sample: both sub-paths and every connection
+# ---------------------------------------------------------------------------------------------
+
+@njit(inline="always")
+def _add(acc, k, s):
+    return (acc[0] + k * s[0], acc[1] + k * s[1], acc[2] + k * s[2])
+
+
+@njit(_nrt=False)
+def bdpt_sample(scene, cam, smp, prm, pixel, index, cv, ci, lv, li, rec_pix, rec_rgb, base, k, cap, strat):
+    """Sample ``index`` of ``pixel``: the camera-side estimate, the light-tracing splats.
+
+    Returns (r, g, b, k, rays, truncated): the pixel's own contribution (strategies t ≥ 2), the
+    new record count of the chunk, the rays traced, 1 if a sub-path hit its vertex capacity.
+    With ``prm.pyramid`` > 0 every strategy's contribution also goes to ``strat`` (t ≥ 2, this
+    pixel) or to the records with the strategy's row encoded (t = 1).
+    """
+    n_pix = cam.width * cam.height
+    md = prm.max_depth
+    # ---- the light sub-path [Veach97 §10.2] ----
+    nl, rays, trunc, pdf_pos = light_subpath(scene, smp, pixel, index, LIGHT_DIM0, lv, li, prm.cap_l, prm.rr_depth)
+    light_delta = False
+    if nl >= 1:
+        e0 = li[0, EM]
+        light_delta = emitter_is_delta_pos(scene, e0) or emitter_is_delta_dir(scene, e0)
+        # s = 1 samples the light point by next-event estimation, not by emission: give vertex 0
+        # that density and fold the difference into vertex 1, so the product of the light
+        # sub-path's densities (strategies s ≥ 2) is unchanged
+        if nl >= 2 and scene.em_type[e0] == EM_AREA_SPHERE:
+            pa = lv[0, PDF_FWD]
+            pn = nee_pdf_area(scene, e0, get3(lv, 1, P), get3(lv, 0, P), get3(lv, 0, NG))
+            if pn > 0.0 and pa > 0.0:
+                lv[0, PDF_FWD] = pn
+                lv[1, PDF_FWD] *= pa / pn
+
+    # ---- the camera sub-path ----
+    o, d = camera_sample(cam, smp, pixel, index)
+    set3(cv, 0, P, (cam.origin[0], cam.origin[1], cam.origin[2]))
+    f_ = (cam.forward[0], cam.forward[1], cam.forward[2])
+    set3(cv, 0, NG, f_)
+    set3(cv, 0, NS, f_)
+    set3(cv, 0, WO, f_)
+    set3(cv, 0, BETA, (1.0, 1.0, 1.0))
+    cv[0, PDF_FWD] = 1.0
+    cv[0, PDF_REV] = 0.0
+    ci[0, TYPE] = V_CAMERA
+    ci[0, MAT] = -1
+    ci[0, EM] = -1
+    ci[0, DELTA] = 0
+    ci[0, PRIM] = -1
+    pdf_c = camera_pdf_dir(cam, d) * prm.cam_scale
+    nc, rays_c, trunc_c = random_walk(scene, smp, pixel, index, CAMERA_DIM0, DIMS_PER_BOUNCE, 3, o, d,
+                                      (1.0, 1.0, 1.0), pdf_c, cv, ci, 1, prm.cap_c, 0, prm.rr_depth,
+                                      prm.has_env != 0)
+    rays += rays_c
+    trunc = max(trunc, trunc_c)
+
+    L = (0.0, 0.0, 0.0)
+    for t in range(2, nc + 1):
+        pt = t - 1
+        ptype = ci[pt, TYPE]
+        p = get3(cv, pt, P)
+        ng = get3(cv, pt, NG)
+        ns = get3(cv, pt, NS)
+        wo = get3(cv, pt, WO)
+        beta = get3(cv, pt, BETA)
+        m = ci[pt, MAT]
+        connectible = ptype == V_SURFACE and not mat_is_delta(scene, m)
+        for s in range(0, nl + 1):
+            if md >= 0 and s + t - 1 > md:
+                break
+            if not _allowed(prm.strategies, s, t):
+                continue
+            c = (0.0, 0.0, 0.0)
+            if s == 0:
+                # ---- s = 0: the camera path found an emitter [Veach97 §10.2] ----
+                e = ci[pt, EM]
+                if e < 0:
+                    continue
+                pm = get3(cv, pt - 1, P)
+                if ptype == V_ENV:
+                    Le = env_radiance(scene, neg(wo))
+                    pt_rev = light_pdf_w(scene, e, pm, pm, wo, neg(wo))
+                    ptm_rev = _planar_pdf(scene, e)
+                    if vertex_on_surface(scene, ci, pt - 1):
+                        ptm_rev *= abs(dot(get3(cv, pt - 1, NG), wo))
+                else:
+                    Le = emitted(scene, e, p, ng, wo)
+                    pn = nee_pdf_area(scene, e, pm, p, ng)
+                    pa, pw = emission_pdf(scene, e, p, ng, wo)
+                    pt_rev = pn
+                    ptm_rev = convert_density(scene, pw, p, cv, ci, pt - 1) * (pa / pn if pn > 0.0 else 0.0)
+                if Le[0] == 0.0 and Le[1] == 0.0 and Le[2] == 0.0:
+                    continue
+                w = mis_weight(cv, ci, t, lv, li, 0, pt_rev, ptm_rev, 0.0, 0.0, 0.0, False, prm.strategies)
+                c = (beta[0] * Le[0] * w, beta[1] * Le[1] * w, beta[2] * Le[2] * w)
+            elif s == 1:
+                # ---- s = 1: a shadow ray to a sampled light point (next-event estimation) ----
+                if not connectible:
+                    continue
+                dim = CAMERA_DIM0 + DIMS_PER_BOUNCE * (t - 2)
+                u_sel = sample_1d(smp, pixel, index, dim)
+                u1, u2 = sample_2d(smp, pixel, index, dim + 1)
+                ok, e, wi, dist, Le, pdf_l, l_delta = sample_light(scene, p, u_sel, u1, u2)
+                if not ok or not pdf_l > 0.0:
+                    continue
+                f = bsdf_eval(scene, m, wo, wi, ng, ns, 0)
+                if f[0] == 0.0 and f[1] == 0.0 and f[2] == 0.0:
+                    continue
+                rays += 1
+                if occluded(scene, offset_ray_origin(p, ng, wi), wi, 0.0, dist * (1.0 - SHADOW_EPS)):
+                    continue
+                inf = light_at_infinity(scene, e)
+                x = p if inf else madd(p, wi, dist)
+                nlt = emitter_normal(scene, e, x, wi)
+                pdf_rev_bsdf = bsdf_pdf(scene, m, wo, wi, ng, ns)
+                if l_delta:
+                    qs_fwd = pdf_l
+                    qs_rev = 0.0
+                elif inf:
+                    qs_fwd = pdf_l
+                    qs_rev = pdf_rev_bsdf
+                else:
+                    g = abs(dot(nlt, wi)) / (dist * dist)
+                    qs_fwd = pdf_l * g
+                    qs_rev = pdf_rev_bsdf * g
+                # densities of pt and the vertex before it as the light's emission would produce them;
+                # strategy (2, t − 1) samples the light point by emission (pdf_a), not by NEE (qs_fwd):
+                # the ratio pdf_a/qs_fwd goes with pt (1 except for spheres, see bdpt_sample)
+                if inf:
+                    pt_rev = _planar_pdf(scene, e) * abs(dot(ng, wi))
+                else:
+                    pa, pw = emission_pdf(scene, e, x, nlt, neg(wi))
+                    pt_rev = pw * abs(dot(ng, wi)) / (dist * dist)
+                    if not l_delta and qs_fwd > 0.0:
+                        pt_rev *= pa / qs_fwd
+                ptm_rev = 0.0
+                if t >= 3:
+                    ptm_rev = convert_density(scene, bsdf_pdf(scene, m, wi, wo, ng, ns), p, cv, ci, pt - 1)
+                w = mis_weight(cv, ci, t, lv, li, 1, pt_rev, ptm_rev, qs_fwd, qs_rev, 0.0, l_delta, prm.strategies)
+                k_ = w / pdf_l
+                c = (beta[0] * f[0] * Le[0] * k_, beta[1] * f[1] * Le[1] * k_, beta[2] * f[2] * Le[2] * k_)
+            else:
+                # ---- s, t ≥ 2: join a light vertex and a camera vertex ----
+                qs = s - 1
+                if not connectible or li[qs, TYPE] != V_SURFACE:
+                    continue
+                mq = li[qs, MAT]
+                if mat_is_delta(scene, mq):
+                    continue
+                q = get3(lv, qs, P)
+                dv = sub(q, p)
+                d2 = dot(dv, dv)
+                if not d2 > 0.0:
+                    continue
+                dist = math.sqrt(d2)
+                w_ = mul(dv, 1.0 / dist)
+                ngq = get3(lv, qs, NG)
+                nsq = get3(lv, qs, NS)
+                woq = get3(lv, qs, WO)
+                fc = bsdf_eval(scene, m, wo, w_, ng, ns, 0)
+                if fc[0] == 0.0 and fc[1] == 0.0 and fc[2] == 0.0:
+                    continue
+                fl = bsdf_eval(scene, mq, woq, neg(w_), ngq, nsq, 1)
+                if fl[0] == 0.0 and fl[1] == 0.0 and fl[2] == 0.0:
+                    continue
+                rays += 1
+                if occluded(scene, offset_ray_origin(p, ng, w_), w_, 0.0, dist * (1.0 - SHADOW_EPS)):
+                    continue
+                bq = get3(lv, qs, BETA)
+                pt_rev = convert_density(scene, bsdf_pdf(scene, mq, woq, neg(w_), ngq, nsq), q, cv, ci, pt)
+                ptm_rev = 0.0
+                if t >= 3:
+                    ptm_rev = convert_density(scene, bsdf_pdf(scene, m, w_, wo, ng, ns), p, cv, ci, pt - 1)
+                qs_rev = convert_density(scene, bsdf_pdf(scene, m, wo, w_, ng, ns), p, lv, li, qs)
+                qsm_rev = convert_density(scene, bsdf_pdf(scene, mq, neg(w_), woq, ngq, nsq), q, lv, li, qs - 1)
+                w = mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, lv[qs, PDF_FWD], qs_rev, qsm_rev,
+                               light_delta, prm.strategies)
+                k_ = w / d2
+                c = (beta[0] * fc[0] * fl[0] * bq[0] * k_, beta[1] * fc[1] * fl[1] * bq[1] * k_,
+                     beta[2] * fc[2] * fl[2] * bq[2] * k_)
+            L = _add(L, 1.0, c)
+            if prm.pyramid > 0 and s + t - 1 <= prm.pyramid:
+                row = _strategy_index(s, t)
+                strat[row, pixel, 0] = c[0]
+                strat[row, pixel, 1] = c[1]
+                strat[row, pixel, 2] = c[2]
+
+    # ---- t = 1: light vertices seen by the camera, splatted (light tracing) ----
+    for s in range(2, nl + 1):
+        if md >= 0 and s > md:
+            break
+        if not _allowed(prm.strategies, s, 1):
+            continue
+        qs = s - 1
+        if li[qs, TYPE] != V_SURFACE:
+            continue
+        mq = li[qs, MAT]
+        if mat_is_delta(scene, mq):
+            continue
+        ok, k_pix, c, r_ = _connect_to_camera(scene, cam, lv, li, qs, prm.n_light)
+        rays += r_
+        if not ok:
+            continue
+        ngq = get3(lv, qs, NG)
+        wi = c[3]
+        pdf_cam = camera_pdf_dir(cam, neg(wi)) * prm.cam_scale
+        qs_rev = pdf_cam * abs(dot(ngq, wi)) / (c[4] * c[4])
+        qsm_rev = convert_density(scene, bsdf_pdf(scene, mq, wi, get3(lv, qs, WO), ngq, get3(lv, qs, NS)),
+                                  get3(lv, qs, P), lv, li, qs - 1)
+        w = mis_weight(cv, ci, 1, lv, li, s, 0.0, 0.0, lv[qs, PDF_FWD], qs_rev, qsm_rev, light_delta, prm.strategies)
+        rgb = (c[0] * w, c[1] * w, c[2] * w)
+        code = k_pix
+        if prm.pyramid > 0 and s <= prm.pyramid:
+            code += n_pix * (1 + _strategy_index(s, 1))
+        k = push_splat(rec_pix, rec_rgb, base, k, cap, code, rgb[0], rgb[1], rgb[2])
+    return L[0], L[1], L[2], k, rays, trunc
+
+
+@njit(_nrt=False)
+def _connect_to_camera(scene, cam, lv, li, qs, n_light):
+    """Light vertex ``qs`` (a non-delta surface vertex) seen by the eye: (ok, pixel,
+    (r, g, b, wi, dist), rays) with r, g, b = β·f·|cos|·W_e·cos_cam/d²/n_light [Veach97 §10.2,
+    light tracing]."""
+    zero = (0.0, 0.0, 0.0, (0.0, 0.0, 1.0), 0.0)
+    q = get3(lv, qs, P)
+    ok, fx, fy, wi, dist, t_vis, imp = sample_camera_connection(cam, q)
+    if not ok:
+        return False, 0, zero, 0
+    ng = get3(lv, qs, NG)
+    f = bsdf_eval(scene, li[qs, MAT], get3(lv, qs, WO), wi, ng, get3(lv, qs, NS), 1)
+    if f[0] == 0.0 and f[1] == 0.0 and f[2] == 0.0:
+        return False, 0, zero, 0
+    if occluded(scene, offset_ray_origin(q, ng, wi), wi, 0.0, t_vis * (1.0 - SHADOW_EPS)):
+        return False, 0, zero, 1
+    b = get3(lv, qs, BETA)
+    k = imp / n_light
+    pixel = min(int(fy), cam.height - 1) * cam.width + min(int(fx), cam.width - 1)
+    return True, pixel, (b[0] * f[0] * k, b[1] * f[1] * k, b[2] * f[2] * k, wi, dist), 1
+
+
+# ---------------------------------------------------------------------------------------------
+# the iteration: chunks of pixels in parallel, splats in chunk order
+# ---------------------------------------------------------------------------------------------
+
+@pjit
+def _bdpt_chunks(scene, cam, smp, prm, order, index, frame, cv, ci, lv, li, rec_pix, rec_rgb, rec_base, cap,
+                 rec_count, rays_c, trunc_c, strat):
+    n = order.shape[0]
+    for c in prange(rec_count.shape[0]):
+        tid = numba.get_thread_id()
+        k = 0
+        rays = 0
+        trunc = 0
+        for j in range(c * CHUNK_PIXELS, min(n, (c + 1) * CHUNK_PIXELS)):
+            pixel = order[j]
+            r, g, b, k, ry, tr = bdpt_sample(scene, cam, smp, prm, pixel, index, cv[tid], ci[tid], lv[tid],
+                                             li[tid], rec_pix, rec_rgb, rec_base[c], k, cap, strat)
+            frame[pixel, 0] = r       # assigned, not added: a re-run after a record overflow is exact
+            frame[pixel, 1] = g
+            frame[pixel, 2] = b
+            rays += ry
+            trunc += tr
+        rec_count[c] = k
+        rays_c[c] = rays
+        trunc_c[c] = trunc
+
+
+@njit
+def _add_pyramid_records(strat_sum, strat_frame, rec_pix, rec_rgb, rec_base, rec_count, n_pix):
+    """Splats of t = 1 strategies into their pyramid rows (chunk order), then the frame into the sums."""
+    for c in range(rec_base.shape[0]):
+        for k in range(rec_base[c], rec_base[c] + rec_count[c]):
+            row = rec_pix[k] // n_pix - 1
+            if row >= 0:
+                p = rec_pix[k] - (row + 1) * n_pix
+                for ch in range(3):
+                    strat_frame[row, p, ch] += rec_rgb[k, ch]
+    for row in range(strat_sum.shape[0]):
+        for p in range(n_pix):
+            for ch in range(3):
+                v = strat_frame[row, p, ch]
+                if math.isfinite(v):
+                    strat_sum[row, p, ch] += v
+                strat_frame[row, p, ch] = 0.0
+
+
+@njit
+def _decode_records(rec_pix, rec_base, rec_count, n_pix):
+    for c in range(rec_base.shape[0]):
+        for k in range(rec_base[c], rec_base[c] + rec_count[c]):
+            rec_pix[k] = rec_pix[k] % n_pix
+
+
+class BDPTState:
+    """Per-render state: per-thread scratch sub-paths, the order of pixels, the splat records,
+    the per-strategy image sums (``pyramid``) and the counts of truncated sub-paths."""
+
+    def __init__(self, ctx):
+        prm = ctx.params
+        film = ctx.film
+        from raylab.schedule import tile_order
+        self.order = tile_order(film.width, film.height, 16)
+        nthreads = numba.config.NUMBA_NUM_THREADS
+        self.cv = np.zeros((nthreads, prm.cap_c, NF))
+        self.ci = np.zeros((nthreads, prm.cap_c, NI), dtype=np.int64)
+        self.lv = np.zeros((nthreads, prm.cap_l, NF))
+        self.li = np.zeros((nthreads, prm.cap_l, NI), dtype=np.int64)
+        n_chunks = (self.order.shape[0] + CHUNK_PIXELS - 1) // CHUNK_PIXELS
+        self.splats = SplatBuffer(n_chunks, CHUNK_PIXELS * 4)
+        self.rays_c = np.zeros(n_chunks, dtype=np.int64)
+        self.trunc_c = np.zeros(n_chunks, dtype=np.int64)
+        rows = n_strategies(prm.pyramid) if prm.pyramid > 0 else 1
+        shape = (rows, film.n_pixels, 3) if prm.pyramid > 0 else (1, 1, 3)
+        self.strat_frame = np.zeros(shape)
+        self.strat_sum = np.zeros(shape)
+        self.truncated = 0
+
+
+class BDPTMethod:
+    """The iterative method behind ``bdpt`` and ``pt-lt`` (registry contract)."""
+
+    def init_state(self, ctx):
+        return BDPTState(ctx)
+
+    def _run(self, ctx, st, order, index):
+        film = ctx.film
+        n_chunks = (order.shape[0] + CHUNK_PIXELS - 1) // CHUNK_PIXELS
+
+        def kernel(rec_pix, rec_rgb, base, cap, count):
+            _bdpt_chunks(ctx.arrays, ctx.cam, ctx.smp, ctx.params, order, index, film.frame, st.cv, st.ci, st.lv,
+                         st.li, rec_pix, rec_rgb, base[:n_chunks], cap, count[:n_chunks], st.rays_c[:n_chunks],
+                         st.trunc_c[:n_chunks], st.strat_frame)
+
+        rec_pix, rec_rgb, base, count = st.splats.run(kernel)
+        n_pix = film.n_pixels
+        if ctx.params.pyramid > 0:
+            _add_pyramid_records(st.strat_sum, st.strat_frame, rec_pix, rec_rgb, base[:n_chunks], count[:n_chunks],
+                                 n_pix)
+            _decode_records(rec_pix, base[:n_chunks], count[:n_chunks], n_pix)
+        add_splat_records(film.frame, film.frame_bad, rec_pix, rec_rgb, base[:n_chunks], count[:n_chunks])
+        st.truncated += int(st.trunc_c[:n_chunks].sum())
+        return int(st.rays_c[:n_chunks].sum())
+
+    def warmup(self, ctx, st):
+        self._run(ctx, st, st.order[:1].copy(), 0)
+        st.strat_sum[:] = 0.0
+        st.truncated = 0
+
+    def iterate(self, ctx, st, i):
+        return self._run(ctx, st, st.order, i)
+
+    def finish(self, ctx, st):
+        if st.truncated:
+            import warnings
+            warnings.warn(f"{ctx.integrator}: {st.truncated} sub-paths reached the vertex capacity and were cut "
+                          f"(their longer paths are missing)", RuntimeWarning, stacklevel=3)
+        return None
+
+    @staticmethod
+    def pyramid(ctx, st, iterations):
+        """The (s, t) strategy images: {(s, t): (H, W, 3) mean over ``iterations``}."""
+        out = {}
+        K = ctx.params.pyramid
+        for k in range(1, K + 1):
+            for s in range(0, k + 1):
+                t = k + 1 - s
+                out[(s, t)] = (st.strat_sum[strategy_index(s, t)] / max(iterations, 1)).reshape(
+                    ctx.film.height, ctx.film.width, 3)
+        return out
+
+
+def make_bdpt_params(frozen, opts, strategies=STRATEGIES_ALL, name="bdpt"):
+    """``BDPTParams`` from the scene settings and ``opts`` (``max_depth``, ``rr_depth``, and
+    ``pyramid``: record the (s, t) images of paths up to that many segments)."""
+    check_opts(opts, ("pyramid",), name)
+    settings = getattr(frozen, "settings", None) or {}
+    max_depth = opts.get("max_depth")
+    if max_depth is None:
+        max_depth = settings.get("max_depth", -1)
+    rr_depth = opts.get("rr_depth")
+    if rr_depth is None:
+        rr_depth = settings.get("rr_depth", 5)
+    pyramid = opts.get("pyramid", 0)
+    for what, v in (("max_depth", max_depth), ("rr_depth", rr_depth), ("pyramid", pyramid)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+            raise ValueError(f"{name}: {what} must be an integer, got {v!r}")
+    if int(max_depth) < -1:
+        raise ValueError(f"{name}: max_depth must be -1 (unlimited) or >= 0, got {max_depth}")
+    if int(rr_depth) < 1:
+        raise ValueError(f"{name}: rr_depth must be >= 1, got {rr_depth}")
+    if not 0 <= int(pyramid) <= 8:
+        raise ValueError(f"{name}: pyramid must be between 0 and 8 segments, got {pyramid}")
+    cam = frozen.camera
+    n_pix = int(cam.width) * int(cam.height)
+    features = opts.get("features") or {}
+    return BDPTParams(int(max_depth), int(rr_depth), int(strategies), n_pix, 1.0,
+                      1 if features.get("has_env", int(frozen.arrays.env_em) >= 0) else 0,
+                      subpath_capacity(int(max_depth), True), subpath_capacity(int(max_depth), False), int(pyramid))
+
+
+_METHOD = BDPTMethod()
+
+registry.register(registry.Integrator(
+    name="bdpt", render_pass=None, make_params=make_bdpt_params, unbiased=True,
+    description="bidirectional path tracing, all (s, t) strategies, power heuristic β=2 (Lecture §12; Veach 1997)",
+    kind="iterative", method=_METHOD,
+    spp_means="iterations: one camera sample and one light sub-path per pixel each"))
+
+registry.register(registry.Integrator(
+    name="pt-lt", render_pass=None,
+    make_params=lambda frozen, opts: make_bdpt_params(frozen, opts, STRATEGIES_PT_LT, "pt-lt"),
+    unbiased=True,
+    description="path tracing + light tracing combined by MIS: BDPT's s ≤ 1 and t = 1 strategies (Lecture §12, 'PT + LT')",
+    kind="iterative", method=_METHOD,
+    spp_means="iterations: one camera sample and one light sub-path per pixel each"))

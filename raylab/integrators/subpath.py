@@ -1,0 +1,310 @@
+"""The light-transport core: sub-paths as vertex arrays, for camera and light paths alike (§12).
+
+Light tracing, BDPT (and the photon passes built on them) walk random paths from the camera and
+from the lights and keep their vertices. A sub-path is two arrays with one row per vertex:
+
+``vf`` (V, NF) float64
+    ``P`` position, ``NG`` geometric normal (the emitter normal for a light vertex; for a point
+    light or a light at infinity the direction the light leaves in), ``NS`` shading normal,
+    ``WO`` unit direction towards the previous vertex of the sub-path, ``BETA`` throughput (the
+    path's contribution divided by its pdf, up to and including this vertex), ``PDF_FWD`` the
+    density with which the sub-path's own walk produced the vertex, ``PDF_REV`` the density with
+    which the walk from the other end would have produced it — both per unit area
+    (:func:`convert_density`; for a vertex at infinity per unit solid angle, pbrt-v4's convention).
+``vi`` (V, NI) int64
+    ``TYPE`` (``V_CAMERA``, ``V_LIGHT``, ``V_SURFACE``, ``V_ENV``: a camera ray that escaped to
+    the environment), ``MAT`` material row, ``EM`` emitter row (a surface vertex on an emitter,
+    else −1), ``DELTA`` 1 if the lobe sampled at the vertex was a delta lobe (then its densities
+    are 0 and no strategy connects there), ``PRIM`` primitive id.
+
+:func:`random_walk` extends a sub-path by BSDF sampling with Russian roulette, in radiance
+(camera) or importance (light) mode: importance mode uses the adjoint BSDF, with the shading-
+normal correction of Veach 1997 §5.3 and without refraction's 1/η² (``bsdf_eval``/``bsdf_sample``
+``mode=1``). Roulette's survival probabilities divide the throughput but are left out of the
+densities, so that every strategy's density is the same function of the path whichever
+strategy computes it (the MIS weights then sum to one exactly).
+
+References
+----------
+.. [1] E. Veach, *Robust Monte Carlo Methods for Light Transport Simulation*, PhD thesis,
+       Stanford, 1997, ch. 5 (adjoint BSDFs) and ch. 10 (bidirectional path tracing).
+.. [2] M. Pharr, W. Jakob, G. Humphreys, *Physically Based Rendering*, 4th ed., §13.3
+       (``Vertex``, ``RandomWalk``, ``ConvertDensity``).
+"""
+import math
+
+import numpy as np
+
+from raylab._jit import njit
+from raylab.accel.bvh import intersect
+from raylab.core.vec import dot, hadamard, max_comp, mul, neg, sub
+from raylab.geometry.offset import offset_ray_origin
+from raylab.geometry.primitives import surface_at
+from raylab.integrators._pathcommon import relative_eta
+from raylab.lights.sample import sample_emission
+from raylab.materials.bsdf import bsdf_pdf, bsdf_sample
+from raylab.sampling.sampler import sample_1d, sample_2d
+from raylab.scene.arrays import EM_CONSTANT, EM_DIRECTIONAL, EM_POINT, EM_SPOT
+
+# ---- vertex layout ----
+P = 0
+NG = 3
+NS = 6
+WO = 9
+BETA = 12
+PDF_FWD = 15
+PDF_REV = 16
+NF = 17
+
+TYPE = 0
+MAT = 1
+EM = 2
+DELTA = 3
+PRIM = 4
+NI = 5
+
+V_CAMERA = 0
+V_LIGHT = 1
+V_SURFACE = 2
+V_ENV = 3
+
+MODE_RADIANCE = 0
+MODE_IMPORTANCE = 1
+
+UNLIMITED_VERTICES = 1024
+"""Vertex capacity of a sub-path when ``max_depth`` is unlimited. A walk that reaches it stops
+and is counted (``truncated``), so the loss is reported, never silent; with Russian roulette
+(survival ≤ 0.95) a path that long has probability below 1e-22."""
+
+
+def subpath_capacity(max_depth, camera):
+    """Vertices a sub-path needs: a camera sub-path has at most max_depth + 1 (the eye and one
+    vertex per segment), a light sub-path max_depth (every connection adds a segment)."""
+    if max_depth < 0:
+        return UNLIMITED_VERTICES
+    return max_depth + 1 if camera else max(max_depth, 1)
+
+
+# ---------------------------------------------------------------------------------------------
+# small accessors
+# ---------------------------------------------------------------------------------------------
+
+@njit(inline="always")
+def get3(vf, i, k):
+    return (vf[i, k], vf[i, k + 1], vf[i, k + 2])
+
+
+@njit(inline="always")
+def set3(vf, i, k, v):
+    vf[i, k] = v[0]
+    vf[i, k + 1] = v[1]
+    vf[i, k + 2] = v[2]
+
+
+@njit(inline="always")
+def light_at_infinity(scene, e):
+    """True for the environment and directional lights: their vertex is a direction."""
+    t = scene.em_type[e]
+    return t == EM_CONSTANT or t == EM_DIRECTIONAL
+
+
+@njit(_nrt=False)
+def vertex_at_infinity(scene, vi, i):
+    t = vi[i, TYPE]
+    return t == V_ENV or (t == V_LIGHT and light_at_infinity(scene, vi[i, EM]))
+
+
+@njit(_nrt=False)
+def vertex_on_surface(scene, vi, i):
+    """True if the vertex has a surface normal that converts densities (surfaces and area
+    lights; not the pinhole, point and spot lights, or vertices at infinity)."""
+    t = vi[i, TYPE]
+    if t == V_SURFACE:
+        return True
+    if t == V_LIGHT:
+        et = scene.em_type[vi[i, EM]]
+        return not (et == EM_POINT or et == EM_SPOT or et == EM_CONSTANT or et == EM_DIRECTIONAL)
+    return False
+
+
+@njit(_nrt=False)
+def convert_density(scene, pdf_w, p_from, vf, vi, j):
+    """Solid-angle density ``pdf_w`` at ``p_from`` of the direction to vertex ``j``, as a density
+    per unit area at vertex ``j``: pdf_w·|cos θ_j|/d² [Veach97 eq. 8.10; pbrt-v4 ``ConvertDensity``].
+
+    A vertex at infinity keeps the solid-angle density; a vertex without a surface (pinhole,
+    point light) has no cosine.
+    """
+    if vertex_at_infinity(scene, vi, j):
+        return pdf_w
+    d = sub(get3(vf, j, P), p_from)
+    d2 = dot(d, d)
+    if not d2 > 0.0:
+        return 0.0
+    if vertex_on_surface(scene, vi, j):
+        pdf_w *= abs(dot(get3(vf, j, NG), d)) / math.sqrt(d2)
+    return pdf_w / d2
+
+
+# ---------------------------------------------------------------------------------------------
+# the random walk
+# ---------------------------------------------------------------------------------------------
+
+@njit(_nrt=False)
+def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o, d, beta, pdf_w, vf, vi, n,
+                n_max, mode, rr_depth, has_env):
+    """Extend the sub-path ``vf, vi`` (``n`` vertices so far, the last one the origin of the ray
+    (o, d)) by BSDF sampling until it leaves the scene, is absorbed, is stopped by Russian
+    roulette or holds ``n_max`` vertices.
+
+    Parameters
+    ----------
+    scene, smp, stream, index
+        Scene and sampler counters.
+    dim, dims_per_vertex, lobe_offset : int
+        First dimension of the first bounce, dimensions per bounce, and the offset of the BSDF
+        lobe number inside a bounce (the direction follows at +1, +2, roulette at +3).
+    o, d : 3-tuples
+        The ray leaving vertex n − 1.
+    beta : 3-tuple
+        Throughput carried by the ray.
+    pdf_w : float
+        Solid-angle density of d (0 if it was a delta direction).
+    mode : int
+        ``MODE_RADIANCE`` (camera sub-paths) or ``MODE_IMPORTANCE`` (light sub-paths).
+    rr_depth : int
+        Russian roulette from this many segments on (Mitsuba's convention, as the path tracer).
+    has_env : bool
+        A camera ray that escapes becomes a ``V_ENV`` vertex (radiance mode only).
+
+    Returns
+    -------
+    (n, rays, truncated) : the new vertex count, rays traced, 1 if the capacity stopped the walk.
+
+    Notes
+    -----
+    pbrt-v4 ``RandomWalk`` with Mitsuba's roulette: survival q = min(max(β)·η², 0.95) from
+    ``rr_depth`` segments on, β /= q. Each new vertex stores its forward density converted to
+    area (:func:`convert_density`) and sets the reverse density of the vertex before it.
+    """
+    rays = 0
+    eta2 = 1.0
+    while True:
+        prim, t, b1, b2 = intersect(scene, o, d, 0.0, np.inf)
+        rays += 1
+        if prim < 0:
+            # ---- escaped: a vertex at infinity on camera sub-paths [pbrt-v4 RandomWalk] ----
+            if mode == MODE_RADIANCE and has_env and n < n_max:
+                set3(vf, n, P, get3(vf, n - 1, P))
+                set3(vf, n, NG, neg(d))
+                set3(vf, n, NS, neg(d))
+                set3(vf, n, WO, neg(d))
+                set3(vf, n, BETA, beta)
+                vf[n, PDF_FWD] = pdf_w
+                vf[n, PDF_REV] = 0.0
+                vi[n, TYPE] = V_ENV
+                vi[n, MAT] = -1
+                vi[n, EM] = scene.env_em
+                vi[n, DELTA] = 0
+                vi[n, PRIM] = -1
+                n += 1
+            return n, rays, 0
+        if n >= n_max:
+            return n, rays, 1 if n_max >= UNLIMITED_VERTICES else 0
+        p, ng, ns, uv = surface_at(scene, prim, o, d, t, b1, b2)
+        wo = neg(d)
+        m = scene.prim_mat[prim]
+        set3(vf, n, P, p)
+        set3(vf, n, NG, ng)
+        set3(vf, n, NS, ns)
+        set3(vf, n, WO, wo)
+        set3(vf, n, BETA, beta)
+        vi[n, TYPE] = V_SURFACE
+        vi[n, MAT] = m
+        vi[n, EM] = scene.prim_light[prim]
+        vi[n, DELTA] = 0
+        vi[n, PRIM] = prim
+        vf[n, PDF_FWD] = convert_density(scene, pdf_w, get3(vf, n - 1, P), vf, vi, n)
+        vf[n, PDF_REV] = 0.0
+        n += 1
+        if n >= n_max:
+            return n, rays, 0
+
+        # ---- sample the next direction [Veach97 §10.2: the adjoint BSDF on light paths] ----
+        u_lobe = sample_1d(smp, stream, index, dim + lobe_offset)
+        u1, u2 = sample_2d(smp, stream, index, dim + lobe_offset + 1)
+        ok, wi, weight, pdf_fwd, delta = bsdf_sample(scene, m, wo, ng, ns, u_lobe, u1, u2, mode)
+        if not ok:
+            return n, rays, 0
+        pdf_rev = bsdf_pdf(scene, m, wi, wo, ng, ns)
+        if delta:
+            vi[n - 1, DELTA] = 1
+            pdf_fwd = 0.0
+            pdf_rev = 0.0
+            ee = relative_eta(scene, m, wo, wi, ng)
+            eta2 *= ee * ee
+        # the previous vertex as the walk from the other end would reach it
+        vf[n - 2, PDF_REV] = convert_density(scene, pdf_rev, p, vf, vi, n - 2)
+        beta = hadamard(beta, weight)
+        bmax = max_comp(beta)
+        if not bmax > 0.0:
+            return n, rays, 0
+        # ---- Russian roulette [Mitsuba path.cpp: q = min(max(beta)·eta², 0.95)] ----
+        if n - 1 >= rr_depth:      # n − 1 surface vertices so far: the path tracer's depth
+            q = min(bmax * eta2, 0.95)
+            if sample_1d(smp, stream, index, dim + lobe_offset + 3) >= q:
+                return n, rays, 0
+            beta = mul(beta, 1.0 / q)
+        o = offset_ray_origin(p, ng, wi)
+        d = wi
+        pdf_w = pdf_fwd
+        dim += dims_per_vertex
+
+
+@njit(_nrt=False)
+def light_subpath(scene, smp, stream, index, dim, vf, vi, n_max, rr_depth):
+    """Sample a light sub-path: an emission (5 dimensions from ``dim``) and a random walk in
+    importance mode (``LIGHT_DIMS_PER_BOUNCE`` per vertex after it).
+
+    Returns (n, rays, truncated, pdf_pos): vertex count (0 if no emission could be sampled) and
+    the emitter's own area density of the origin, pdf_a/pmf (needed for lights at infinity).
+
+    Notes
+    -----
+    Vertex 0 is the light: β = Le/pdf_a, densities: forward pdf_a (pmf included; for a light at
+    infinity the direction density pmf·pdf_w, pbrt-v4's convention). The walk starts with
+    β = Le·|n·w|/(pdf_a·pdf_w); for a light at infinity the first hit's forward density is the
+    planar density of the disk the origin was sampled on, |cos θ₁|/(πR²) [pbrt-v4
+    ``GenerateLightSubpath``].
+    """
+    u_sel = sample_1d(smp, stream, index, dim)
+    u1, u2 = sample_2d(smp, stream, index, dim + 1)
+    u3, u4 = sample_2d(smp, stream, index, dim + 3)
+    ok, e, p, n, w, Le, pdf_a, pdf_dir = sample_emission(scene, u_sel, u1, u2, u3, u4)
+    if not ok or not pdf_a > 0.0 or not pdf_dir > 0.0:
+        return 0, 0, 0, 0.0
+    set3(vf, 0, P, p)
+    set3(vf, 0, NG, n)
+    set3(vf, 0, NS, n)
+    set3(vf, 0, WO, n)
+    set3(vf, 0, BETA, (Le[0] / pdf_a, Le[1] / pdf_a, Le[2] / pdf_a))
+    vi[0, TYPE] = V_LIGHT
+    vi[0, MAT] = -1
+    vi[0, EM] = e
+    vi[0, DELTA] = 0
+    vi[0, PRIM] = scene.em_prim[e]
+    inf = light_at_infinity(scene, e)
+    pmf = scene.em_pmf[e]
+    vf[0, PDF_FWD] = pmf * pdf_dir if inf else pdf_a
+    vf[0, PDF_REV] = 0.0
+    c = abs(dot(n, w))
+    k = c / (pdf_a * pdf_dir)
+    beta = (Le[0] * k, Le[1] * k, Le[2] * k)
+    o = offset_ray_origin(p, n, w) if not inf and vertex_on_surface(scene, vi, 0) else p
+    from_dim = dim + 5
+    nv, rays, trunc = random_walk(scene, smp, stream, index, from_dim, 4, 0, o, w, beta, pdf_dir, vf, vi, 1,
+                                  n_max, MODE_IMPORTANCE, rr_depth, False)
+    pdf_pos = pdf_a / pmf if pmf > 0.0 else 0.0
+    if inf and nv >= 2:
+        vf[1, PDF_FWD] = pdf_pos * abs(dot(get3(vf, 1, NG), w))
+    return nv, rays, trunc, pdf_pos

@@ -1,0 +1,279 @@
+"""Light tracing, BDPT and PT + LT (lecture §12): closed forms, MIS weights, determinism, references.
+
+From cheapest to most expensive:
+
+1. the MIS weight against the power heuristic written out by hand for every strategy of short
+   paths (and its sum over strategies is 1);
+2. every registered *iterative* unbiased integrator in the closed furnaces (L = Le·Σρ^i) and the
+   white furnace (a·L on the sphere), the image mean z-tested with batch means over iterations
+   (whole-image means per iteration, which stay right when splats correlate pixels), whose
+   standard error must be below 1 % of the closed form, so a diverging estimator cannot pass;
+3. bit-identical images at 1 and 2 threads and when the splat records overflow;
+4. the (s, t) pyramid sums to the image;
+5. agreement with Mitsuba's veach_mis and caustic references in 8×8 blocks (cbox is in
+   ``test_path_agreement.py``, generated for every unbiased integrator).
+"""
+import math
+import warnings
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from raylab.bench.metrics import block_mean, block_se
+from raylab.integrators import registry
+from raylab.integrators.bdpt import STRATEGIES_ALL, STRATEGIES_PT_LT, mis_weight, n_strategies, strategy_index
+from raylab.integrators.subpath import DELTA, NF, NI, PDF_FWD, PDF_REV
+from raylab.render import render
+from raylab.scene import Scene, SceneWarning, load
+from raylab.testing.stats import sidak_alpha
+
+ITERATIVE = registry.names(unbiased=True, kind="iterative")
+ALPHA = 1e-6
+# light tracing spreads one light path per pixel over the whole sphere, of which the camera sees
+# a part: 16 per pixel bring its standard error to the others' (about 0.5 %)
+OPTS = {"lt": {"light_paths": 16 * 144}}
+
+
+# ---- 1. the MIS weight ------------------------------------------------------------------------
+
+def _path(n_cam, n_light, rng):
+    """Random forward/reverse densities for the vertices of a camera and a light sub-path."""
+    cv = np.zeros((n_cam, NF))
+    ci = np.zeros((n_cam, NI), dtype=np.int64)
+    lv = np.zeros((n_light, NF))
+    li = np.zeros((n_light, NI), dtype=np.int64)
+    cv[:, PDF_FWD] = rng.uniform(0.1, 3.0, n_cam)
+    cv[:, PDF_REV] = rng.uniform(0.1, 3.0, n_cam)
+    lv[:, PDF_FWD] = rng.uniform(0.1, 3.0, n_light)
+    lv[:, PDF_REV] = rng.uniform(0.1, 3.0, n_light)
+    return cv, ci, lv, li
+
+
+def _strategy_pdfs(x_fwd_cam, x_fwd_light):
+    """p_s for each s of a path x0 (eye) … xk (light), given each vertex's density when sampled
+    from the camera side (x_fwd_cam[i], i ≥ 1) and from the light side (x_fwd_light[i])."""
+    k1 = len(x_fwd_cam)                      # vertices 0..k
+    out = []
+    for s in range(0, k1):                  # s light vertices: x_k … x_{k-s+1}; t = k1 − s
+        t = k1 - s
+        p = np.prod(x_fwd_cam[1:t]) * np.prod(x_fwd_light[t:])
+        out.append((s, t, p))
+    return out
+
+
+@pytest.mark.parametrize("k", [2, 3, 4, 5])
+def test_mis_weight_is_the_power_heuristic_over_all_strategies(k):
+    """Build a path of k segments, compute every strategy's density by hand, and compare
+    w_s = p_s²/Σp² with ``mis_weight`` for every (s, t) with t ≥ 1; the weights sum to 1."""
+    rng = np.random.default_rng(k)
+    nv = k + 1
+    cam_side = np.r_[1.0, rng.uniform(0.1, 3.0, k)]          # density of x_i sampled from x_{i-1}
+    light_side = np.r_[rng.uniform(0.1, 3.0, k), 1.0]        # density of x_i sampled from x_{i+1}
+    light_side[-1] = rng.uniform(0.1, 3.0)                    # the light vertex's own density
+    cam_side[0] = 1.0
+    p = {(s, t): v for s, t, v in _strategy_pdfs(cam_side, light_side)}
+    total = 0.0
+    for (s, t), ps in p.items():
+        if t < 1:
+            continue
+        # sub-paths with the stored densities: camera vertex i has fwd cam_side[i], rev light_side[i]
+        cv = np.zeros((max(t, 1), NF))
+        ci = np.zeros((max(t, 1), NI), dtype=np.int64)
+        for i in range(t):
+            cv[i, PDF_FWD] = cam_side[i]
+            cv[i, PDF_REV] = light_side[i]
+        lv = np.zeros((max(s, 1), NF))
+        li = np.zeros((max(s, 1), NI), dtype=np.int64)
+        for j in range(s):                      # light vertex j is path vertex k − j
+            lv[j, PDF_FWD] = light_side[k - j]
+            lv[j, PDF_REV] = cam_side[k - j]
+        pt_rev = light_side[t - 1] if t >= 1 else 0.0
+        ptm_rev = light_side[t - 2] if t >= 2 else 0.0
+        qs_fwd = light_side[k - s + 1] if s >= 1 else 0.0
+        qs_rev = cam_side[k - s + 1] if s >= 1 else 0.0
+        qsm_rev = cam_side[k - s + 2] if s >= 2 else 0.0
+        w = mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, qs_fwd, qs_rev, qsm_rev, False, STRATEGIES_ALL)
+        allp = [v for (s2, t2), v in p.items() if t2 >= 1]
+        expected = ps ** 2 / sum(v ** 2 for v in allp)
+        assert w == pytest.approx(expected, rel=1e-12), (s, t)
+        total += w
+    assert total == pytest.approx(1.0, rel=1e-12)
+
+
+def test_mis_weight_leaves_out_delta_vertices_and_restricted_strategies():
+    rng = np.random.default_rng(7)
+    cv, ci, lv, li = _path(3, 2, rng)
+    args = (cv, ci, 3, lv, li, 0, 1.3, 0.7, 0.0, 0.0, 0.0, False)
+    w_all = mis_weight(*args, STRATEGIES_ALL)
+    ci[1, DELTA] = 1                      # a mirror at camera vertex 1: strategies joining there vanish
+    w_delta = mis_weight(*args, STRATEGIES_ALL)
+    assert w_delta > w_all
+    ci[1, DELTA] = 0
+    # PT + LT leaves out (2, 2) of the strategies (0, 4), (1, 3), (2, 2), (3, 1) of a 3-segment path
+    cv4, ci4, lv4, li4 = _path(4, 1, rng)
+    a = (cv4, ci4, 4, lv4, li4, 0, 1.1, 0.9, 0.0, 0.0, 0.0, False)
+    assert mis_weight(*a, STRATEGIES_PT_LT) > mis_weight(*a, STRATEGIES_ALL)
+    # a 1-segment path (an emitter seen directly) has one strategy in BDPT: weight 1
+    assert mis_weight(cv, ci, 2, lv, li, 0, 1.0, 0.0, 0.0, 0.0, 0.0, False, STRATEGIES_ALL) == 1.0
+
+
+def test_strategy_index_covers_the_pyramid():
+    rows = sorted(strategy_index(s, k + 1 - s) for k in range(1, 6) for s in range(0, k + 1))
+    assert rows == list(range(n_strategies(5)))
+
+
+# ---- 2. furnaces, generated for every iterative unbiased integrator ----------------------------
+
+def _image_mean(res):
+    bm = np.asarray(res.batch_means)
+    m = bm.mean(0)
+    se = bm.std(0, ddof=1) / math.sqrt(bm.shape[0])
+    return m, se, bm.shape[0]
+
+
+def _assert_mean(res, expected, what, n_tests=3):
+    m, se, k = _image_mean(res)
+    assert np.all(np.isfinite(m)) and res.bad_samples == 0, what
+    if np.all(se == 0):
+        assert np.allclose(m, expected, rtol=1e-9), f"{what}: zero-variance mean {m} != {expected}"
+        return
+    crit = float(stats.t.isf(0.5 * sidak_alpha(ALPHA, n_tests), k - 1))
+    t = np.abs(m - expected) / se
+    assert t.max() <= crit, f"{what}: mean {m} vs {expected}, |t| {t} > {crit:.2f} (se {se})"
+    # the test must be able to see a bias: a diverging estimator's huge error would pass the t-test
+    assert np.all(se <= 0.01 * expected), f"{what}: standard error {se} above 1 % of {expected}"
+
+
+def _furnace_value(le, rho, max_depth):
+    return le / (1.0 - rho) if max_depth < 0 else le * (1.0 - rho ** max_depth) / (1.0 - rho)
+
+
+@pytest.mark.statistical
+@pytest.mark.parametrize("integrator", ITERATIVE)
+@pytest.mark.parametrize("max_depth", [1, 2, 3, -1])
+def test_closed_sphere_furnace(integrator, max_depth):
+    le, rho = 0.5, 0.5
+    fr = load("furnace", albedo=rho, emission=le, width=12, height=12)
+    res = render(fr, integrator=integrator, spp=128, seed=5, max_depth=max_depth, progress=False,
+                 **OPTS.get(integrator, {}))
+    _assert_mean(res, _furnace_value(le, rho, max_depth), f"{integrator} max_depth={max_depth}")
+
+
+@pytest.mark.statistical
+@pytest.mark.parametrize("integrator", ITERATIVE)
+def test_closed_cube_furnace_with_roulette_from_depth_1(integrator):
+    """Twelve emitting triangles (each its own emitter row), Russian roulette from the first
+    bounce, albedo 0.7."""
+    le, rho = 0.3, 0.7
+    s = Scene("cube-furnace", width=12, height=12)
+    from raylab.materials.params import diffuse
+    s.add_cube(material=diffuse(rho), emission=le, flip_normals=True)
+    s.look_at((0.1, -0.2, 0.3), (0.5, 0.1, -1.0), fov=100.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SceneWarning)
+        fr = s.freeze()
+    res = render(fr, integrator=integrator, spp=128, seed=9, rr_depth=1, progress=False, **OPTS.get(integrator, {}))
+    _assert_mean(res, le / (1.0 - rho), f"{integrator} cube furnace")
+
+
+@pytest.mark.statistical
+@pytest.mark.parametrize("integrator", ITERATIVE)
+def test_white_furnace_sphere(integrator):
+    """A Lambertian sphere (a = 0.5) under a constant sky L = 1: the sphere's pixels are a·L, the
+    sky's exactly L (unless the method cannot see the environment directly: light tracing)."""
+    from tests.integrators.test_furnace import _sphere_masks
+    fr = load("furnace-env", albedo=0.5, radiance=1.0, width=24, height=24)
+    on, sky = _sphere_masks(fr)
+    res = render(fr, integrator=integrator, spp=128, seed=3, progress=False)
+    x = res.image[on]
+    se = math.sqrt(float(np.sum(res.stderr[on] ** 2))) / x.size
+    z = (x.mean() - 0.5) / se
+    assert abs(z) < 5.3 and abs(x.mean() - 0.5) < 0.01, (integrator, x.mean(), z)
+    if "env-seen" not in registry.get(integrator).misses:
+        assert np.all(res.image[sky] == 1.0), f"{integrator}: sky pixels must be exactly the environment"
+
+
+# ---- 3. determinism ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("integrator", ITERATIVE)
+def test_bit_identical_at_any_thread_count(integrator):
+    fr = load("cornell-spheres", width=24, height=20)
+    a = render(fr, integrator=integrator, spp=3, seed=4, threads=1, progress=False)
+    b = render(fr, integrator=integrator, spp=3, seed=4, threads=2, progress=False)
+    assert np.array_equal(a.image, b.image) and np.array_equal(a.stderr, b.stderr)
+    c = render(fr, integrator=integrator, spp=3, seed=5, threads=2, progress=False)
+    assert not np.array_equal(a.image, c.image)
+
+
+def test_splat_overflow_rerun_gives_the_same_image(monkeypatch):
+    import raylab.integrators.bdpt as bd
+    import raylab.film as film
+    fr = load("cornell", width=20, height=20)
+    a = render(fr, integrator="bdpt", spp=2, seed=1, progress=False)
+    orig = film.SplatBuffer.__init__
+
+    def tiny(self, n_chunks, cap):
+        orig(self, n_chunks, 1)
+    monkeypatch.setattr(bd.SplatBuffer, "__init__", tiny)
+    b = render(fr, integrator="bdpt", spp=2, seed=1, progress=False)
+    assert np.array_equal(a.image, b.image)
+
+
+# ---- 4. the pyramid ---------------------------------------------------------------------------
+
+def test_strategy_images_sum_to_the_image():
+    from raylab.integrators.bdpt import BDPTMethod
+    from raylab.render import RenderContext
+    from raylab.film import Film
+    from raylab.sampling.sampler import make_sampler
+    from raylab.integrators.common import scene_features
+    fr = load("cornell", width=16, height=16)
+    integ = registry.get("bdpt")
+    params = integ.make_params(fr, dict(max_depth=4, rr_depth=None, features=scene_features(fr), pyramid=4))
+    film = Film(16, 16)
+    ctx = RenderContext(fr, fr.arrays, fr.camera, make_sampler("independent", 3), params, film, 3, "bdpt")
+    m = BDPTMethod()
+    st = m.init_state(ctx)
+    for i in range(4):
+        m.iterate(ctx, st, i)
+        film.commit()
+    image = film.estimate()[0]
+    pyr = m.pyramid(ctx, st, 4)
+    assert len(pyr) == n_strategies(4)
+    total = sum(pyr.values())
+    assert np.allclose(total, image, rtol=1e-9, atol=1e-12)
+    assert pyr[(0, 2)].max() > 0 and pyr[(2, 1)].max() > 0       # emitters seen, light traced
+
+
+# ---- 5. Mitsuba references --------------------------------------------------------------------
+
+Z_MAX = 5.5
+MEAN_Z2 = (0.4, 2.2)
+
+
+def _compare(res, refb, seb, what):
+    """Blocks of 4×4 render pixels (32×32 reference pixels): z per block and channel with both errors."""
+    x, sx = block_mean(res.image, 4), block_se(res.stderr, 4)
+    r, sr = block_mean(refb, 4), block_se(seb, 4)
+    z = (x - r) / np.sqrt(sx ** 2 + sr ** 2)
+    msg = f"{what}: mean z² {np.mean(z * z):.3f}, max |z| {np.abs(z).max():.2f}"
+    assert np.abs(z).max() <= Z_MAX and MEAN_Z2[0] <= np.mean(z * z) <= MEAN_Z2[1], msg
+
+
+@pytest.mark.statistical
+@pytest.mark.slow
+@pytest.mark.parametrize("scene,integrator,spp", [("veach_mis", "bdpt", 192), ("veach_mis", "pt-lt", 192),
+                                                  ("caustic", "bdpt", 192), ("caustic", "pt-lt", 192)])
+def test_agrees_with_mitsuba_reference(shared_dir, scene, integrator, spp):
+    ref = np.load(shared_dir / "refs" / f"{scene}_ref.npy").astype(np.float64)
+    se = np.load(shared_dir / "refs" / f"{scene}_ref_se.npy").astype(np.float64)
+    H, W, _ = ref.shape
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        res = render(str(shared_dir / "scenes" / f"{scene}.xml"), integrator=integrator, spp=spp, width=W // 8,
+                     height=H // 8, seed=31, progress=False)
+    k = 8
+    refb = ref.reshape(H // k, k, W // k, k, 3).mean((1, 3))
+    seb = np.sqrt((se ** 2).reshape(H // k, k, W // k, k, 3).sum((1, 3))) / k ** 2
+    _compare(res, refb, seb, f"{integrator} vs Mitsuba {scene}")
