@@ -150,7 +150,8 @@ def add_render_parser(subparsers):
     p.add_argument("--integrator", default="pt-mis", metavar="NAME", help="integrator (raylab integrators); "
                    "default pt-mis")
     stop = p.add_mutually_exclusive_group()
-    stop.add_argument("--spp", type=_positive_int, metavar="N", help="samples per pixel (default: the scene's)")
+    stop.add_argument("--spp", type=_positive_int, metavar="N", help="samples per pixel (default: the scene's); "
+                      "iterations for an iterative integrator (raylab integrators says what one is)")
     stop.add_argument("--time", type=_positive_float, metavar="SECONDS", help="render for this long")
     stop.add_argument("--rel-error", type=_positive_float, metavar="E",
                       help="until the mean relative standard error is below E (e.g. 0.01)")
@@ -190,8 +191,10 @@ def cmd_render(args):
         s = result.settings
         rate = result.samples / result.elapsed if result.elapsed > 0 else math.inf
         err = f", mean rel. error {100 * result.rel_error:.2f}%" if math.isfinite(result.rel_error) else ""
+        work = (f"{result.iterations} iterations" if result.iterations else
+                f"{result.samples / (s['width'] * s['height']):.1f} spp")
         print(f"wrote {args.output}: {s['width']}x{s['height']} {result.integrator}, "
-              f"{result.samples / (s['width'] * s['height']):.1f} spp, {result.samples:,} samples in "
+              f"{work}, {result.samples:,} samples in "
               f"{result.elapsed:.2f} s ({rate / 1e6:.3f} M samples/s, {s['threads']} threads), "
               f"compile/cache {result.compile_time:.2f} s{err}")
         if args.stderr_out:
@@ -250,7 +253,8 @@ def cmd_integrators(args):
     for name in names:
         integ = registry.get(name)
         kind = "unbiased" if integ.unbiased else "biased  "
-        print(f"{name:<{width}}  {kind}  {integ.description}")
+        spp = f" [--spp counts {integ.spp_means}]" if integ.kind != "pixel" else ""
+        print(f"{name:<{width}}  {kind}  {integ.description}{spp}")
     return 0
 
 

@@ -99,6 +99,9 @@ class RenderResult(NamedTuple):
     batch_means : (K, 3) float64 or None
         The image mean of each of the K iterations of an iterative method (``Film.frame_means``):
         ``batch_means.std(0, ddof=1) / sqrt(K)`` is the standard error of the image mean.
+    extras : dict
+        What an iterative method reports beyond the image (its ``extras(ctx, state)``), e.g.
+        BDPT's per-strategy images under ``"pyramid"``.
     """
     image: np.ndarray
     stderr: np.ndarray
@@ -115,6 +118,7 @@ class RenderResult(NamedTuple):
     rays: int = 0
     iterations: int = 0
     batch_means: np.ndarray = None
+    extras: dict = None
 
 
 class RenderContext(NamedTuple):
@@ -360,6 +364,9 @@ def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed
         raise_on_violations(ctx.arrays)
     image, stderr, spp_img, bad = film.estimate()
     finished = integ.method.finish(ctx, state) if integ.kind != "pixel" else None
+    extras = {}
+    if integ.kind != "pixel" and hasattr(integ.method, "extras"):
+        extras = integ.method.extras(ctx, state)
     if finished is not None:
         image, stderr = finished
     rel = mean_relative_error(image, stderr) if int(spp_img.min()) >= 2 else math.nan
@@ -379,7 +386,7 @@ def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed
     }
     return RenderResult(image, stderr, spp_img, elapsed, compile_time, samples, int(bad.sum()), integrator,
                         settings, bad, rel, passes, rays, iterations,
-                        np.array(film.frame_means) if integ.kind != "pixel" else None)
+                        np.array(film.frame_means) if integ.kind != "pixel" else None, extras)
 
 
 def _run_pixel_passes(integ, ctx, sched, bar, progress, tile, adaptive):

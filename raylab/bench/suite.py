@@ -17,8 +17,11 @@ from raylab.bench.references import find_shared_reference, load_reference_file, 
 
 SUITES = {
     # A few minutes on 2 cores: the README figure and the CI smoke test use this.
-    "default": dict(scenes=["cornell", "veach-mis"], integrators=None, spp=[4, 16, 64], times=None,
+    "default": dict(scenes=["cornell", "veach-mis"], integrators="pixel", spp=[4, 16, 64], times=None,
                     seeds=[0], scale=2),
+    # Lecture §12: path tracing against light tracing, PT + LT and BDPT at equal time (≈ 2 min).
+    "light-transport": dict(scenes=["cornell", "veach-mis", "caustic"], integrators=["pt-mis", "lt", "pt-lt", "bdpt"],
+                            spp=None, times=[1.0, 4.0], seeds=[0, 1], scale=1),
     # The full figures: finer budgets, several seeds, full resolution.
     "full": dict(scenes=["cornell", "veach-mis", "caustic"], integrators=None, spp=None,
                  times=[1.0, 2.0, 4.0, 8.0, 16.0], seeds=[0, 1, 2], scale=1),
@@ -51,10 +54,11 @@ class BenchResult:
         return rows
 
 
-def default_unbiased_integrators():
-    """Every registered integrator that is unbiased and renders radiance (not an AOV)."""
+def default_unbiased_integrators(kind=None):
+    """Every registered integrator that is unbiased and renders radiance (not an AOV), of one
+    ``kind`` ("pixel", "iterative") or all."""
     from raylab.integrators import registry
-    return [n for n in registry.names() if registry.get(n).unbiased]
+    return registry.names(unbiased=True, kind=kind)
 
 
 def resolve_reference(scene, frozen, width, height, reference=None, reference_se=None,
@@ -80,7 +84,8 @@ def run_bench(scenes, integrators=None, spp=None, times=None, seeds=(0,), scale=
     Parameters
     ----------
     scenes : list of built-in names or Mitsuba XML paths.
-    integrators : names from the registry (default: every unbiased one).
+    integrators : names from the registry (default: every unbiased one; "pixel" or "iterative":
+        every unbiased one of that kind).
     spp, times : budgets, samples per pixel and/or seconds per render.
     scale : render at (W/scale, H/scale) of the scene's film, compared with the reference's
         scale×scale block mean (exact for the box filter).
@@ -94,6 +99,8 @@ def run_bench(scenes, integrators=None, spp=None, times=None, seeds=(0,), scale=
     if not spp and not times:
         raise ValueError("give at least one budget: spp and/or times")
     budgets = [("spp", int(n)) for n in (spp or [])] + [("time", float(t)) for t in (times or [])]
+    if integrators in ("pixel", "iterative"):
+        integrators = default_unbiased_integrators(integrators)
     integrators = list(integrators or default_unbiased_integrators())
     result = BenchResult()
     for scene in scenes:

@@ -79,6 +79,9 @@ class BDPTParams(NamedTuple):
     has_env : int          the scene has an environment light (camera rays that escape count)
     cap_c, cap_l : int     vertex capacity of the camera and light sub-paths
     pyramid : int          record the (s, t) strategy images of paths up to this many segments (0: none)
+    mis : int              1: power-heuristic weights; 0: every strategy weighted 1, so that each
+                           (s, t) image is a complete estimate of the paths of its length (for the
+                           pyramid of lecture 12; the image then counts each path k + 1 times)
     """
     max_depth: int
     rr_depth: int
@@ -89,6 +92,7 @@ class BDPTParams(NamedTuple):
     cap_c: int
     cap_l: int
     pyramid: int
+    mis: int
 
 
 def strategy_index(s, t):
@@ -327,7 +331,7 @@ def bdpt_sample(scene, cam, smp, prm, pixel, index, cv, ci, lv, li, rec_pix, rec
                     ptm_rev = convert_density(scene, pw, p, cv, ci, pt - 1) * (pa / pn if pn > 0.0 else 0.0)
                 if Le[0] == 0.0 and Le[1] == 0.0 and Le[2] == 0.0:
                     continue
-                w = mis_weight(cv, ci, t, lv, li, 0, pt_rev, ptm_rev, 0.0, 0.0, 0.0, False, prm.strategies)
+                w = mis_weight(cv, ci, t, lv, li, 0, pt_rev, ptm_rev, 0.0, 0.0, 0.0, False, prm.strategies) if prm.mis else 1.0
                 c = (beta[0] * Le[0] * w, beta[1] * Le[1] * w, beta[2] * Le[2] * w)
             elif s == 1:
                 # ---- s = 1: a shadow ray to a sampled light point (next-event estimation) ----
@@ -372,7 +376,8 @@ def bdpt_sample(scene, cam, smp, prm, pixel, index, cv, ci, lv, li, rec_pix, rec
                 ptm_rev = 0.0
                 if t >= 3:
                     ptm_rev = convert_density(scene, bsdf_pdf(scene, m, wi, wo, ng, ns), p, cv, ci, pt - 1)
-                w = mis_weight(cv, ci, t, lv, li, 1, pt_rev, ptm_rev, qs_fwd, qs_rev, 0.0, l_delta, prm.strategies)
+                w = mis_weight(cv, ci, t, lv, li, 1, pt_rev, ptm_rev, qs_fwd, qs_rev, 0.0, l_delta,
+                               prm.strategies) if prm.mis else 1.0
                 k_ = w / pdf_l
                 c = (beta[0] * f[0] * Le[0] * k_, beta[1] * f[1] * Le[1] * k_, beta[2] * f[2] * Le[2] * k_)
             else:
@@ -410,7 +415,7 @@ def bdpt_sample(scene, cam, smp, prm, pixel, index, cv, ci, lv, li, rec_pix, rec
                 qs_rev = convert_density(scene, bsdf_pdf(scene, m, wo, w_, ng, ns), p, lv, li, qs)
                 qsm_rev = convert_density(scene, bsdf_pdf(scene, mq, neg(w_), woq, ngq, nsq), q, lv, li, qs - 1)
                 w = mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, lv[qs, PDF_FWD], qs_rev, qsm_rev,
-                               light_delta, prm.strategies)
+                               light_delta, prm.strategies) if prm.mis else 1.0
                 k_ = w / d2
                 c = (beta[0] * fc[0] * fl[0] * bq[0] * k_, beta[1] * fc[1] * fl[1] * bq[1] * k_,
                      beta[2] * fc[2] * fl[2] * bq[2] * k_)
@@ -443,7 +448,8 @@ def bdpt_sample(scene, cam, smp, prm, pixel, index, cv, ci, lv, li, rec_pix, rec
         qs_rev = pdf_cam * abs(dot(ngq, wi)) / (c[4] * c[4])
         qsm_rev = convert_density(scene, bsdf_pdf(scene, mq, wi, get3(lv, qs, WO), ngq, get3(lv, qs, NS)),
                                   get3(lv, qs, P), lv, li, qs - 1)
-        w = mis_weight(cv, ci, 1, lv, li, s, 0.0, 0.0, lv[qs, PDF_FWD], qs_rev, qsm_rev, light_delta, prm.strategies)
+        w = mis_weight(cv, ci, 1, lv, li, s, 0.0, 0.0, lv[qs, PDF_FWD], qs_rev, qsm_rev, light_delta,
+                       prm.strategies) if prm.mis else 1.0
         rgb = (c[0] * w, c[1] * w, c[2] * w)
         code = k_pix
         if prm.pyramid > 0 and s <= prm.pyramid:
@@ -567,7 +573,8 @@ class BDPTMethod:
                          st.li, rec_pix, rec_rgb, base[:n_chunks], cap, count[:n_chunks], st.rays_c[:n_chunks],
                          st.trunc_c[:n_chunks], st.strat_frame)
 
-        rec_pix, rec_rgb, base, count = st.splats.run(kernel)
+        with numba.parallel_chunksize(1):       # chunks are the unit of work: threads take them one by one
+            rec_pix, rec_rgb, base, count = st.splats.run(kernel)
         n_pix = film.n_pixels
         if ctx.params.pyramid > 0:
             _add_pyramid_records(st.strat_sum, st.strat_frame, rec_pix, rec_rgb, base[:n_chunks], count[:n_chunks],
@@ -592,9 +599,18 @@ class BDPTMethod:
                           f"(their longer paths are missing)", RuntimeWarning, stacklevel=3)
         return None
 
+    def extras(self, ctx, st):
+        """``{"truncated": sub-paths cut at the vertex capacity}``, and with the ``pyramid`` option
+        ``"pyramid": {(s, t): (H, W, 3) image}`` (:meth:`pyramid`)."""
+        out = {"truncated": st.truncated}
+        if ctx.params.pyramid > 0:
+            out["pyramid"] = self.pyramid(ctx, st, int(ctx.film.counts[0]))
+        return out
+
     @staticmethod
     def pyramid(ctx, st, iterations):
-        """The (s, t) strategy images: {(s, t): (H, W, 3) mean over ``iterations``}."""
+        """The (s, t) strategy images: {(s, t): (H, W, 3) mean over ``iterations``}; they sum to
+        the image of the paths up to ``pyramid`` segments."""
         out = {}
         K = ctx.params.pyramid
         for k in range(1, K + 1):
@@ -606,9 +622,10 @@ class BDPTMethod:
 
 
 def make_bdpt_params(frozen, opts, strategies=STRATEGIES_ALL, name="bdpt"):
-    """``BDPTParams`` from the scene settings and ``opts`` (``max_depth``, ``rr_depth``, and
-    ``pyramid``: record the (s, t) images of paths up to that many segments)."""
-    check_opts(opts, ("pyramid",), name)
+    """``BDPTParams`` from the scene settings and ``opts`` (``max_depth``, ``rr_depth``;
+    ``pyramid``: record the (s, t) images of paths up to that many segments; ``mis``: False
+    weights every strategy 1, for the lecture's unweighted pyramid)."""
+    check_opts(opts, ("pyramid", "mis"), name)
     settings = getattr(frozen, "settings", None) or {}
     max_depth = opts.get("max_depth")
     if max_depth is None:
@@ -617,6 +634,9 @@ def make_bdpt_params(frozen, opts, strategies=STRATEGIES_ALL, name="bdpt"):
     if rr_depth is None:
         rr_depth = settings.get("rr_depth", 5)
     pyramid = opts.get("pyramid", 0)
+    mis = opts.get("mis", True)
+    if not isinstance(mis, (bool, np.bool_)) and mis not in (0, 1):
+        raise ValueError(f"{name}: mis must be true or false, got {mis!r}")
     for what, v in (("max_depth", max_depth), ("rr_depth", rr_depth), ("pyramid", pyramid)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
             raise ValueError(f"{name}: {what} must be an integer, got {v!r}")
@@ -631,7 +651,7 @@ def make_bdpt_params(frozen, opts, strategies=STRATEGIES_ALL, name="bdpt"):
     features = opts.get("features") or {}
     return BDPTParams(int(max_depth), int(rr_depth), int(strategies), n_pix, 1.0,
                       1 if features.get("has_env", int(frozen.arrays.env_em) >= 0) else 0,
-                      subpath_capacity(int(max_depth), True), subpath_capacity(int(max_depth), False), int(pyramid))
+                      subpath_capacity(int(max_depth), True), subpath_capacity(int(max_depth), False), int(pyramid), int(bool(mis)))
 
 
 _METHOD = BDPTMethod()

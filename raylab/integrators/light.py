@@ -138,7 +138,8 @@ class LTMethod:
             _lt_chunks(ctx.arrays, ctx.cam, ctx.smp, ctx.params, n_paths, index, st.lv, st.li, rec_pix, rec_rgb,
                        base[:n_chunks], cap, count[:n_chunks], st.rays_c[:n_chunks], st.trunc_c[:n_chunks])
 
-        rec_pix, rec_rgb, base, count = st.splats.run(kernel)
+        with numba.parallel_chunksize(1):       # chunks are the unit of work: threads take them one by one
+            rec_pix, rec_rgb, base, count = st.splats.run(kernel)
         add_splat_records(ctx.film.frame, ctx.film.frame_bad, rec_pix, rec_rgb, base[:n_chunks], count[:n_chunks])
         st.truncated += int(st.trunc_c[:n_chunks].sum())
         return int(st.rays_c[:n_chunks].sum())

@@ -33,6 +33,8 @@ The iterative contract
 ``finish(ctx, state) -> (image, stderr) or None``
     None: the image is the mean of the committed iterations (batch means). A method whose
     iterations are not independent estimates returns its own image and error here.
+``extras(ctx, state) -> dict`` (optional)
+    What the method reports beyond the image (``RenderResult.extras``).
 
 The render-pass contract
 ------------------------

@@ -14,8 +14,9 @@ from the lights and keep their vertices. A sub-path is two arrays with one row p
 ``vi`` (V, NI) int64
     ``TYPE`` (``V_CAMERA``, ``V_LIGHT``, ``V_SURFACE``, ``V_ENV``: a camera ray that escaped to
     the environment), ``MAT`` material row, ``EM`` emitter row (a surface vertex on an emitter,
-    else −1), ``DELTA`` 1 if the lobe sampled at the vertex was a delta lobe (then its densities
-    are 0 and no strategy connects there), ``PRIM`` primitive id.
+    else −1), ``DELTA`` 1 if the lobe sampled at the vertex was a delta lobe (no strategy connects
+    there, and the densities of its neighbours through it are the geometry terms alone,
+    :func:`random_walk`), ``PRIM`` primitive id.
 
 :func:`random_walk` extends a sub-path by BSDF sampling with Russian roulette, in radiance
 (camera) or importance (light) mode: importance mode uses the adjoint BSDF, with the shading-
@@ -238,9 +239,14 @@ def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o,
             return n, rays, 0
         pdf_rev = bsdf_pdf(scene, m, wi, wo, ng, ns)
         if delta:
+            # a delta lobe has the same density δ⊥ (per projected solid angle) both ways, which
+            # cancels between strategies; what does not cancel is the geometry term of the segment
+            # it sampled, so its densities become G = |cos||cos|/d² [Veach97 §10.3.5] (pbrt-v4
+            # zeroes them instead, which drops G: unbiased, but caustics through glass lose
+            # weight in the light-tracing strategies they are easiest for)
             vi[n - 1, DELTA] = 1
-            pdf_fwd = 0.0
-            pdf_rev = 0.0
+            pdf_fwd = abs(dot(wi, ng))
+            pdf_rev = abs(dot(wo, ng))
             ee = relative_eta(scene, m, wo, wi, ng)
             eta2 *= ee * ee
         # the previous vertex as the walk from the other end would reach it

@@ -223,27 +223,18 @@ def test_splat_overflow_rerun_gives_the_same_image(monkeypatch):
 # ---- 4. the pyramid ---------------------------------------------------------------------------
 
 def test_strategy_images_sum_to_the_image():
-    from raylab.integrators.bdpt import BDPTMethod
-    from raylab.render import RenderContext
-    from raylab.film import Film
-    from raylab.sampling.sampler import make_sampler
-    from raylab.integrators.common import scene_features
-    fr = load("cornell", width=16, height=16)
-    integ = registry.get("bdpt")
-    params = integ.make_params(fr, dict(max_depth=4, rr_depth=None, features=scene_features(fr), pyramid=4))
-    film = Film(16, 16)
-    ctx = RenderContext(fr, fr.arrays, fr.camera, make_sampler("independent", 3), params, film, 3, "bdpt")
-    m = BDPTMethod()
-    st = m.init_state(ctx)
-    for i in range(4):
-        m.iterate(ctx, st, i)
-        film.commit()
-    image = film.estimate()[0]
-    pyr = m.pyramid(ctx, st, 4)
-    assert len(pyr) == n_strategies(4)
-    total = sum(pyr.values())
-    assert np.allclose(total, image, rtol=1e-9, atol=1e-12)
-    assert pyr[(0, 2)].max() > 0 and pyr[(2, 1)].max() > 0       # emitters seen, light traced
+    res = render("cornell", integrator="bdpt", spp=4, width=16, height=16, max_depth=4, seed=3, progress=False,
+                 pyramid=4)
+    pyr = res.extras["pyramid"]
+    assert len(pyr) == n_strategies(4) and res.extras["truncated"] == 0
+    assert np.allclose(sum(pyr.values()), res.image, rtol=1e-9, atol=1e-12)
+    assert pyr[(0, 2)].max() > 0 and pyr[(2, 1)].max() > 0 and pyr[(1, 1)].max() == 0    # (1, 1) is not used
+    # without MIS every strategy estimates all paths of its length: the k + 1 images of k segments agree
+    # (shadow rays and light tracing of direct light: both low-noise; measured spread 1–2 %)
+    raw = render("cornell", integrator="bdpt", spp=256, width=16, height=16, max_depth=2, seed=3, progress=False,
+                 pyramid=2, mis=False).extras["pyramid"]
+    a, b = raw[(1, 2)].mean(), raw[(2, 1)].mean()
+    assert a > 0 and abs(a - b) < 0.1 * a, (a, b)
 
 
 # ---- 5. Mitsuba references --------------------------------------------------------------------
