@@ -82,7 +82,7 @@ from raylab.accel.aabb import (data_ptr, data_ptr_f32, ray_box_flat, ray_box_tup
                                stack_i64, zero_mask)
 from raylab.accel.wide import ROW, collapse_bvh4, hit_prim, traverse4, traverse4_packet, traverse4_stream
 from raylab.geometry.primitives import intersect_sdf_view, prim_bounds, sdf_view
-from raylab.scene.arrays import EM_NPARAM, MAT_DIFFUSE, MAT_NPARAM, SceneArrays
+from raylab.scene.arrays import EM_NPARAM, MAT_DIFFUSE, MAT_NPARAM, SceneArrays, material_lobes
 
 MAX_DEPTH = 60
 """Deepest node level the build creates (deeper subtrees become one leaf)."""
@@ -578,6 +578,7 @@ def scene_from_triangles(v, spheres=None, max_leaf=4, n_bins=16, reorder=True, a
         sdf_hi=np.ascontiguousarray(sdf_hi),
         prim_mat=np.zeros(P, np.int32), prim_light=np.full(P, -1, np.int32),
         mat_type=np.array([MAT_DIFFUSE], np.int32), mat_flags=np.zeros(1, np.int32), mat_param=mat_param,
+        mat_lobes=material_lobes([MAT_DIFFUSE], mat_param),
         em_type=np.zeros(0, np.int32), em_prim=np.zeros(0, np.int32), em_param=np.zeros((0, EM_NPARAM)),
         em_cdf=np.zeros(1), em_pmf=np.zeros(0), env_em=np.int64(-1),
         bounds_lo=blo, bounds_hi=bhi,

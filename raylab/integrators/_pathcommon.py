@@ -67,8 +67,7 @@ from raylab.materials.bsdf import bsdf_eval, bsdf_pdf, bsdf_sample, mat_is_delta
 from raylab.sampling.mis import power_heuristic
 from raylab.sampling.sampler import sample_1d, sample_2d
 from raylab.sampling.warp import sample_uniform_hemisphere, uniform_hemisphere_pdf
-from raylab.scene.arrays import (MAT_DIELECTRIC, MAT_DIFFUSE, MAT_LECTURE, MAT_PHONG,
-                                 MAT_ROUGHCONDUCTOR)
+from raylab.scene.arrays import LOBE_DELTA, MAT_DIELECTRIC, MAT_LECTURE
 
 STRATEGY_UNIFORM = 0   # Algorithm 2: uniform hemisphere, implicit light hits only
 STRATEGY_COSINE = 1    # Algorithm 3: BSDF (cosine) importance sampling, implicit hits only
@@ -141,20 +140,12 @@ def make_path_params(frozen, opts, strategy, name="pt"):
 def uniform_sampling_applies(scene, m):
     """True if uniform hemisphere sampling covers every lobe of material ``m``.
 
-    Only reflection-only, delta-free BSDFs qualify (diffuse, Phong, GGX conductor, the lecture
-    material without mirror or transmission). Mirrors, glass and plastic's specular coat have
-    delta lobes a uniform direction never hits, so ``pt-uniform`` samples those with
-    ``bsdf_sample`` and stays unbiased.
+    Only delta-free BSDFs (no ``LOBE_DELTA`` bit in ``scene.mat_lobes``) qualify: diffuse, Phong,
+    GGX conductor, the lecture material without mirror or transmission; all of them reflect
+    only. Mirrors, glass and plastic's specular coat have delta lobes a uniform direction never
+    hits, so ``pt-uniform`` samples those with ``bsdf_sample`` and stays unbiased.
     """
-    t = scene.mat_type[m]
-    if t == MAT_DIFFUSE or t == MAT_PHONG or t == MAT_ROUGHCONDUCTOR:
-        return True
-    if t == MAT_LECTURE:
-        prm = scene.mat_param[m]
-        mirror = prm[6] <= 0.0 and (prm[3] > 0.0 or prm[4] > 0.0 or prm[5] > 0.0)
-        transmits = prm[7] > 0.0 or prm[8] > 0.0 or prm[9] > 0.0
-        return not mirror and not transmits
-    return False
+    return (scene.mat_lobes[m] & LOBE_DELTA) == 0
 
 
 @njit(inline="always")

@@ -62,9 +62,7 @@ from raylab._jit import njit
 from raylab.camera import generate_ray
 from raylab.sampling.sampler import sample_2d
 from raylab.scene.arrays import (EM_AREA_SPHERE, EM_AREA_TRI, EM_CONSTANT, EM_DIRECTIONAL, EM_POINT,
-                                 EM_SPOT, MAT_CONDUCTOR, MAT_DIELECTRIC, MAT_DIFFUSE, MAT_LECTURE,
-                                 MAT_NAMES, MAT_PHONG, MAT_PLASTIC, MAT_ROUGHCONDUCTOR,
-                                 MAT_THINDIELECTRIC)
+                                 EM_SPOT, LOBE_DELTA, LOBE_GLOSSY, LOBE_TRANSMISSION, MAT_DIFFUSE, MAT_NAMES)
 
 STANDARD_OPTS = ("max_depth", "rr_depth", "features")
 """Keys the renderer always puts into the ``opts`` given to ``make_params``."""
@@ -164,32 +162,15 @@ def scene_features(frozen):
     Notes
     -----
     Computed from the arrays (the ground truth the kernels see) rather than from the loader's
-    description, so it is right for scenes built in Python as well as for loaded ones.
+    description, so it is right for scenes built in Python as well as for loaded ones; the BSDF
+    flags are the union of the used materials' ``mat_lobes`` (``raylab.scene.arrays.LOBE_*``).
     """
     a = getattr(frozen, "arrays", frozen)
     em_type = np.asarray(a.em_type)
     pmf = np.asarray(a.em_pmf, dtype=np.float64)
     used = _used_materials(a)
     types = np.asarray(a.mat_type)[used]
-    params = np.asarray(a.mat_param)[used] if used.size else np.zeros((0, 16))
-
-    delta = transmission = glossy = False
-    for t, p in zip(types, params):
-        if t in (MAT_CONDUCTOR, MAT_PLASTIC):
-            delta = True
-        elif t in (MAT_DIELECTRIC, MAT_THINDIELECTRIC):
-            delta = transmission = True
-        elif t in (MAT_PHONG, MAT_ROUGHCONDUCTOR):
-            glossy = True
-        elif t == MAT_LECTURE:
-            ks_on = float(np.max(p[3:6])) > 0.0
-            kt_on = float(np.max(p[7:10])) > 0.0
-            if ks_on and p[6] == 0.0:
-                delta = True
-            elif ks_on:
-                glossy = True
-            if kt_on:
-                delta = transmission = True
+    lobes = np.bitwise_or.reduce(np.asarray(a.mat_lobes)[used]) if used.size else 0
     return {
         "n_emitters": int(em_type.shape[0]),
         "has_lights_for_nee": bool(em_type.shape[0] > 0 and np.any(pmf > 0.0)),
@@ -197,9 +178,9 @@ def scene_features(frozen):
         "has_delta_lights": bool(np.any((em_type == EM_POINT) | (em_type == EM_SPOT)
                                         | (em_type == EM_DIRECTIONAL))),
         "has_env": bool(int(a.env_em) >= 0 or np.any(em_type == EM_CONSTANT)),
-        "has_delta_bsdfs": bool(delta),
-        "has_transmission": bool(transmission),
-        "has_glossy": bool(glossy),
+        "has_delta_bsdfs": bool(lobes & LOBE_DELTA),
+        "has_transmission": bool(lobes & LOBE_TRANSMISSION),
+        "has_glossy": bool(lobes & LOBE_GLOSSY),
         "all_diffuse": bool(types.size > 0 and np.all(types == MAT_DIFFUSE)),
         "material_types": sorted({MAT_NAMES[int(t)] for t in types if 0 <= int(t) < len(MAT_NAMES)}),
         "n_triangles": int(a.tri_p0.shape[0]),

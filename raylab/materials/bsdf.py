@@ -63,8 +63,8 @@ from raylab.materials.microfacet import (ggx_d, ggx_g1, ggx_normal_pdf, ggx_samp
                                          ggx_visible_pdf)
 from raylab.sampling.warp import (cosine_hemisphere_pdf, phong_lobe_pdf, sample_cosine_hemisphere,
                                   sample_phong_lobe)
-from raylab.scene.arrays import (MAT_CONDUCTOR, MAT_DIELECTRIC, MAT_DIFFUSE, MAT_LECTURE, MAT_PHONG, MAT_PLASTIC,
-                                 MAT_ROUGHCONDUCTOR, MAT_THINDIELECTRIC, MATF_TWOSIDED)
+from raylab.scene.arrays import (LOBE_NONDELTA, MAT_CONDUCTOR, MAT_DIELECTRIC, MAT_DIFFUSE, MAT_LECTURE, MAT_PHONG,
+                                 MAT_PLASTIC, MAT_ROUGHCONDUCTOR, MAT_THINDIELECTRIC, MATF_TWOSIDED)
 
 _INV_PI = 1.0 / math.pi
 _BLACK = (0.0, 0.0, 0.0)
@@ -520,16 +520,18 @@ def bsdf_sample(scene, m, wo, ng, ns, u_lobe, u1, u2, mode):
 @njit(_nrt=False)
 def mat_is_delta(scene, m):
     """True if material ``m`` has only delta lobes (mirror, smooth glass, thin glass, a lecture
-    material without diffuse part and with a perfect mirror): next-event estimation is useless there."""
-    typ = scene.mat_type[m]
-    if typ == MAT_CONDUCTOR or typ == MAT_DIELECTRIC or typ == MAT_THINDIELECTRIC:
-        return True
-    p = scene.mat_param[m]
-    if typ == MAT_PLASTIC:
-        return _max3(p, 0) <= 0.0
-    if typ == MAT_LECTURE:
-        return _max3(p, 0) <= 0.0 and (p[6] <= 0.0 or _max3(p, 3) <= 0.0)
-    return False
+    material without diffuse part and with a perfect mirror): next-event estimation is useless there.
+
+    Reads ``scene.mat_lobes`` (:func:`raylab.scene.arrays.material_lobes`).
+    """
+    return (scene.mat_lobes[m] & LOBE_NONDELTA) == 0
+
+
+@njit(_nrt=False)
+def mat_has_nondelta(scene, m):
+    """True if material ``m`` has a diffuse or glossy lobe, i.e. :func:`bsdf_eval` and :func:`bsdf_pdf`
+    can be non-zero (``not mat_is_delta(scene, m)``)."""
+    return (scene.mat_lobes[m] & LOBE_NONDELTA) != 0
 
 
 @njit(_nrt=False)

@@ -51,6 +51,71 @@ MAT_NPARAM = 16
 
 MATF_TWOSIDED = 1
 
+# ---- lobe flags (mat_lobes bits) ----
+LOBE_DIFFUSE = 1                 # a Lambertian lobe (diffuse, phong/plastic/lecture kd > 0)
+LOBE_GLOSSY = 2                  # non-delta specular: Phong (always), GGX, the lecture's ks lobe with exponent > 0
+LOBE_DELTA_REFLECTION = 4        # a mirror direction: conductor, glass, plastic's coat, lecture ks with exponent 0
+LOBE_DELTA_TRANSMISSION = 8      # a delta refraction / pass-through: dielectric, thindielectric, lecture kt > 0
+LOBE_TRANSMISSION = LOBE_DELTA_TRANSMISSION   # every transmissive lobe raylab has is a delta one
+LOBE_NONDELTA = LOBE_DIFFUSE | LOBE_GLOSSY    # lobes bsdf_eval / bsdf_pdf see; NEE and MIS work there
+LOBE_DELTA = LOBE_DELTA_REFLECTION | LOBE_DELTA_TRANSMISSION   # lobes only bsdf_sample reaches
+
+
+def material_lobes(mat_type, mat_param):
+    """The ``LOBE_*`` bit set of each material row (``SceneArrays.mat_lobes``).
+
+    Parameters
+    ----------
+    mat_type : (M,) int
+    mat_param : (M, MAT_NPARAM) float
+
+    Returns
+    -------
+    (M,) int32
+
+    Notes
+    -----
+    A lobe is present when the model has it, whatever its colour, except where a colour switches
+    a lobe of the lecture material (or the diffuse base of plastic) off entirely:
+
+    * diffuse: DIFFUSE; phong: GLOSSY, plus DIFFUSE if kd > 0; roughconductor: GLOSSY;
+    * conductor: DELTA_REFLECTION; dielectric, thindielectric: DELTA_REFLECTION | DELTA_TRANSMISSION;
+    * plastic: DELTA_REFLECTION (the coat), plus DIFFUSE if the base reflectance is > 0;
+    * lecture: DIFFUSE if kd > 0; if ks > 0, DELTA_REFLECTION when exponent = 0 (perfect mirror)
+      and GLOSSY otherwise; DELTA_TRANSMISSION if kt > 0 (refraction, or mirroring under total
+      internal reflection).
+
+    "> 0" means some RGB channel is positive. A material without a ``LOBE_NONDELTA`` bit is
+    delta-only (``mat_is_delta``): next-event estimation and MIS have nothing to evaluate there.
+    """
+    mat_type = np.asarray(mat_type).reshape(-1)
+    p = np.asarray(mat_param, dtype=np.float64).reshape(mat_type.shape[0], -1)
+    lobes = np.zeros(mat_type.shape[0], dtype=np.int32)
+    for m, t in enumerate(mat_type):
+        kd_on = bool(np.max(p[m, 0:3]) > 0.0)
+        if t == MAT_DIFFUSE:
+            v = LOBE_DIFFUSE
+        elif t == MAT_PHONG:
+            v = LOBE_GLOSSY | (LOBE_DIFFUSE if kd_on else 0)
+        elif t == MAT_ROUGHCONDUCTOR:
+            v = LOBE_GLOSSY
+        elif t == MAT_CONDUCTOR:
+            v = LOBE_DELTA_REFLECTION
+        elif t in (MAT_DIELECTRIC, MAT_THINDIELECTRIC):
+            v = LOBE_DELTA_REFLECTION | LOBE_DELTA_TRANSMISSION
+        elif t == MAT_PLASTIC:
+            v = LOBE_DELTA_REFLECTION | (LOBE_DIFFUSE if kd_on else 0)
+        elif t == MAT_LECTURE:
+            v = LOBE_DIFFUSE if kd_on else 0
+            if np.max(p[m, 3:6]) > 0.0:
+                v |= LOBE_DELTA_REFLECTION if p[m, 6] <= 0.0 else LOBE_GLOSSY
+            if np.max(p[m, 7:10]) > 0.0:
+                v |= LOBE_DELTA_TRANSMISSION
+        else:
+            raise ValueError(f"material_lobes: unknown material type {int(t)} in row {m}")
+        lobes[m] = v
+    return lobes
+
 # ---- emitter codes and parameter layouts (em_param columns) ----
 EM_AREA_TRI = 0      # [0:3] radiance; em_prim = triangle prim id; [11] area
 EM_AREA_SPHERE = 1   # [0:3] radiance; em_prim = sphere prim id; [11] area
@@ -87,6 +152,7 @@ class SceneArrays(NamedTuple):
     mat_type: np.ndarray    # (M,) int32 MAT_*
     mat_flags: np.ndarray   # (M,) int32 MATF_*
     mat_param: np.ndarray   # (M, MAT_NPARAM) float64
+    mat_lobes: np.ndarray   # (M,) int32 LOBE_* bits, material_lobes(mat_type, mat_param)
     # emitters
     em_type: np.ndarray     # (E,) int32 EM_*
     em_prim: np.ndarray     # (E,) int32 primitive id for area emitters, -1 otherwise

@@ -860,6 +860,7 @@ def freeze(scene, build_accel=True, check_camera=True):
         sdf_code=np.ascontiguousarray(sdf_code), sdf_lo=sdf_lo, sdf_hi=sdf_hi,
         prim_mat=np.ascontiguousarray(prim_mat), prim_light=np.ascontiguousarray(prim_light),
         mat_type=mat_type, mat_flags=mat_flags, mat_param=mat_param,
+        mat_lobes=A.material_lobes(mat_type, mat_param),
         em_type=_i32(em_type), em_prim=_i32(em_prim), em_param=em_param_a,
         em_cdf=_f64(cdf, (n_em + 1,)), em_pmf=_f64(pmf, (n_em,)), env_em=np.int64(env_em),
         bounds_lo=bounds_lo, bounds_hi=bounds_hi,

@@ -5,7 +5,7 @@ A BSDF kernel only reads the material table, so a test (yours or raylab's) can c
 """
 import numpy as np
 
-from raylab.scene.arrays import EM_NPARAM, SceneArrays
+from raylab.scene.arrays import EM_NPARAM, SceneArrays, material_lobes
 
 
 def material_scene(specs):
@@ -13,13 +13,14 @@ def material_scene(specs):
     emitters and the BVH are empty."""
     z3 = np.zeros((0, 3))
     i32 = np.zeros(0, dtype=np.int32)
+    mat_type = np.array([s.type for s in specs], dtype=np.int32)
+    mat_param = np.stack([s.params for s in specs])
     return SceneArrays(
         tri_p0=z3, tri_e1=z3, tri_e2=z3, tri_ng=z3, tri_n=np.zeros((0, 3, 3)), tri_uv=np.zeros((0, 3, 2)),
         sph_c=z3, sph_r=np.zeros(0), sph_flip=np.zeros(0, dtype=np.int8),
         sdf_code=np.zeros((0, 1)), sdf_lo=z3, sdf_hi=z3, prim_mat=i32, prim_light=i32,
-        mat_type=np.array([s.type for s in specs], dtype=np.int32),
-        mat_flags=np.array([s.flags for s in specs], dtype=np.int32),
-        mat_param=np.stack([s.params for s in specs]),
+        mat_type=mat_type, mat_flags=np.array([s.flags for s in specs], dtype=np.int32),
+        mat_param=mat_param, mat_lobes=material_lobes(mat_type, mat_param),
         em_type=i32, em_prim=i32, em_param=np.zeros((0, EM_NPARAM)), em_cdf=np.zeros(1), em_pmf=np.zeros(0),
         env_em=np.int64(-1), bounds_lo=np.zeros(3), bounds_hi=np.zeros(3),
         bvh_lo=z3, bvh_hi=z3, bvh_offset=i32, bvh_count=i32, bvh_axis=i32, bvh_prims=i32,

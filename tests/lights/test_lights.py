@@ -16,7 +16,7 @@ from scipy import integrate
 from raylab.lights.sample import (emitted, env_radiance, light_pdf_w, light_pdf_w_batch, sample_emission_batch,
                                   sample_light, sample_light_batch, select_emitter, spot_falloff)
 from raylab.scene.arrays import (EM_AREA_SPHERE, EM_AREA_TRI, EM_CONSTANT, EM_DIRECTIONAL, EM_NPARAM, EM_POINT,
-                                 EM_SPOT, MAT_NPARAM, SceneArrays)
+                                 EM_SPOT, MAT_NPARAM, SceneArrays, material_lobes)
 from raylab.testing.chi2 import DEFAULT_CHI2_ALPHA, ChiSquareTest, PlanarDomain, SphericalDomain
 from raylab.testing.stats import DEFAULT_ALPHA, assert_mean_close, sidak_alpha
 
@@ -73,7 +73,7 @@ def make_light_scene(tris=(), spheres=(), emitters=(), weights=None, bounds=((-1
         sdf_code=np.zeros((0, 1)), sdf_lo=z3, sdf_hi=z3,
         prim_mat=np.zeros(T + S, dtype=np.int32), prim_light=prim_light,
         mat_type=np.zeros(1, dtype=np.int32), mat_flags=np.zeros(1, dtype=np.int32),
-        mat_param=np.full((1, MAT_NPARAM), 0.5),
+        mat_param=np.full((1, MAT_NPARAM), 0.5), mat_lobes=material_lobes([0], np.full((1, MAT_NPARAM), 0.5)),
         em_type=em_type, em_prim=em_prim, em_param=em_param, em_cdf=cdf, em_pmf=pmf,
         env_em=np.int64(env[0] if env else -1),
         bounds_lo=np.array(bounds[0], dtype=float), bounds_hi=np.array(bounds[1], dtype=float),

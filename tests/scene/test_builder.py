@@ -181,7 +181,7 @@ def test_dtypes_contiguity_and_empty_categories():
             assert isinstance(x, np.int64)
             continue
         assert x.flags.c_contiguous, name
-        if name in ("prim_mat", "prim_light", "mat_type", "mat_flags", "em_type", "em_prim", "bvh_offset",
+        if name in ("prim_mat", "prim_light", "mat_type", "mat_flags", "mat_lobes", "em_type", "em_prim", "bvh_offset",
                     "bvh_count", "bvh_axis", "bvh_prims", "bvh4_node"):
             assert x.dtype == np.int32, name
         elif name == "sph_flip":
