@@ -124,7 +124,7 @@ def main(argv=None):
     rows = []
     for ang in angles:
         wo = (math.sin(math.radians(ang)), 0.0, math.cos(math.radians(ang)))
-        ok, wi, weight, pdf, delta = bsdf_sample_batch(arrays, m, wo, ng, ns, rng.random((n, 3)), 0)
+        ok, wi, weight, pdf, delta, _ = bsdf_sample_batch(arrays, m, wo, ng, ns, rng.random((n, 3)), 0)
         sampled = weight.mean(axis=0)
         # wrong: multiply the selected lobe's weight by its colour once more (ks is grey and kd is
         # not, so a diffuse-lobe sample is recognised by its non-grey weight)

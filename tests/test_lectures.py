@@ -3,6 +3,7 @@
 Lecture scripts are stories told through raylab calls; running them here keeps them from
 drifting away from the library they import.
 """
+import os
 import pathlib
 import subprocess
 import sys
@@ -20,8 +21,11 @@ def test_lectures_exist():
 @pytest.mark.slow
 @pytest.mark.parametrize("script", LECTURES, ids=[p.stem for p in LECTURES])
 def test_lecture_fast_mode(script, tmp_path):
+    # the script's own folder comes first on sys.path: point ``import raylab`` at this checkout,
+    # not at whichever one the environment has installed
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
     proc = subprocess.run([sys.executable, str(script), "--fast", "--out", str(tmp_path), "--seed", "1"],
-                          capture_output=True, text=True, timeout=600, cwd=ROOT)
+                          capture_output=True, text=True, timeout=600, cwd=ROOT, env=env)
     assert proc.returncode == 0, f"{script.name} failed:\n{proc.stdout[-2000:]}\n{proc.stderr[-4000:]}"
     pngs = list(tmp_path.glob("*.png"))
     assert pngs, f"{script.name} wrote no figure into --out"

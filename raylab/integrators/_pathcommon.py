@@ -67,7 +67,7 @@ from raylab.materials.bsdf import bsdf_eval, bsdf_pdf, bsdf_sample, mat_is_delta
 from raylab.sampling.mis import power_heuristic
 from raylab.sampling.sampler import sample_1d, sample_2d
 from raylab.sampling.warp import sample_uniform_hemisphere, uniform_hemisphere_pdf
-from raylab.scene.arrays import LOBE_DELTA, MAT_DIELECTRIC, MAT_LECTURE
+from raylab.scene.arrays import LOBE_DELTA
 
 STRATEGY_UNIFORM = 0   # Algorithm 2: uniform hemisphere, implicit light hits only
 STRATEGY_COSINE = 1    # Algorithm 3: BSDF (cosine) importance sampling, implicit hits only
@@ -146,24 +146,6 @@ def uniform_sampling_applies(scene, m):
     hits, so ``pt-uniform`` samples those with ``bsdf_sample`` and stays unbiased.
     """
     return (scene.mat_lobes[m] & LOBE_DELTA) == 0
-
-
-@njit(inline="always")
-def relative_eta(scene, m, wo, wi, ng):
-    """Relative IOR η_t/η_i crossed by a sampled direction (1 for reflection), for the
-    Russian-roulette η² factor. Refraction that scales radiance by 1/η² happens only in
-    smooth dielectrics (thin glass goes straight through without it)."""
-    if scene.mat_type[m] == MAT_DIELECTRIC:
-        co = dot(wo, ng)
-        if co * dot(wi, ng) < 0.0:
-            eta = scene.mat_param[m, 0]
-            return eta if co > 0.0 else 1.0 / eta
-    elif scene.mat_type[m] == MAT_LECTURE:
-        co = dot(wo, ng)
-        if co * dot(wi, ng) < 0.0 and scene.mat_param[m, 10] > 0.0:
-            eta = scene.mat_param[m, 10]
-            return eta if co > 0.0 else 1.0 / eta
-    return 1.0
 
 
 @njit(inline="always")
@@ -276,14 +258,13 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee):
             weight = (f[0] * inv, f[1] * inv, f[2] * inv)
             pdf_w = uniform_hemisphere_pdf()
             s_delta = False
+            eta = 1.0
         else:
-            ok, wi, weight, pdf_w, s_delta = bsdf_sample(scene, m, wo, ng, ns, u_lobe, u1, u2, 0)
+            ok, wi, weight, pdf_w, s_delta, eta = bsdf_sample(scene, m, wo, ng, ns, u_lobe, u1, u2, 0)
             if not ok:
                 break
         beta = hadamard(beta, weight)
-        if s_delta:
-            ee = relative_eta(scene, m, wo, wi, ng)
-            eta2 *= ee * ee
+        eta2 *= eta * eta                 # relative IOR crossed (1 for reflection)
         prev_delta = s_delta
         all_delta = all_delta and s_delta
         prev_pdf = pdf_w

@@ -221,8 +221,8 @@ def whitted_radiance(scene, smp, stream, index, o, d, params, so, sd, sw, sdep):
             b += w[2] * c[2]
         # ---- reflection / refraction: split into the delta lobes ----
         if delta_only:
-            ok0, wi0, f0, p0, d0 = bsdf_sample(scene, m, wo, ng, ns, 0.0, 0.5, 0.5, 0)
-            ok1, wi1, f1, p1, d1 = bsdf_sample(scene, m, wo, ng, ns, _U_LAST, 0.5, 0.5, 0)
+            ok0, wi0, f0, p0, d0, _ = bsdf_sample(scene, m, wo, ng, ns, 0.0, 0.5, 0.5, 0)
+            ok1, wi1, f1, p1, d1, _ = bsdf_sample(scene, m, wo, ng, ns, _U_LAST, 0.5, 0.5, 0)
             same = ok0 and ok1 and dot(wi0, wi1) > 1.0 - 1e-12
             if ok1 and d1:
                 w1 = hadamard(w, mul(f1, 1.0 if same else p1))
@@ -235,7 +235,7 @@ def whitted_radiance(scene, smp, stream, index, o, d, params, so, sd, sw, sdep):
         else:
             u_lobe = sample_1d(smp, stream, index, dim)
             dim += 1
-            ok, wi, f, pdf, is_d = bsdf_sample(scene, m, wo, ng, ns, u_lobe, 0.5, 0.5, 0)
+            ok, wi, f, pdf, is_d, _ = bsdf_sample(scene, m, wo, ng, ns, u_lobe, 0.5, 0.5, 0)
             if ok and is_d:
                 w1 = hadamard(w, f)
                 if max_comp(w1) > params.min_weight and top < so.shape[0]:

@@ -22,7 +22,8 @@ Lobes are evaluated in the shading frame ``onb_duff(ns)``, as in Mitsuba and pbr
   ``bsdf_pdf`` the solid-angle density with which ``bsdf_sample`` produces ``wi`` through its
   non-delta lobes (including the lobe-selection probability). ``bsdf_sample`` returns
   ``weight = f·|cos|/pdf`` of the estimator it uses; for a delta lobe ``pdf_w`` is its selection
-  probability and ``is_delta`` is True.
+  probability and ``is_delta`` is True; it also returns the relative IOR ``eta`` the sampled
+  direction crosses (1 for reflection).
 
 Materials
 ---------
@@ -359,31 +360,31 @@ def bsdf_pdf(scene, m, wo, wi, ng, ns):
 
 @njit
 def _sample_local(typ, p, front, wo_l, u_lobe, u1, u2, mode):
-    """(ok, wi_l, weight, pdf_w, is_delta) in the local shading frame (weight before the adjoint factor)."""
-    fail = (False, (0.0, 0.0, 1.0), _BLACK, 0.0, False)
+    """(ok, wi_l, weight, pdf_w, is_delta, eta) in the local shading frame (weight before the adjoint factor)."""
+    fail = (False, (0.0, 0.0, 1.0), _BLACK, 0.0, False, 1.0)
     if typ == MAT_DIFFUSE:
         wi_l = sample_cosine_hemisphere(u1, u2)
         if wi_l[2] <= 0.0:
             return fail
-        return True, wi_l, (p[0], p[1], p[2]), cosine_hemisphere_pdf(wi_l[2]), False
+        return True, wi_l, (p[0], p[1], p[2]), cosine_hemisphere_pdf(wi_l[2]), False, 1.0
 
     if typ == MAT_CONDUCTOR:
-        return True, _reflect_local(wo_l), (p[0], p[1], p[2]), 1.0, True
+        return True, _reflect_local(wo_l), (p[0], p[1], p[2]), 1.0, True, 1.0
 
     if typ == MAT_DIELECTRIC:
         # [Mitsuba dielectric.cpp] reflect with probability F, weight 1 (times the tint)
         eta = p[0] if front else 1.0 / p[0]
         F, cos_t = fresnel_dielectric(wo_l[2], eta)
         if u_lobe < F:
-            return True, _reflect_local(wo_l), (p[1], p[2], p[3]), F, True
+            return True, _reflect_local(wo_l), (p[1], p[2], p[3]), F, True, 1.0
         k = 1.0 / (eta * eta) if mode == 0 else 1.0
-        return True, refract_local(wo_l, cos_t, eta), _scale3(p, 4, k), 1.0 - F, True
+        return True, refract_local(wo_l, cos_t, eta), _scale3(p, 4, k), 1.0 - F, True, eta
 
     if typ == MAT_THINDIELECTRIC:
         R = thin_reflectance(wo_l[2], p[0])
         if u_lobe < R:
-            return True, _reflect_local(wo_l), (p[1], p[2], p[3]), R, True
-        return True, (-wo_l[0], -wo_l[1], -wo_l[2]), (p[4], p[5], p[6]), 1.0 - R, True
+            return True, _reflect_local(wo_l), (p[1], p[2], p[3]), R, True, 1.0
+        return True, (-wo_l[0], -wo_l[1], -wo_l[2]), (p[4], p[5], p[6]), 1.0 - R, True, 1.0
 
     if typ == MAT_ROUGHCONDUCTOR:
         au = p[3]
@@ -402,7 +403,7 @@ def _sample_local(typ, p, front, wo_l, u_lobe, u1, u2, mode):
         if not pdf > 0.0:
             return fail
         f = _ggx_eval(p, wo_l, wi_l)
-        return True, wi_l, (f[0] / pdf, f[1] / pdf, f[2] / pdf), pdf, False
+        return True, wi_l, (f[0] / pdf, f[1] / pdf, f[2] / pdf), pdf, False, 1.0
 
     if typ == MAT_PHONG:
         ps = _phong_probs(p)
@@ -418,7 +419,7 @@ def _sample_local(typ, p, front, wo_l, u_lobe, u1, u2, mode):
         if not pdf > 0.0:
             return fail
         f = _phong_eval(p, wo_l, wi_l)
-        return True, wi_l, (f[0] / pdf, f[1] / pdf, f[2] / pdf), pdf, False
+        return True, wi_l, (f[0] / pdf, f[1] / pdf, f[2] / pdf), pdf, False, 1.0
 
     if typ == MAT_PLASTIC:
         # [Mitsuba plastic.cpp] choose the coat with probability ∝ F_o·w_s, the base ∝ (1−F_o)(1−w_s)
@@ -429,13 +430,13 @@ def _sample_local(typ, p, front, wo_l, u_lobe, u1, u2, mode):
             return fail
         if u_lobe < prs:
             k = fo / prs
-            return True, _reflect_local(wo_l), _scale3(p, 6, k), prs, True
+            return True, _reflect_local(wo_l), _scale3(p, 6, k), prs, True, 1.0
         wi_l = sample_cosine_hemisphere(u1, u2)
         if wi_l[2] <= 0.0:
             return fail
         pdf = prd * cosine_hemisphere_pdf(wi_l[2])
         f = _plastic_eval(p, wo_l, wi_l)
-        return True, wi_l, (f[0] / pdf, f[1] / pdf, f[2] / pdf), pdf, False
+        return True, wi_l, (f[0] / pdf, f[1] / pdf, f[2] / pdf), pdf, False, 1.0
 
     # MAT_LECTURE: lobe by max RGB component, colour divided by P/Σ (Lecture §8)
     pd, ps, pt = _lecture_probs(p)
@@ -443,28 +444,28 @@ def _sample_local(typ, p, front, wo_l, u_lobe, u1, u2, mode):
         wi_l = sample_cosine_hemisphere(u1, u2)
         if wi_l[2] <= 0.0:
             return fail
-        return True, wi_l, _scale3(p, 0, 1.0 / pd), _lecture_pdf(p, wo_l, wi_l), False
+        return True, wi_l, _scale3(p, 0, 1.0 / pd), _lecture_pdf(p, wo_l, wi_l), False, 1.0
     if u_lobe < pd + ps or pt <= 0.0:
         if ps <= 0.0:
             return fail
         e = p[6]
         if e <= 0.0:
-            return True, _reflect_local(wo_l), _scale3(p, 3, 1.0 / ps), ps, True
+            return True, _reflect_local(wo_l), _scale3(p, 3, 1.0 / ps), ps, True, 1.0
         wi_l = _sample_phong_dir(wo_l, e, u1, u2)
         if wi_l[2] <= 0.0:
             return fail
         # f·cos/pdf of the Phong lobe alone: ks·(e+2)/(e+1)·cos θi
         k = (e + 2.0) / (e + 1.0) * wi_l[2] / ps
-        return True, wi_l, _scale3(p, 3, k), _lecture_pdf(p, wo_l, wi_l), False
+        return True, wi_l, _scale3(p, 3, k), _lecture_pdf(p, wo_l, wi_l), False, 1.0
     eta = p[10] if front else 1.0 / p[10]
     F, cos_t = fresnel_dielectric(wo_l[2], eta)
     if F >= 1.0:
         # total internal reflection: the transmitted light is mirrored back
-        return True, _reflect_local(wo_l), _scale3(p, 7, 1.0 / pt), pt, True
+        return True, _reflect_local(wo_l), _scale3(p, 7, 1.0 / pt), pt, True, 1.0
     k = 1.0 / pt
     if mode == 0:
         k /= eta * eta
-    return True, refract_local(wo_l, cos_t, eta), _scale3(p, 7, k), pt, True
+    return True, refract_local(wo_l, cos_t, eta), _scale3(p, 7, k), pt, True, eta
 
 
 @njit(_nrt=False)
@@ -493,8 +494,13 @@ def bsdf_sample(scene, m, wo, ng, ns, u_lobe, u1, u2, mode):
         the probability of choosing it.
     is_delta : bool
         True for a specular (delta) lobe.
+    eta : float
+        Relative index of refraction η_t/η_i crossed by ``wi``: η (or 1/η from inside) for a
+        refraction of ``dielectric`` or the lecture material's kt lobe, 1 for every reflection
+        and for ``thindielectric``'s straight-through transmission. Path tracers undo the 1/η²
+        radiance scaling with it in Russian roulette.
     """
-    fail = (False, (0.0, 0.0, 1.0), _BLACK, 0.0, False)
+    fail = (False, (0.0, 0.0, 1.0), _BLACK, 0.0, False, 1.0)
     typ = scene.mat_type[m]
     ok, front, ng2, ns2 = _orient(typ, scene.mat_flags[m], wo, ng, ns)
     if not ok:
@@ -503,7 +509,7 @@ def bsdf_sample(scene, m, wo, ng, ns, u_lobe, u1, u2, mode):
     wo_l = to_local(wo, s, t, ns2)
     if wo_l[2] <= 0.0:
         return fail
-    ok, wi_l, w, pdf, delta = _sample_local(typ, scene.mat_param[m], front, wo_l, u_lobe, u1, u2, mode)
+    ok, wi_l, w, pdf, delta, eta = _sample_local(typ, scene.mat_param[m], front, wo_l, u_lobe, u1, u2, mode)
     if not ok:
         return fail
     wi = to_world(wi_l, s, t, ns2)
@@ -514,7 +520,7 @@ def bsdf_sample(scene, m, wo, ng, ns, u_lobe, u1, u2, mode):
     if mode == 1:
         k = _adjoint_factor(wo, wi, ng, ns)
         w = (w[0] * k, w[1] * k, w[2] * k)
-    return True, wi, w, pdf, delta
+    return True, wi, w, pdf, delta, eta
 
 
 @njit(_nrt=False)
@@ -582,8 +588,8 @@ def bsdf_pdf_batch(scene, m, wo, wis, ng, ns):
 def bsdf_sample_batch(scene, m, wo, ng, ns, u, mode):
     """:func:`bsdf_sample` for each row (u_lobe, u1, u2) of ``u`` (N, 3).
 
-    Returns ok (N,) bool, wi (N, 3), weight (N, 3), pdf_w (N,), is_delta (N,) bool; rows that
-    failed have ok False and zeros elsewhere.
+    Returns ok (N,) bool, wi (N, 3), weight (N, 3), pdf_w (N,), is_delta (N,) bool, eta (N,);
+    rows that failed have ok False, eta 1 and zeros elsewhere.
     """
     n = u.shape[0]
     ok = np.zeros(n, dtype=np.bool_)
@@ -591,8 +597,9 @@ def bsdf_sample_batch(scene, m, wo, ng, ns, u, mode):
     weight = np.zeros((n, 3))
     pdf = np.zeros(n)
     delta = np.zeros(n, dtype=np.bool_)
+    eta = np.ones(n)
     for i in range(n):
-        o, w, wt, pw, dl = bsdf_sample(scene, m, wo, ng, ns, u[i, 0], u[i, 1], u[i, 2], mode)
+        o, w, wt, pw, dl, et = bsdf_sample(scene, m, wo, ng, ns, u[i, 0], u[i, 1], u[i, 2], mode)
         if o:
             ok[i] = True
             for k in range(3):
@@ -600,4 +607,5 @@ def bsdf_sample_batch(scene, m, wo, ng, ns, u, mode):
                 weight[i, k] = wt[k]
             pdf[i] = pw
             delta[i] = dl
-    return ok, wi, weight, pdf, delta
+            eta[i] = et
+    return ok, wi, weight, pdf, delta, eta

@@ -108,7 +108,7 @@ def test_lambert_closed_form_and_sides():
         f = bsdf_eval(sc, 0, wo, wi, Z, Z, 0)
         np.testing.assert_allclose(f, np.array([0.2, 0.5, 0.8]) * math.cos(th) / math.pi, rtol=1e-12)
         assert bsdf_pdf(sc, 0, wo, wi, Z, Z) == pytest.approx(math.cos(th) / math.pi, rel=1e-12)
-    ok, wi, w, pdf, delta = bsdf_sample(sc, 0, wo, Z, Z, 0.5, 0.3, 0.6, 0)
+    ok, wi, w, pdf, delta, _ = bsdf_sample(sc, 0, wo, Z, Z, 0.5, 0.3, 0.6, 0)
     assert ok and not delta and wi[2] > 0
     np.testing.assert_allclose(w, [0.2, 0.5, 0.8], rtol=1e-12)
     assert pdf == pytest.approx(wi[2] / math.pi)
@@ -120,7 +120,7 @@ def test_lambert_closed_form_and_sides():
     # two-sided: the lower side sees the same BSDF
     f = bsdf_eval(sc, 1, below, d3(math.pi - 0.3), Z, Z, 0)
     assert f[0] == pytest.approx(0.5 * math.cos(0.3) / math.pi)
-    ok, wi, w, _, _ = bsdf_sample(sc, 1, below, Z, Z, 0.5, 0.3, 0.6, 0)
+    ok, wi, w, _, _, _ = bsdf_sample(sc, 1, below, Z, Z, 0.5, 0.3, 0.6, 0)
     assert ok and wi[2] < 0 and w[0] == pytest.approx(0.5)
     assert not mat_is_delta(sc, 0)
     assert mat_albedo(sc, 0) == (0.2, 0.5, 0.8)
@@ -132,7 +132,7 @@ def test_mirror():
     sc = material_scene([P.conductor([0.9, 0.6, 0.3])])
     n = tuple(np.array([0.3, -0.2, 0.9]) / np.linalg.norm([0.3, -0.2, 0.9]))
     wo = tuple(np.array([0.5, 0.4, 0.7]) / np.linalg.norm([0.5, 0.4, 0.7]))
-    ok, wi, w, pdf, delta = bsdf_sample(sc, 0, wo, n, n, 0.1, 0.2, 0.3, 0)
+    ok, wi, w, pdf, delta, _ = bsdf_sample(sc, 0, wo, n, n, 0.1, 0.2, 0.3, 0)
     r = 2 * np.dot(wo, n) * np.array(n) - np.array(wo)
     assert ok and delta and pdf == 1.0
     np.testing.assert_allclose(wi, r, atol=1e-14)
@@ -157,7 +157,7 @@ def test_dielectric_fresnel_choice_snell_and_energy(theta, inside):
     u = (np.arange(4000) + 0.5) / 4000
     U = np.stack([u, np.full_like(u, 0.3), np.full_like(u, 0.7)], axis=1)
     for mode in (0, 1):
-        ok, wi, w, pdf, delta = bsdf_sample_batch(sc, 0, wo, Z, Z, U, mode)
+        ok, wi, w, pdf, delta, _ = bsdf_sample_batch(sc, 0, wo, Z, Z, U, mode)
         assert ok.all() and delta.all()
         refl = np.sign(wi[:, 2]) == np.sign(wo[2])
         assert refl.mean() == pytest.approx(F, abs=1.5 / 4000)
@@ -182,15 +182,57 @@ def test_thindielectric():
     wo = d3(0.8, 0.4)
     R = fresnel_textbook(0.8, 1.5)
     Rp = 2 * R / (1 + R)
-    ok, wi, w, pdf, delta = bsdf_sample(sc, 0, wo, Z, Z, Rp * 0.99, 0.1, 0.1, 0)
+    ok, wi, w, pdf, delta, _ = bsdf_sample(sc, 0, wo, Z, Z, Rp * 0.99, 0.1, 0.1, 0)
     assert ok and delta and wi[2] > 0 and pdf == pytest.approx(Rp)
-    ok, wi, w, pdf, delta = bsdf_sample(sc, 0, wo, Z, Z, Rp * 1.01, 0.1, 0.1, 0)
+    ok, wi, w, pdf, delta, _ = bsdf_sample(sc, 0, wo, Z, Z, Rp * 1.01, 0.1, 0.1, 0)
     assert ok and delta and pdf == pytest.approx(1 - Rp)
     np.testing.assert_allclose(wi, [-c for c in wo], atol=1e-15)        # straight through
     np.testing.assert_allclose(w, [1.0, 0.5, 0.25])                     # no 1/eta^2
     # from the other side too
-    ok, wi, w, pdf, delta = bsdf_sample(sc, 0, (wo[0], wo[1], -wo[2]), Z, Z, 0.99, 0.1, 0.1, 0)
+    ok, wi, w, pdf, delta, _ = bsdf_sample(sc, 0, (wo[0], wo[1], -wo[2]), Z, Z, 0.99, 0.1, 0.1, 0)
     assert ok and wi[2] > 0
+
+
+
+# ---------------------------------------------------------------- relative IOR of a sample
+
+def _eta_of(spec, wo, u_lobe, mode=0):
+    ok, wi, _, _, _, eta = bsdf_sample(material_scene([spec]), 0, wo, Z, Z, u_lobe, 0.3, 0.6, mode)
+    assert ok
+    return wi, eta
+
+
+@pytest.mark.parametrize("mode", [0, 1])
+def test_sampled_eta_dielectric_both_sides(mode):
+    glass = P.dielectric(1.5, 1.0)
+    wi, eta = _eta_of(glass, d3(0.3), 0.999, mode)              # refraction from outside: η_t/η_i = 1.5
+    assert wi[2] < 0 and eta == 1.5
+    wi, eta = _eta_of(glass, d3(0.3 + math.pi), 0.999, mode)    # wo inside (below ng): 1/1.5
+    assert wi[2] > 0 and eta == 1.0 / 1.5
+    wi, eta = _eta_of(glass, d3(0.3), 0.0, mode)                # Fresnel reflection
+    assert wi[2] > 0 and eta == 1.0
+    wi, eta = _eta_of(glass, d3(1.2 + math.pi), 0.999, mode)    # total internal reflection from inside
+    assert wi[2] < 0 and eta == 1.0
+
+
+def test_sampled_eta_thin_lecture_and_reflections():
+    thin = P.thindielectric(1.5, 1.0)
+    for u in (0.0, 0.999):                                       # mirror, then straight through
+        assert _eta_of(thin, d3(0.4), u)[1] == 1.0
+    glass = P.lecture(0.0, 0.0, 0.0, kt=0.7, eta=1.33)          # only the kt lobe: always chosen
+    wi, eta = _eta_of(glass, d3(0.3), 0.5)
+    assert wi[2] < 0 and eta == 1.33
+    wi, eta = _eta_of(glass, d3(0.3 + math.pi), 0.5)
+    assert wi[2] > 0 and eta == 1.0 / 1.33
+    wi, eta = _eta_of(glass, d3(1.3 + math.pi), 0.5)            # total internal reflection
+    assert wi[2] < 0 and eta == 1.0
+    for spec in (P.diffuse(0.5), P.conductor(1.0), P.roughconductor(0.3), P.phong(), P.plastic(0.5),
+                 P.lecture(0.3, 0.3, 0.0), P.lecture(0.3, 0.3, 20.0)):
+        for u in (0.1, 0.9):
+            assert _eta_of(spec, d3(0.5), u)[1] == 1.0, spec
+    ok, _, _, _, _, eta = bsdf_sample_batch(material_scene([P.dielectric(1.5, 1.0)]), 0, d3(0.3), Z, Z,
+                                            np.array([[0.0, 0.5, 0.5], [0.999, 0.5, 0.5]]), 0)
+    assert ok.all() and eta.tolist() == [1.0, 1.5]
 
 
 # ---------------------------------------------------------------- plastic
@@ -210,9 +252,9 @@ def test_plastic_matches_mitsuba_formula():
         ws = 1.0 / (rho.mean() + 1.0)
         ps = Fo * ws / (Fo * ws + (1 - Fo) * (1 - ws))
         assert bsdf_pdf(sc, 0, wo, wi, Z, Z) == pytest.approx((1 - ps) * math.cos(1.1) / math.pi, rel=1e-10)
-        ok, w2, wt, pdf, delta = bsdf_sample(sc, 0, wo, Z, Z, ps * 0.999, 0.3, 0.3, 0)
+        ok, w2, wt, pdf, delta, _ = bsdf_sample(sc, 0, wo, Z, Z, ps * 0.999, 0.3, 0.3, 0)
         assert ok and delta and pdf == pytest.approx(ps) and wt[0] == pytest.approx(Fo / ps)
-        ok, w2, wt, pdf, delta = bsdf_sample(sc, 0, wo, Z, Z, ps * 1.001 + 1e-9, 0.3, 0.3, 0)
+        ok, w2, wt, pdf, delta, _ = bsdf_sample(sc, 0, wo, Z, Z, ps * 1.001 + 1e-9, 0.3, 0.3, 0)
         assert ok and not delta
         np.testing.assert_allclose(np.array(wt) * pdf, bsdf_eval(sc, 0, wo, w2, Z, Z, 0), rtol=1e-12)
     assert not mat_is_delta(sc, 0)
@@ -267,7 +309,7 @@ def test_sample_weight_is_eval_over_pdf(k):
     sc = material_scene(RECIPROCAL)
     rng = np.random.default_rng(7)
     wo = d3(0.9, 0.4)
-    ok, wi, w, pdf, delta = bsdf_sample_batch(sc, k, wo, Z, Z, rng.random((3000, 3)), 0)
+    ok, wi, w, pdf, delta, _ = bsdf_sample_batch(sc, k, wo, Z, Z, rng.random((3000, 3)), 0)
     nd = ok & ~delta
     assert nd.sum() > 1000
     pdf2 = bsdf_pdf_batch(sc, k, wo, wi[nd], Z, Z)
@@ -287,23 +329,23 @@ def test_lecture_lobe_choice_by_max_component():
     S = Pd + Ps + Pt
     wo = d3(0.5, 0.1)
     # diffuse lobe: weight kd / (Pd/Σ), no extra kd factor
-    ok, wi, w, pdf, delta = bsdf_sample(sc, 0, wo, Z, Z, 0.5 * Pd / S, 0.3, 0.4, 0)
+    ok, wi, w, pdf, delta, _ = bsdf_sample(sc, 0, wo, Z, Z, 0.5 * Pd / S, 0.3, 0.4, 0)
     assert ok and not delta and wi[2] > 0
     np.testing.assert_allclose(w, kd / (Pd / S), rtol=1e-12)
     assert pdf == pytest.approx(Pd / S * wi[2] / math.pi)
     # specular (exponent 0 = mirror): ks / (Ps/Σ)
-    ok, wi, w, pdf, delta = bsdf_sample(sc, 0, wo, Z, Z, (Pd + 0.5 * Ps) / S, 0.3, 0.4, 0)
+    ok, wi, w, pdf, delta, _ = bsdf_sample(sc, 0, wo, Z, Z, (Pd + 0.5 * Ps) / S, 0.3, 0.4, 0)
     assert ok and delta and pdf == pytest.approx(Ps / S)
     np.testing.assert_allclose(wi, [-wo[0], -wo[1], wo[2]], atol=1e-15)
     np.testing.assert_allclose(w, ks / (Ps / S), rtol=1e-12)
     # transmission: kt / (Pt/Σ) / η² in radiance mode, refracted by Snell
     for mode in (0, 1):
-        ok, wi, w, pdf, delta = bsdf_sample(sc, 0, wo, Z, Z, (Pd + Ps + 0.5 * Pt) / S, 0.3, 0.4, mode)
+        ok, wi, w, pdf, delta, _ = bsdf_sample(sc, 0, wo, Z, Z, (Pd + Ps + 0.5 * Pt) / S, 0.3, 0.4, mode)
         assert ok and delta and wi[2] < 0 and pdf == pytest.approx(Pt / S)
         np.testing.assert_allclose(w, kt / (Pt / S) / (1.5 ** 2 if mode == 0 else 1.0), rtol=1e-12)
         assert math.hypot(wi[0], wi[1]) == pytest.approx(math.sin(0.5) / 1.5)
     # Phong lobe: ks (e+2)/(e+1) cos θi / (Ps/Σ); pdf is the mixture of the non-delta lobes
-    ok, wi, w, pdf, delta = bsdf_sample(sc, 1, wo, Z, Z, (Pd + 0.5 * Ps) / S, 0.3, 0.4, 0)
+    ok, wi, w, pdf, delta, _ = bsdf_sample(sc, 1, wo, Z, Z, (Pd + 0.5 * Ps) / S, 0.3, 0.4, 0)
     assert ok and not delta
     np.testing.assert_allclose(w, ks * 32 / 31 * wi[2] / (Ps / S), rtol=1e-12)
     assert pdf == pytest.approx(bsdf_pdf(sc, 1, wo, wi, Z, Z), rel=1e-12)
@@ -313,7 +355,7 @@ def test_lecture_lobe_choice_by_max_component():
     # inside the medium: total internal reflection mirrors the transmitted part
     wi_in = d3(1.2)
     wo_in = (wi_in[0], wi_in[1], -wi_in[2])
-    ok, wi, w, pdf, delta = bsdf_sample(sc, 0, wo_in, Z, Z, 0.99, 0.3, 0.4, 0)
+    ok, wi, w, pdf, delta, _ = bsdf_sample(sc, 0, wo_in, Z, Z, 0.99, 0.3, 0.4, 0)
     assert ok and delta and wi[2] < 0
     np.testing.assert_allclose(w, kt / (Pt / S), rtol=1e-12)
     assert not mat_is_delta(sc, 0)
@@ -339,12 +381,12 @@ def test_shading_normal_geometric_test_and_adjoint():
     k = abs(np.dot(wo, ns)) * abs(np.dot(wi, ng)) / (abs(np.dot(wo, ng)) * abs(np.dot(wi, ns)))
     assert f0[0] == pytest.approx(0.5 / math.pi * np.dot(wi, ns))
     assert f1[0] == pytest.approx(f0[0] * k, rel=1e-12)
-    ok, wi2, w0, _, _ = bsdf_sample(sc, 0, wo, ng, ns, 0.5, 0.2, 0.3, 0)
-    ok1, wi3, w1, _, _ = bsdf_sample(sc, 0, wo, ng, ns, 0.5, 0.2, 0.3, 1)
+    ok, wi2, w0, _, _, _ = bsdf_sample(sc, 0, wo, ng, ns, 0.5, 0.2, 0.3, 0)
+    ok1, wi3, w1, _, _, _ = bsdf_sample(sc, 0, wo, ng, ns, 0.5, 0.2, 0.3, 1)
     assert ok and ok1 and wi2 == wi3
     k = abs(np.dot(wo, ns)) * abs(np.dot(wi2, ng)) / (abs(np.dot(wo, ng)) * abs(np.dot(wi2, ns)))
     assert w1[0] == pytest.approx(w0[0] * k, rel=1e-12)
     # sampled directions that fall below ng are rejected, never returned
     rng = np.random.default_rng(3)
-    ok, wis, _, _, _ = bsdf_sample_batch(sc, 0, d3(1.4, math.pi), ng, ns, rng.random((2000, 3)), 0)
+    ok, wis, _, _, _, _ = bsdf_sample_batch(sc, 0, d3(1.4, math.pi), ng, ns, rng.random((2000, 3)), 0)
     assert (wis[ok] @ np.array(ng) > 0).all() and (~ok).any()

@@ -52,7 +52,7 @@ def bsdf_chi2(spec, wo, ng=Z, ns=Z, pdf_spec=None, n=200_000, res=20, seed=1):
     R = rotation_to(r)
 
     def sample(u):
-        ok, wi, w, pdf, delta = bsdf_sample_batch(sc, 0, wo, ng, ns, np.ascontiguousarray(u), 0)
+        ok, wi, w, pdf, delta, _ = bsdf_sample_batch(sc, 0, wo, ng, ns, np.ascontiguousarray(u), 0)
         out = wi @ R.T
         out[~ok | delta] = np.nan
         return out

@@ -135,7 +135,7 @@ def test_weight_mean_equals_integral_of_eval(case):
         # white furnace: nothing reflects more than it receives
         delta_e = _delta_energy(name, spec, wo, mode)
         assert np.all(q + delta_e <= 1.0 + 1e-6), (name, th, q, delta_e)
-        ok, wi, w, pdf, delta = bsdf_sample_batch(sc, 0, wo, Z, Z, rng.random((N_SAMPLES, 3)), mode)
+        ok, wi, w, pdf, delta, _ = bsdf_sample_batch(sc, 0, wo, Z, Z, rng.random((N_SAMPLES, 3)), mode)
         assert np.all(np.isfinite(w)) and np.all(w >= 0)
         nd = (ok & ~delta)[:, None]
         for c in range(3):
@@ -214,7 +214,7 @@ def test_wrong_pdf_is_caught():
     sc = material_scene([P.phong(0.0, 0.9, e), P.phong(0.0, 0.9, e + 4.0)])
     wo = d3(0.5)
     rng = np.random.default_rng(11)
-    ok, wi, w, pdf, delta = bsdf_sample_batch(sc, 0, wo, Z, Z, rng.random((N_SAMPLES, 3)), 0)
+    ok, wi, w, pdf, delta, _ = bsdf_sample_batch(sc, 0, wo, Z, Z, rng.random((N_SAMPLES, 3)), 0)
     f = bsdf_eval_batch(sc, 0, wo, wi, Z, Z, 0)[:, 0]
     wrong = bsdf_pdf_batch(sc, 1, wo, wi, Z, Z)
     q = integral_of_eval(sc, 0, wo, 0)[0]
