@@ -72,7 +72,6 @@ References
        Traversal using Multi-branching BVHs", IEEE Symposium on Interactive Ray Tracing 2008.
 """
 import math
-from typing import NamedTuple
 
 import numpy as np
 from numba import int64, prange, uint64
@@ -80,24 +79,10 @@ from numba import int64, prange, uint64
 from raylab._jit import njit, pjit
 from raylab.accel.aabb import (data_ptr, data_ptr_f32, ray_box_flat, ray_box_tuple, safe_inv_dir, stack_f64, stack_i32,
                                stack_i64, zero_mask)
+from raylab.accel.layout import BVH, MAX_DEPTH, STACK_SIZE
 from raylab.accel.wide import ROW, collapse_bvh4, hit_prim, traverse4, traverse4_packet, traverse4_stream
 from raylab.geometry.primitives import intersect_sdf_view, prim_bounds, sdf_view
 from raylab.scene.arrays import EM_NPARAM, MAT_DIFFUSE, MAT_NPARAM, SceneArrays, material_lobes
-
-MAX_DEPTH = 60
-"""Deepest node level the build creates (deeper subtrees become one leaf)."""
-STACK_SIZE = 64
-"""Entries of the traversal stack (> MAX_DEPTH: each level pushes at most one node)."""
-
-
-class BVH(NamedTuple):
-    """A flattened BVH (depth-first node order); see the module docstring for the layout."""
-    lo: np.ndarray      # (N, 3) float64 node box min
-    hi: np.ndarray      # (N, 3) float64 node box max
-    offset: np.ndarray  # (N,) int32 leaf: first index into prims; interior: right child
-    count: np.ndarray   # (N,) int32 leaf: number of prims (> 0); interior: 0
-    axis: np.ndarray    # (N,) int32 split axis of interior nodes (0 for leaves)
-    prims: np.ndarray   # (P,) int32 primitive ids in leaf order
 
 
 # ---- build ---------------------------------------------------------------------------------------

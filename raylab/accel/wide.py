@@ -73,6 +73,7 @@ from numba.cpython.unsafe.numbers import trailing_zeros
 from raylab._jit import njit
 from raylab.accel.aabb import (FAR_SCALE, _slab, prefetch, ray_box4, ray_box4_interval, safe_inv_dir, stack_f64,
                                stack_i32, zero_mask)
+from raylab.accel.layout import MAX_DEPTH
 from raylab.geometry.sphere import intersect_sphere
 from raylab.geometry.triangle import intersect_triangle_mt, intersect_triangle_watertight
 
@@ -191,7 +192,6 @@ def _collapse_kernel(lo, hi, off, cnt, prims, n_tri, max_depth, nodes):
 def collapse_bvh4(bvh, n_tri):
     """The BVH4 node rows (int32 (N, 32), layout in the module docstring) of a binary
     :class:`~raylab.accel.bvh.BVH` over primitives whose first ``n_tri`` are triangles."""
-    from raylab.accel.bvh import MAX_DEPTH
     if bvh.lo.shape[0] == 0:
         return np.zeros((0, ROW), np.int32)
     # at most one wide node per binary interior node (+1 for a tree that is a single leaf); every
