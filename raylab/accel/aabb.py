@@ -27,10 +27,11 @@ import math
 
 from llvmlite import ir
 from numba import types
-from numba.core import cgutils
 from numba.extending import intrinsic
 
 from raylab._jit import njit
+# the stack and pointer helpers used to live here; raylab.core.intrinsics has them now
+from raylab.core.intrinsics import data_ptr, data_ptr_f32, prefetch, stack_f64, stack_i32, stack_i64  # noqa: F401
 
 GAMMA3 = 3.0 * 2.0 ** -53 / (1.0 - 3.0 * 2.0 ** -53)
 FAR_SCALE = 1.0 + 2.0 * GAMMA3     # Ize 2013: t_far·(1 + 2γ₃) encloses the exact slab interval
@@ -169,113 +170,6 @@ def ray_box_tuple(blo, bhi, o, inv, zmask, tmin, tmax):
     t0 = max(max(nx, ny), max(nz, tmin))
     t1 = min(min(min(fx, fy), fz) * FAR_SCALE, tmax)
     return t0 <= t1, t0, t1
-
-
-# ---- fixed-size traversal stacks on the machine stack ------------------------------------------
-
-def _stack_array_codegen(dtype, size):
-    arrty = types.Array(dtype, 1, "C")
-
-    def codegen(context, builder, signature, args):
-        from numba.np.arrayobj import make_array, populate_array
-        elty = context.get_value_type(dtype)
-        ptr = cgutils.alloca_once(builder, elty, size=size)
-        ary = make_array(arrty)(context, builder)
-        itemsize = context.get_abi_sizeof(elty)
-        intp = types.intp
-        populate_array(ary, data=ptr, shape=[context.get_constant(intp, size)],
-                       strides=[context.get_constant(intp, itemsize)],
-                       itemsize=context.get_constant(intp, itemsize), meminfo=None)
-        return ary._getvalue()
-
-    return arrty, codegen
-
-
-@intrinsic
-def stack_i32(typingctx, n):
-    """``stack_i32(n)``: an uninitialised 1-D int32 array of ``n`` elements (an integer literal)
-    on the machine stack.
-
-    An LLVM ``alloca`` in the function's entry block, valid until the function returns: no heap
-    allocation and no reference count (the array has no meminfo), so a traversal stack costs
-    nothing per ray and the kernel can be compiled without the Numba runtime (``_nrt=False``).
-    """
-    if not isinstance(n, types.IntegerLiteral):
-        return None
-    arrty, codegen = _stack_array_codegen(types.int32, int(n.literal_value))
-    return arrty(n), codegen
-
-
-@intrinsic
-def stack_i64(typingctx, n):
-    """``stack_i64(n)``: as :func:`stack_i32`, int64."""
-    if not isinstance(n, types.IntegerLiteral):
-        return None
-    arrty, codegen = _stack_array_codegen(types.int64, int(n.literal_value))
-    return arrty(n), codegen
-
-
-@intrinsic
-def stack_f64(typingctx, n):
-    """``stack_f64(n)``: as :func:`stack_i32`, float64."""
-    if not isinstance(n, types.IntegerLiteral):
-        return None
-    arrty, codegen = _stack_array_codegen(types.float64, int(n.literal_value))
-    return arrty(n), codegen
-
-
-@intrinsic
-def data_ptr(typingctx, arr):
-    """Raw data pointer of a C-contiguous array, indexable in kernels (``ptr[i]``).
-
-    A Numba array argument costs 7–9 machine words per call and a NamedTuple of them is passed
-    field by field; the BVH query passes one word per array instead. The caller must keep the
-    array alive for the duration of the call (true for scene arrays).
-    """
-    if not isinstance(arr, types.Array) or arr.layout != "C":
-        return None
-    sig = types.CPointer(arr.dtype)(arr)
-
-    def codegen(context, builder, signature, args):
-        ary = context.make_array(signature.args[0])(context, builder, args[0])
-        return ary.data
-
-    return sig, codegen
-
-
-@intrinsic
-def data_ptr_f32(typingctx, arr):
-    """The data pointer of a C-contiguous int32 array read as float32 (the boxes of a
-    :mod:`BVH4 <raylab.accel.wide>` node row share its int32 buffer)."""
-    if not isinstance(arr, types.Array) or arr.layout != "C" or arr.dtype != types.int32:
-        return None
-    sig = types.CPointer(types.float32)(arr)
-
-    def codegen(context, builder, signature, args):
-        ary = context.make_array(signature.args[0])(context, builder, args[0])
-        return builder.bitcast(ary.data, ir.FloatType().as_pointer())
-
-    return sig, codegen
-
-
-@intrinsic
-def prefetch(typingctx, ptr, index):
-    """Hint the CPU to fetch the cache line of ``ptr[index]`` (LLVM ``llvm.prefetch``: read,
-    keep in all levels). Never faults, so an address past the end is harmless."""
-    if not isinstance(ptr, types.CPointer):
-        return None
-    sig = types.void(ptr, index)
-
-    def codegen(context, builder, signature, args):
-        i8p = ir.IntType(8).as_pointer()
-        i32 = ir.IntType(32)
-        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]),
-                                            "llvm.prefetch.p0")
-        p = builder.bitcast(builder.gep(args[0], [args[1]]), i8p)
-        builder.call(fn, [p, ir.Constant(i32, 0), ir.Constant(i32, 3), ir.Constant(i32, 1)])
-        return context.get_dummy_value()
-
-    return sig, codegen
 
 
 # ---- four boxes at once (SIMD) --------------------------------------------------------------------

@@ -77,9 +77,9 @@ import numpy as np
 from numba import int64, prange, uint64
 
 from raylab._jit import njit, pjit
-from raylab.accel.aabb import (data_ptr, data_ptr_f32, ray_box_flat, ray_box_tuple, safe_inv_dir, stack_f64, stack_i32,
-                               stack_i64, zero_mask)
+from raylab.accel.aabb import ray_box_flat, ray_box_tuple, safe_inv_dir, zero_mask
 from raylab.accel.layout import BVH, MAX_DEPTH, STACK_SIZE
+from raylab.core.intrinsics import data_ptr, data_ptr_f32, stack_f64, stack_i32, stack_i64
 from raylab.accel.wide import ROW, collapse_bvh4, hit_prim, traverse4, traverse4_packet, traverse4_stream
 from raylab.geometry.primitives import intersect_sdf_view, prim_bounds, sdf_view
 from raylab.scene.arrays import EM_NPARAM, MAT_DIFFUSE, MAT_NPARAM, SceneArrays, material_lobes
@@ -578,7 +578,7 @@ def scene_from_triangles(v, spheres=None, max_leaf=4, n_bins=16, reorder=True, a
 # non-inlined runtime call), and the refcount pruning pass only removes those pairs when nothing
 # between them can raise or touch the runtime. Measured on the 5k-triangle sphere, this bookkeeping
 # made a closest-hit query 3-5x slower than the traversal itself. Without the runtime the
-# traversal must not allocate, hence the stacks on the machine stack (aabb.stack_i32/stack_f64).
+# traversal must not allocate, hence the stacks on the machine stack (raylab.core.intrinsics.stack_i32/stack_f64).
 
 @njit(_nrt=False)
 def _traverse2(plo, phi, poff, pcnt, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax,

@@ -38,8 +38,9 @@ import numpy as np
 from numba import prange
 
 from raylab._jit import njit, pjit
-from raylab.accel.aabb import ray_box_tuple, safe_inv_dir, zero_mask, stack_f64, stack_i32
+from raylab.accel.aabb import ray_box_tuple, safe_inv_dir, zero_mask
 from raylab.accel.bvh import _as_boxes, as_rays, empty_hits
+from raylab.core.intrinsics import stack_f64, stack_i32
 from raylab.geometry.triangle import intersect_triangle_mt
 
 KD_LEAF = 3

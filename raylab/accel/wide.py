@@ -71,9 +71,9 @@ from numba import int64, uint64
 from numba.cpython.unsafe.numbers import trailing_zeros
 
 from raylab._jit import njit
-from raylab.accel.aabb import (FAR_SCALE, _slab, prefetch, ray_box4, ray_box4_interval, safe_inv_dir, stack_f64,
-                               stack_i32, zero_mask)
+from raylab.accel.aabb import FAR_SCALE, _slab, ray_box4, ray_box4_interval, safe_inv_dir, zero_mask
 from raylab.accel.layout import MAX_DEPTH
+from raylab.core.intrinsics import prefetch, stack_f64, stack_i32
 from raylab.geometry.sphere import intersect_sphere
 from raylab.geometry.triangle import intersect_triangle_mt, intersect_triangle_watertight
 

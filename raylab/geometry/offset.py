@@ -33,12 +33,11 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from llvmlite import ir
-from numba import prange, types
-from numba.extending import intrinsic
+from numba import prange
 
 from raylab._jit import njit, pjit
 from raylab.accel.bvh import intersect, occluded
+from raylab.core.intrinsics import bits_f64, f64_bits
 from raylab.geometry.primitives import surface_at
 
 SPAWN_NONE = 0      # start the shadow ray at the computed hit point, tmin = 0 (acne)
@@ -47,40 +46,14 @@ SPAWN_ROBUST = 2    # Wächter & Binder offset (scale-aware)
 SPAWN_MODES = {"none": SPAWN_NONE, "epsilon": SPAWN_EPSILON, "robust": SPAWN_ROBUST}
 
 
-@intrinsic
-def _f64_bits(typingctx, x):
-    """Reinterpret a float64 as int64 (C++ ``float_as_int``)."""
-    if not isinstance(x, types.Float):
-        return None
-
-    def codegen(context, builder, signature, args):
-        v = context.cast(builder, args[0], signature.args[0], types.float64)
-        return builder.bitcast(v, ir.IntType(64))
-
-    return types.int64(x), codegen
-
-
-@intrinsic
-def _bits_f64(typingctx, i):
-    """Reinterpret an int64 as float64 (C++ ``int_as_float``)."""
-    if not isinstance(i, types.Integer):
-        return None
-
-    def codegen(context, builder, signature, args):
-        v = context.cast(builder, args[0], signature.args[0], types.int64)
-        return builder.bitcast(v, ir.DoubleType())
-
-    return types.float64(i), codegen
-
-
 @njit(inline="always")
 def _offset_axis(p, n):
     # [Wächter & Binder 2019, listing 6-1], float64 constants (see module docstring)
     of_i = int(256.0 * n)
     if p < 0.0:
-        p_i = _bits_f64(_f64_bits(p) - of_i)
+        p_i = bits_f64(f64_bits(p) - of_i)
     else:
-        p_i = _bits_f64(_f64_bits(p) + of_i)
+        p_i = bits_f64(f64_bits(p) + of_i)
     if abs(p) < 0.03125:
         return p + 2.0 ** -45 * n
     return p_i

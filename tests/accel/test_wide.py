@@ -5,10 +5,11 @@ import numba
 import numpy as np
 import pytest
 
-from raylab.accel.aabb import data_ptr, ray_box, ray_box4, safe_inv_dir, zero_mask
+from raylab.accel.aabb import ray_box, ray_box4, safe_inv_dir, zero_mask
 from raylab.accel.bvh import CHUNK, _chunk_coherent, scene_from_triangles, trace, trace_binary, trace_occluded
 from raylab.accel.wide import CHILD, COUNT, bvh4_stats
 from raylab.bench.accel import box_rays, pinhole_rays, random_soup, sphere_mesh
+from raylab.core.intrinsics import data_ptr
 from raylab.testing.scenes import prim_distance
 from raylab.geometry.primitives import scene_prim_bounds
 
