@@ -17,13 +17,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-
-
-def _A():
-    """``raylab.scene.arrays``, imported on first use: ``raylab.scene`` imports this module while it
-    initialises, so a top-level import here would be circular."""
-    from raylab.scene import arrays
-    return arrays
+from raylab.scene.arrays import (MAT_CONDUCTOR, MAT_DIELECTRIC, MAT_DIFFUSE, MAT_LECTURE, MAT_NPARAM, MAT_PHONG,
+                                 MAT_PLASTIC, MAT_ROUGHCONDUCTOR, MAT_THINDIELECTRIC, MATF_TWOSIDED)
 
 __all__ = ["MaterialSpec", "IOR_TABLE", "lookup_ior", "fresnel_diffuse_reflectance", "diffuse", "phong",
            "conductor", "roughconductor", "dielectric", "thindielectric", "plastic", "lecture",
@@ -124,14 +119,14 @@ def _positive(value, what, allow_zero=False):
 
 
 def _row():
-    return np.zeros(_A().MAT_NPARAM, dtype=np.float64)
+    return np.zeros(MAT_NPARAM, dtype=np.float64)
 
 
 def diffuse(reflectance=0.5):
     """Lambertian BRDF f = ρ/π (Mitsuba ``diffuse``, one-sided). Lecture §3, §8."""
     p = _row()
     p[0:3] = _rgb(reflectance, "diffuse.reflectance", 0.0, 1.0)
-    return MaterialSpec(_A().MAT_DIFFUSE, 0, p)
+    return MaterialSpec(MAT_DIFFUSE, 0, p)
 
 
 def phong(kd=0.5, ks=0.2, exponent=30.0):
@@ -148,7 +143,7 @@ def phong(kd=0.5, ks=0.2, exponent=30.0):
     p[0:3] = kd
     p[3:6] = ks
     p[6] = _positive(exponent, "phong.exponent", allow_zero=True)
-    return MaterialSpec(_A().MAT_PHONG, 0, p)
+    return MaterialSpec(MAT_PHONG, 0, p)
 
 
 def conductor(specular_reflectance=1.0, material="none"):
@@ -157,7 +152,7 @@ def conductor(specular_reflectance=1.0, material="none"):
         raise ValueError(f"conductor: only material='none' (F = specular_reflectance) is supported, got {material!r}")
     p = _row()
     p[0:3] = _rgb(specular_reflectance, "conductor.specular_reflectance", 0.0, 1.0)
-    return MaterialSpec(_A().MAT_CONDUCTOR, 0, p)
+    return MaterialSpec(MAT_CONDUCTOR, 0, p)
 
 
 def roughconductor(alpha=0.1, specular_reflectance=1.0, alpha_v=None, sample_visible=True,
@@ -179,7 +174,7 @@ def roughconductor(alpha=0.1, specular_reflectance=1.0, alpha_v=None, sample_vis
     p[3] = au
     p[4] = av
     p[5] = 1.0 if sample_visible else 0.0
-    return MaterialSpec(_A().MAT_ROUGHCONDUCTOR, 0, p)
+    return MaterialSpec(MAT_ROUGHCONDUCTOR, 0, p)
 
 
 def _eta(int_ior, ext_ior, who):
@@ -194,7 +189,7 @@ def dielectric(int_ior=1.5046, ext_ior=1.000277, specular_reflectance=1.0, specu
     p[0] = _eta(int_ior, ext_ior, "dielectric")
     p[1:4] = _rgb(specular_reflectance, "dielectric.specular_reflectance", 0.0, 1.0)
     p[4:7] = _rgb(specular_transmittance, "dielectric.specular_transmittance", 0.0, 1.0)
-    return MaterialSpec(_A().MAT_DIELECTRIC, _A().MATF_TWOSIDED, p)
+    return MaterialSpec(MAT_DIELECTRIC, MATF_TWOSIDED, p)
 
 
 def thindielectric(int_ior=1.5046, ext_ior=1.000277, specular_reflectance=1.0, specular_transmittance=1.0):
@@ -203,7 +198,7 @@ def thindielectric(int_ior=1.5046, ext_ior=1.000277, specular_reflectance=1.0, s
     p[0] = _eta(int_ior, ext_ior, "thindielectric")
     p[1:4] = _rgb(specular_reflectance, "thindielectric.specular_reflectance", 0.0, 1.0)
     p[4:7] = _rgb(specular_transmittance, "thindielectric.specular_transmittance", 0.0, 1.0)
-    return MaterialSpec(_A().MAT_THINDIELECTRIC, _A().MATF_TWOSIDED, p)
+    return MaterialSpec(MAT_THINDIELECTRIC, MATF_TWOSIDED, p)
 
 
 def plastic(diffuse_reflectance=0.5, int_ior=1.49, ext_ior=1.000277, nonlinear=False, specular_reflectance=1.0):
@@ -219,7 +214,7 @@ def plastic(diffuse_reflectance=0.5, int_ior=1.49, ext_ior=1.000277, nonlinear=F
     p[4] = fresnel_diffuse_reflectance(1.0 / eta)
     p[5] = 1.0 if nonlinear else 0.0
     p[6:9] = _rgb(specular_reflectance, "plastic.specular_reflectance", 0.0, 1.0)
-    return MaterialSpec(_A().MAT_PLASTIC, 0, p)
+    return MaterialSpec(MAT_PLASTIC, 0, p)
 
 
 def lecture(kd=0.5, ks=0.0, exponent=0.0, kt=0.0, eta=1.5):
@@ -241,19 +236,16 @@ def lecture(kd=0.5, ks=0.0, exponent=0.0, kt=0.0, eta=1.5):
     p[6] = _positive(exponent, "lecture.exponent", allow_zero=True)
     p[7:10] = kt
     p[10] = lookup_ior(eta, "lecture.eta")
-    return MaterialSpec(_A().MAT_LECTURE, _A().MATF_TWOSIDED, p)
+    return MaterialSpec(MAT_LECTURE, MATF_TWOSIDED, p)
 
 
 def twosided(spec):
     """Mitsuba ``twosided``: the same BSDF on both sides (the frame flips to the side of wo)."""
     if not isinstance(spec, MaterialSpec):
         raise ValueError(f"twosided: expected a MaterialSpec, got {type(spec).__name__}")
-    return MaterialSpec(spec.type, spec.flags | _A().MATF_TWOSIDED, spec.params.copy())
+    return MaterialSpec(spec.type, spec.flags | MATF_TWOSIDED, spec.params.copy())
 
 
-def __getattr__(name):
-    # DEFAULT_MATERIAL = diffuse(0.5), what Mitsuba gives a shape without a BSDF (README item 6);
-    # built on access (PEP 562) so importing this module never imports raylab.scene.
-    if name == "DEFAULT_MATERIAL":
-        return diffuse(0.5)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+DEFAULT_MATERIAL = diffuse(0.5)
+"""What a shape without a BSDF gets: Mitsuba's default, ``diffuse`` with reflectance 0.5 (README item 6)."""
+DEFAULT_MATERIAL.params.setflags(write=False)
