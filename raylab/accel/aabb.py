@@ -30,8 +30,12 @@ from numba import types
 from numba.extending import intrinsic
 
 from raylab._jit import njit
-# the stack and pointer helpers used to live here; raylab.core.intrinsics has them now
-from raylab.core.intrinsics import data_ptr, data_ptr_f32, prefetch, stack_f64, stack_i32, stack_i64  # noqa: F401
+# the stack and pointer helpers used to live here (old import path); raylab.core.intrinsics has them
+from raylab.core.intrinsics import data_ptr, data_ptr_f32, prefetch, stack_f64, stack_i32, stack_i64
+
+__all__ = ["GAMMA3", "FAR_SCALE", "TINY_DIR", "safe_inv_dir", "zero_mask", "ray_box", "ray_box_flat", "ray_box_tuple",
+           "ray_box4", "ray_box4_interval",
+           "data_ptr", "data_ptr_f32", "prefetch", "stack_f64", "stack_i32", "stack_i64"]
 
 GAMMA3 = 3.0 * 2.0 ** -53 / (1.0 - 3.0 * 2.0 ** -53)
 FAR_SCALE = 1.0 + 2.0 * GAMMA3     # Ize 2013: t_far·(1 + 2γ₃) encloses the exact slab interval

@@ -78,11 +78,14 @@ from numba import int64, prange, uint64
 
 from raylab._jit import njit, pjit
 from raylab.accel.aabb import ray_box_flat, ray_box_tuple, safe_inv_dir, zero_mask
-from raylab.accel.layout import BVH, MAX_DEPTH, STACK_SIZE
-from raylab.core.intrinsics import data_ptr, data_ptr_f32, stack_f64, stack_i32, stack_i64
+from raylab.accel.layout import BVH, MAX_DEPTH
 from raylab.accel.wide import ROW, collapse_bvh4, hit_prim, traverse4, traverse4_packet, traverse4_stream
+from raylab.core.intrinsics import data_ptr, data_ptr_f32, stack_f64, stack_i32, stack_i64
 from raylab.geometry.primitives import intersect_sdf_view, prim_bounds, sdf_view
 from raylab.scene.arrays import EM_NPARAM, MAT_DIFFUSE, MAT_NPARAM, SceneArrays, material_lobes
+
+STACK_SIZE = 64
+"""Entries of the binary traversal stack (> MAX_DEPTH: each level pushes at most one node)."""
 
 
 # ---- build ---------------------------------------------------------------------------------------

@@ -11,8 +11,6 @@ import numpy as np
 
 MAX_DEPTH = 60
 """Deepest node level the build creates (deeper subtrees become one leaf)."""
-STACK_SIZE = 64
-"""Entries of the binary traversal stack (> MAX_DEPTH: each level pushes at most one node)."""
 
 
 class BVH(NamedTuple):
