@@ -41,7 +41,7 @@ def main(argv=None):
 
     from raylab._jit import set_threads
     from raylab.geometry import sdf
-    from raylab.geometry import sdf_render as R
+    from raylab.demos import sdf_render as R
 
     nthreads = set_threads(args.threads)
     ers = (0.0, 1e-5, 1e-4, 1e-3, 1e-2, 3e-2)

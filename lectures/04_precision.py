@@ -38,7 +38,8 @@ def main(argv=None):
         seed_help="tilt of the test plane",
     )
 
-    from raylab.geometry.offset import acne_fraction, acne_scene, offset_origins
+    from raylab.demos.acne import acne_fraction, acne_scene
+    from raylab.geometry.offset import offset_origins
 
     w, h = (96, 72) if args.fast else (320, 240)
     rng = np.random.default_rng(args.seed)

@@ -36,7 +36,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 def slice_figure(plt, out):
     """2-D slice z = 0 of a little SDF with the circles of two marches."""
     from raylab.geometry import sdf
-    from raylab.geometry.sdf_render import march_points
+    from raylab.demos.sdf_render import march_points
     shape = sdf.union(sdf.translate(sdf.sphere(0.6), (0.6, 0.5, 0.0)),
                       sdf.translate(sdf.rotate(sdf.box((0.5, 0.25, 0.5)), (0, 0, 1), 25), (1.7, -0.5, 0.0)),
                       sdf.translate(sdf.box((0.02, 0.9, 0.5)), (2.6, 0.3, 0.0)))
@@ -80,7 +80,7 @@ def main(argv=None):
     )
 
     from raylab.geometry import sdf
-    from raylab.geometry import sdf_render as R
+    from raylab.demos import sdf_render as R
     from raylab.image import tonemap_srgb
 
     W, H = (80, 50) if args.fast else (400, 250)

@@ -6,8 +6,8 @@ import pytest
 
 from raylab._jit import njit
 from raylab.accel.bvh import scene_from_triangles, trace_occluded
-from raylab.geometry.offset import (acne_fraction, acne_scene, offset_origins, offset_point, offset_ray_origin_eps,
-                                    shade_point_light)
+from raylab.demos.acne import acne_fraction, acne_scene, shade_point_light
+from raylab.geometry.offset import offset_origins, offset_point, offset_ray_origin_eps
 
 
 def test_integer_ulp_offset_per_axis():
@@ -114,3 +114,12 @@ def test_shade_point_light_image_and_errors():
         shade_point_light(a, "epsilon", eps=-1.0)
     with pytest.raises(ValueError, match="scale"):
         acne_scene(0.0)
+
+
+def test_old_import_paths_of_the_demos():
+    from raylab.demos import acne, sdf_render
+    from raylab.geometry import offset, sdf_render as old_render
+    assert offset.acne_scene is acne.acne_scene and offset.SPAWN_MODES is acne.SPAWN_MODES
+    assert old_render.march_image is sdf_render.march_image
+    with pytest.raises(AttributeError):
+        offset.no_such_name

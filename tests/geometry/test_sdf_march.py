@@ -472,7 +472,7 @@ def test13_two_sided_soft_shadow_is_half_on_the_shadow_boundary():
 
 def test14_march_image_agrees_with_single_ray_intersections():
     from raylab.camera import generate_ray
-    from raylab.geometry import sdf_render as R
+    from raylab.demos import sdf_render as R
     scene = R.demo_scene()
     row, lo, hi = scene.encode()
     cam = R.demo_camera(24, 16)
@@ -492,7 +492,7 @@ def test14_march_image_agrees_with_single_ray_intersections():
 
 
 def test15_shadow_models_against_the_area_light_reference():
-    from raylab.geometry import sdf_render as R
+    from raylab.demos import sdf_render as R
     scene = R.demo_scene()
     row, lo, hi = scene.encode()
     cam = R.demo_camera(48, 30)
