@@ -43,6 +43,7 @@ from raylab.core.rng import uniform01
 from raylab.geometry import sdf
 from raylab.geometry.sdf import (H_EPS_ABS, H_EPS_REL, H_MAX_STEPS, H_OMEGA, STATUS_HIT, ray_box,
                                  sdf_normal, sdf_scratch, soft_shadow, soft_shadow_smooth, sphere_trace)
+from raylab.geometry.sdf.builder import _as_row
 
 SHADOW_MODES = {"none": 0, "hard": 1, "soft": 2, "smooth": 3, "area": 4}
 
@@ -70,7 +71,7 @@ def _row_box(obj, lo, hi):
         return row, (lo2 if lo is None else np.asarray(lo, float)), (hi2 if hi is None else np.asarray(hi, float))
     if lo is None or hi is None:
         raise ValueError("sdf_render: pass lo and hi with an encoded row (or pass an SDF)")
-    row, _, _ = sdf._as_row(obj)
+    row, _, _ = _as_row(obj)
     return row, np.asarray(lo, float).reshape(3), np.asarray(hi, float).reshape(3)
 
 
