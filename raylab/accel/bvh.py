@@ -72,32 +72,20 @@ References
        Traversal using Multi-branching BVHs", IEEE Symposium on Interactive Ray Tracing 2008.
 """
 import math
-from typing import NamedTuple
 
 import numpy as np
 from numba import int64, prange, uint64
 
 from raylab._jit import njit, pjit
-from raylab.accel.aabb import (data_ptr, data_ptr_f32, ray_box_flat, ray_box_tuple, safe_inv_dir, stack_f64, stack_i32,
-                               stack_i64, zero_mask)
+from raylab.accel.aabb import ray_box_flat, ray_box_tuple, safe_inv_dir, zero_mask
+from raylab.accel.layout import BVH, MAX_DEPTH
 from raylab.accel.wide import ROW, collapse_bvh4, hit_prim, traverse4, traverse4_packet, traverse4_stream
+from raylab.core.intrinsics import data_ptr, data_ptr_f32, stack_f64, stack_i32, stack_i64
 from raylab.geometry.primitives import intersect_sdf_view, prim_bounds, sdf_view
-from raylab.scene.arrays import EM_NPARAM, MAT_DIFFUSE, MAT_NPARAM, SceneArrays
+from raylab.scene.arrays import EM_NPARAM, MAT_DIFFUSE, MAT_NPARAM, SceneArrays, material_lobes
 
-MAX_DEPTH = 60
-"""Deepest node level the build creates (deeper subtrees become one leaf)."""
 STACK_SIZE = 64
-"""Entries of the traversal stack (> MAX_DEPTH: each level pushes at most one node)."""
-
-
-class BVH(NamedTuple):
-    """A flattened BVH (depth-first node order); see the module docstring for the layout."""
-    lo: np.ndarray      # (N, 3) float64 node box min
-    hi: np.ndarray      # (N, 3) float64 node box max
-    offset: np.ndarray  # (N,) int32 leaf: first index into prims; interior: right child
-    count: np.ndarray   # (N,) int32 leaf: number of prims (> 0); interior: 0
-    axis: np.ndarray    # (N,) int32 split axis of interior nodes (0 for leaves)
-    prims: np.ndarray   # (P,) int32 primitive ids in leaf order
+"""Entries of the binary traversal stack (> MAX_DEPTH: each level pushes at most one node)."""
 
 
 # ---- build ---------------------------------------------------------------------------------------
@@ -578,6 +566,7 @@ def scene_from_triangles(v, spheres=None, max_leaf=4, n_bins=16, reorder=True, a
         sdf_hi=np.ascontiguousarray(sdf_hi),
         prim_mat=np.zeros(P, np.int32), prim_light=np.full(P, -1, np.int32),
         mat_type=np.array([MAT_DIFFUSE], np.int32), mat_flags=np.zeros(1, np.int32), mat_param=mat_param,
+        mat_lobes=material_lobes([MAT_DIFFUSE], mat_param),
         em_type=np.zeros(0, np.int32), em_prim=np.zeros(0, np.int32), em_param=np.zeros((0, EM_NPARAM)),
         em_cdf=np.zeros(1), em_pmf=np.zeros(0), env_em=np.int64(-1),
         bounds_lo=blo, bounds_hi=bhi,
@@ -592,7 +581,7 @@ def scene_from_triangles(v, spheres=None, max_leaf=4, n_bins=16, reorder=True, a
 # non-inlined runtime call), and the refcount pruning pass only removes those pairs when nothing
 # between them can raise or touch the runtime. Measured on the 5k-triangle sphere, this bookkeeping
 # made a closest-hit query 3-5x slower than the traversal itself. Without the runtime the
-# traversal must not allocate, hence the stacks on the machine stack (aabb.stack_i32/stack_f64).
+# traversal must not allocate, hence the stacks on the machine stack (raylab.core.intrinsics.stack_i32/stack_f64).
 
 @njit(_nrt=False)
 def _traverse2(plo, phi, poff, pcnt, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax,
