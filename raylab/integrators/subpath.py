@@ -41,7 +41,6 @@ from raylab.accel.bvh import intersect
 from raylab.core.vec import dot, hadamard, max_comp, mul, neg, sub
 from raylab.geometry.offset import offset_ray_origin
 from raylab.geometry.primitives import surface_at
-from raylab.integrators._pathcommon import relative_eta
 from raylab.lights.sample import sample_emission
 from raylab.materials.bsdf import bsdf_pdf, bsdf_sample
 from raylab.sampling.sampler import sample_1d, sample_2d
@@ -234,7 +233,7 @@ def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o,
         # ---- sample the next direction [Veach97 §10.2: the adjoint BSDF on light paths] ----
         u_lobe = sample_1d(smp, stream, index, dim + lobe_offset)
         u1, u2 = sample_2d(smp, stream, index, dim + lobe_offset + 1)
-        ok, wi, weight, pdf_fwd, delta = bsdf_sample(scene, m, wo, ng, ns, u_lobe, u1, u2, mode)
+        ok, wi, weight, pdf_fwd, delta, eta = bsdf_sample(scene, m, wo, ng, ns, u_lobe, u1, u2, mode)
         if not ok:
             return n, rays, 0
         pdf_rev = bsdf_pdf(scene, m, wi, wo, ng, ns)
@@ -247,8 +246,7 @@ def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o,
             vi[n - 1, DELTA] = 1
             pdf_fwd = abs(dot(wi, ng))
             pdf_rev = abs(dot(wo, ng))
-            ee = relative_eta(scene, m, wo, wi, ng)
-            eta2 *= ee * ee
+            eta2 *= eta * eta
         # the previous vertex as the walk from the other end would reach it
         vf[n - 2, PDF_REV] = convert_density(scene, pdf_rev, p, vf, vi, n - 2)
         beta = hadamard(beta, weight)
