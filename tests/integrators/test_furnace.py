@@ -1,4 +1,6 @@
-"""Furnace tests: scenes whose radiance is known in closed form, for every path tracer.
+"""Furnace tests: scenes whose radiance is known in closed form, for every per-pixel unbiased
+integrator of the registry (the iterative ones get the same furnaces, tested with batch means, in
+``test_light_transport.py``).
 
 * **White furnace** (built-in ``furnace-env``): a convex one-sided Lambertian sphere of albedo a
   under a constant environment L. A ray leaving the sphere never meets it again, so every pixel
@@ -22,12 +24,13 @@ import pytest
 from scipy import stats
 
 from raylab.camera import camera_rays
+from raylab.integrators import registry
 from raylab.materials.params import diffuse
 from raylab.render import render
 from raylab.scene import Scene, SceneWarning, load
 from raylab.testing.stats import assert_mean_close, sidak_alpha
 
-PT = ["pt-uniform", "pt-cosine", "pt-nee", "pt-mis"]
+PT = registry.names(unbiased=True, kind="pixel")     # iterative methods: test_light_transport.py
 ALPHA = 1e-6
 
 
