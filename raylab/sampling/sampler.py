@@ -4,7 +4,8 @@ Lecture plan: "Стратегии сэмплирования – стохаст�
 asks for the number of sample ``index`` of pixel/path ``stream`` in dimension ``dim``;
 ``sample_1d`` / ``sample_2d`` answer from one of four strategies chosen by ``Sampler.kind``,
 so integrators swap them without changes. Every value is a pure function of
-(seed, stream, index, dim): bit-identical whatever the thread count or call order.
+(seed, stream, index, dim): bit-identical whatever the thread count or call order. A fifth
+kind, ``pss``, reads the numbers from a Markov chain's state vector instead (below).
 
 Dimension convention (INTERFACES.md): dims 0,1 = pixel jitter, 2,3 = lens, then per bounce.
 ``sample_2d(smp, stream, index, dim)`` consumes dims ``dim`` and ``dim + 1``.
@@ -33,6 +34,20 @@ Strategies
     The first 2^m samples of each dimension pair form a (0, m, 2)-net, for any number of
     dimensions. ``spp`` is unused; powers of two give the best nets.
 
+``pss`` (primary sample space; not a ``--sampler`` choice, built by ``make_pss_sampler``)
+    The numbers of a path are the coordinates of a point of the unit hypercube held in
+    ``Sampler.u`` (one row per Markov chain), so Metropolis light transport can run any
+    integrator kernel unchanged on a chain's state [4]_ [5]_. ``stream`` selects the row (the
+    chain) and ``index`` is ignored. A dimension goes to a compact column, interleaving the
+    camera and light sub-paths the way pbrt-v4's ``MLTSampler`` interleaves its streams: camera
+    dim ``d < LIGHT_DIM0`` -> column ``2·d``, light dim ``LIGHT_DIM0 + d`` -> column ``2·d + 1``
+    (``pss_column``). The chain's state is the first ``n_dims`` columns only: a dimension whose
+    column is beyond the vector (or a ``stream`` beyond its rows) gets the independent number
+    ``uniform01(seed, stream, index, dim)``, never an out-of-bounds read, so a path that uses
+    more dimensions than the vector holds is not fully controlled by the chain (its tail is
+    fresh noise at every evaluation; size the vector for ``max_depth``). ``sample_2d`` returns
+    the columns of ``dim`` and ``dim + 1``. The mutations live in ``raylab.sampling.pss``.
+
 All four are unbiased for every (stream, dim): each single value is uniform on [0, 1)
 (exactly for ``independent``/``stratified``/``halton`` given an ideal hash; Sobol's
 hash-based Owen scramble is Burley's approximation).
@@ -43,6 +58,10 @@ References
    (Stratified, Halton, PaddedSobol samplers).
 .. [2] B. Burley, "Practical hash-based Owen scrambling", JCGT 9(4), 2020.
 .. [3] A. Kensler, "Correlated multi-jittered sampling", Pixar TM 13-01, 2013.
+.. [4] C. Kelemen, L. Szirmay-Kalos, G. Antal, F. Csonka, "A simple and robust mutation
+   strategy for the Metropolis light transport algorithm", Eurographics 2002.
+.. [5] M. Pharr, W. Jakob, G. Humphreys, "Physically Based Rendering", 4th ed., §13.4
+   (``MLTSampler``).
 """
 import math
 from typing import NamedTuple
@@ -51,6 +70,7 @@ import numpy as np
 
 from raylab._jit import njit
 from raylab.core.rng import hash_u64, mix64, permute_index, uniform01, _check_int
+from raylab.sampling.streams import LIGHT_DIM0
 from raylab.sampling.qmc import (N_PRIMES, PRIMES, owen_scrambled_radical_inverse, sobol_1d_owen,
                                  sobol_2d_owen)
 
@@ -58,6 +78,7 @@ SAMPLER_INDEPENDENT = 0
 SAMPLER_STRATIFIED = 1
 SAMPLER_HALTON = 2
 SAMPLER_SOBOL = 3
+SAMPLER_PSS = 4
 SAMPLER_NAMES = {"independent": SAMPLER_INDEPENDENT, "stratified": SAMPLER_STRATIFIED,
                  "halton": SAMPLER_HALTON, "sobol": SAMPLER_SOBOL}
 
@@ -69,11 +90,17 @@ _MASK32 = np.uint64(0xFFFFFFFF)
 _S32 = np.uint64(32)
 
 
+_NO_U = np.zeros((0, 0), dtype=np.float64)   # the (empty) state of the non-PSS kinds
+
+
 class Sampler(NamedTuple):
-    """Which strategy (``kind``), its ``seed`` and the planned samples per stream ``spp``."""
+    """Which strategy (``kind``), its ``seed``, the planned samples per stream ``spp`` and, for
+    ``SAMPLER_PSS``, the chains' primary-sample vectors ``u`` (float64, (n_chains, n_dims),
+    C-contiguous; a (0, 0) array for the other kinds, so every kind has one Numba type)."""
     kind: int
     seed: int
     spp: int
+    u: np.ndarray = _NO_U
 
 
 def make_sampler(name="independent", seed=0, spp=1):
@@ -98,7 +125,47 @@ def make_sampler(name="independent", seed=0, spp=1):
     spp = _check_int("spp", spp, 1)
     if spp >= 2 ** 31:
         raise ValueError(f"spp must be < 2**31, got {spp}")
-    return Sampler(SAMPLER_NAMES[name], seed, spp)
+    return Sampler(SAMPLER_NAMES[name], seed, spp, np.zeros((0, 0), dtype=np.float64))
+
+
+def make_pss_sampler(u, seed=0):
+    """A primary-sample-space ``Sampler`` reading chain ``stream``'s numbers from row ``u[stream]``.
+
+    Parameters
+    ----------
+    u : numpy.ndarray, float64, shape (n_chains, n_dims), C-contiguous
+        The chains' states, values in [0, 1). Held by reference, not copied: a mutation written
+        into ``u`` (``raylab.sampling.pss``) is what the next kernel call sees.
+    seed : int
+        0 <= seed < 2**63; seeds the independent numbers of dimensions beyond ``n_dims``.
+
+    Returns
+    -------
+    Sampler
+        ``kind = SAMPLER_PSS``. ``sample_1d(smp, chain, index, dim)`` is
+        ``u[chain, pss_column(dim)]`` when that column exists, else
+        ``uniform01(seed, chain, index, dim)``; ``index`` selects nothing in the vector.
+    """
+    if not (isinstance(u, np.ndarray) and u.dtype == np.float64 and u.ndim == 2
+            and u.flags.c_contiguous and u.flags.writeable):
+        raise ValueError("make_pss_sampler: u must be a writeable, C-contiguous float64 array of shape "
+                         "(n_chains, n_dims) (e.g. np.ascontiguousarray(u, dtype=np.float64)); it is "
+                         "held by reference so that chain mutations reach the kernels")
+    seed = _check_int("seed", seed, 0)
+    return Sampler(SAMPLER_PSS, seed, 1, u)
+
+
+@njit
+def pss_column(dim):
+    """Column of the PSS vector that holds global dimension ``dim``.
+
+    Camera dims ``d < LIGHT_DIM0`` -> ``2·d``; light-sub-path dims ``LIGHT_DIM0 + d`` ->
+    ``2·d + 1`` (``raylab.sampling.streams``), so n columns hold the first ⌈n/2⌉ camera and
+    ⌊n/2⌋ light dimensions.
+    """
+    if dim < LIGHT_DIM0:
+        return 2 * dim
+    return 2 * (dim - LIGHT_DIM0) + 1
 
 
 @njit
@@ -156,6 +223,10 @@ def sample_1d(smp, stream, index, dim):
     if kind == SAMPLER_SOBOL:
         ki, kx, ky = _sobol_keys(smp.seed, stream, index, dim)
         return sobol_1d_owen(index, ki, kx)
+    if kind == SAMPLER_PSS:
+        col = pss_column(dim)
+        if 0 <= stream < smp.u.shape[0] and col < smp.u.shape[1]:
+            return smp.u[stream, col]
     return uniform01(smp.seed, stream, index, dim)
 
 
@@ -187,7 +258,8 @@ def sample_2d(smp, stream, index, dim):
     if kind == SAMPLER_SOBOL:
         ki, kx, ky = _sobol_keys(smp.seed, stream, index, dim)
         return sobol_2d_owen(index, ki, kx, ky)
-    # independent and Halton: two 1D values (Halton dims d, d+1 form a 2D Halton projection);
+    # independent, Halton and PSS: two 1D values (Halton dims d, d+1 form a 2D Halton
+    # projection; PSS reads the columns of d and d + 1);
     # a loop rather than two calls keeps one inlined copy of sample_1d (compile time)
     u1 = 0.0
     u2 = 0.0
