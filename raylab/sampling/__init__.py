@@ -8,8 +8,8 @@ from raylab.sampling.qmc import (N_PRIMES, PRIMES, halton, nested_uniform_scramb
                                  owen_scrambled_radical_inverse, radical_inverse, sobol_2d_owen,
                                  sobol_u32)
 from raylab.sampling.sampler import (SAMPLER_HALTON, SAMPLER_INDEPENDENT, SAMPLER_NAMES,
-                                     SAMPLER_PSS, SAMPLER_SOBOL, SAMPLER_STRATIFIED, Sampler,
-                                     make_pss_sampler, make_sampler, pss_column, sample_1d,
+                                     SAMPLER_PSS, SAMPLER_SOBOL, SAMPLER_STRATIFIED, PSSSampler,
+                                     Sampler, make_pss_sampler, make_sampler, pss_column, sample_1d,
                                      sample_2d, sample_points)
 from raylab.sampling.warp import (WARP_NAMES, cosine_hemisphere_pdf, invert_cosine_hemisphere_sample,
                                   invert_phong_lobe_lecture_sample, invert_phong_lobe_sample,

@@ -36,7 +36,7 @@ Strategies
 
 ``pss`` (primary sample space; not a ``--sampler`` choice, built by ``make_pss_sampler``)
     The numbers of a path are the coordinates of a point of the unit hypercube held in
-    ``Sampler.u`` (one row per Markov chain), so Metropolis light transport can run any
+    ``PSSSampler.u`` (one row per Markov chain), so Metropolis light transport can run any
     integrator kernel unchanged on a chain's state [4]_ [5]_. ``stream`` selects the row (the
     chain) and ``index`` is ignored. A dimension goes to a compact column, interleaving the
     camera and light sub-paths the way pbrt-v4's ``MLTSampler`` interleaves its streams: camera
@@ -47,6 +47,10 @@ Strategies
     more dimensions than the vector holds is not fully controlled by the chain (its tail is
     fresh noise at every evaluation; size the vector for ``max_depth``). ``sample_2d`` returns
     the columns of ``dim`` and ``dim + 1``. The mutations live in ``raylab.sampling.pss``.
+    ``PSSSampler`` is a NamedTuple of its own, not a field of ``Sampler``: an array inside
+    ``Sampler`` made every other kind slower (pt-mis on cornell 96², 1 thread: +11 % CPU time
+    even with the PSS branch removed), while with its own Numba type the PSS lookup is resolved
+    at compile time and the other kinds compile to the code they had before.
 
 All four are unbiased for every (stream, dim): each single value is uniform on [0, 1)
 (exactly for ``independent``/``stratified``/``halton`` given an ideal hash; Sobol's
@@ -67,6 +71,9 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+
+from numba import types
+from numba.extending import overload
 
 from raylab._jit import njit
 from raylab.core.rng import hash_u64, mix64, permute_index, uniform01, _check_int
@@ -90,17 +97,21 @@ _MASK32 = np.uint64(0xFFFFFFFF)
 _S32 = np.uint64(32)
 
 
-_NO_U = np.zeros((0, 0), dtype=np.float64)   # the (empty) state of the non-PSS kinds
-
-
 class Sampler(NamedTuple):
-    """Which strategy (``kind``), its ``seed``, the planned samples per stream ``spp`` and, for
-    ``SAMPLER_PSS``, the chains' primary-sample vectors ``u`` (float64, (n_chains, n_dims),
-    C-contiguous; a (0, 0) array for the other kinds, so every kind has one Numba type)."""
+    """Which strategy (``kind``), its ``seed`` and the planned samples per stream ``spp``."""
     kind: int
     seed: int
     spp: int
-    u: np.ndarray = _NO_U
+
+
+class PSSSampler(NamedTuple):
+    """The primary-sample-space sampler (``kind = SAMPLER_PSS``): ``Sampler``'s fields and the
+    chains' vectors ``u`` (float64, (n_chains, n_dims), C-contiguous). Made by
+    ``make_pss_sampler``; accepted wherever a ``Sampler`` is."""
+    kind: int
+    seed: int
+    spp: int
+    u: np.ndarray
 
 
 def make_sampler(name="independent", seed=0, spp=1):
@@ -125,11 +136,11 @@ def make_sampler(name="independent", seed=0, spp=1):
     spp = _check_int("spp", spp, 1)
     if spp >= 2 ** 31:
         raise ValueError(f"spp must be < 2**31, got {spp}")
-    return Sampler(SAMPLER_NAMES[name], seed, spp, np.zeros((0, 0), dtype=np.float64))
+    return Sampler(SAMPLER_NAMES[name], seed, spp)
 
 
 def make_pss_sampler(u, seed=0):
-    """A primary-sample-space ``Sampler`` reading chain ``stream``'s numbers from row ``u[stream]``.
+    """A primary-sample-space sampler reading chain ``stream``'s numbers from row ``u[stream]``.
 
     Parameters
     ----------
@@ -141,7 +152,7 @@ def make_pss_sampler(u, seed=0):
 
     Returns
     -------
-    Sampler
+    PSSSampler
         ``kind = SAMPLER_PSS``. ``sample_1d(smp, chain, index, dim)`` is
         ``u[chain, pss_column(dim)]`` when that column exists, else
         ``uniform01(seed, chain, index, dim)``; ``index`` selects nothing in the vector.
@@ -152,7 +163,7 @@ def make_pss_sampler(u, seed=0):
                          "(n_chains, n_dims) (e.g. np.ascontiguousarray(u, dtype=np.float64)); it is "
                          "held by reference so that chain mutations reach the kernels")
     seed = _check_int("seed", seed, 0)
-    return Sampler(SAMPLER_PSS, seed, 1, u)
+    return PSSSampler(SAMPLER_PSS, seed, 1, u)
 
 
 @njit
@@ -166,6 +177,32 @@ def pss_column(dim):
     if dim < LIGHT_DIM0:
         return 2 * dim
     return 2 * (dim - LIGHT_DIM0) + 1
+
+
+def _pss_value(smp, stream, dim):
+    """(True, ``u[stream, pss_column(dim)]``) when ``smp`` is a ``PSSSampler`` whose vector holds
+    that entry, else (False, 0.0). Plain Python (``NUMBA_DISABLE_JIT``); kernels get the
+    overload below, chosen by the sampler's Numba type."""
+    if isinstance(smp, PSSSampler):
+        col = pss_column(dim)
+        if 0 <= stream < smp.u.shape[0] and col < smp.u.shape[1]:
+            return True, smp.u[stream, col]
+    return False, 0.0
+
+
+@overload(_pss_value, inline="always")
+def _ov_pss_value(smp, stream, dim):
+    if isinstance(smp, types.NamedTuple) and smp.instance_class is PSSSampler:
+        def impl(smp, stream, dim):
+            col = pss_column(dim)
+            if 0 <= stream < smp.u.shape[0] and col < smp.u.shape[1]:
+                return True, smp.u[stream, col]
+            return False, 0.0
+        return impl
+
+    def impl_other(smp, stream, dim):   # the other kinds: a constant, folded away
+        return False, 0.0
+    return impl_other
 
 
 @njit
@@ -224,9 +261,9 @@ def sample_1d(smp, stream, index, dim):
         ki, kx, ky = _sobol_keys(smp.seed, stream, index, dim)
         return sobol_1d_owen(index, ki, kx)
     if kind == SAMPLER_PSS:
-        col = pss_column(dim)
-        if 0 <= stream < smp.u.shape[0] and col < smp.u.shape[1]:
-            return smp.u[stream, col]
+        ok, v = _pss_value(smp, stream, dim)
+        if ok:
+            return v
     return uniform01(smp.seed, stream, index, dim)
 
 
@@ -303,7 +340,7 @@ def sample_points(smp, n, ndim=2, stream=0, start=0):
     -------
     numpy.ndarray, shape (n, ndim), float64 in [0, 1)
     """
-    if not isinstance(smp, Sampler):
+    if not isinstance(smp, (Sampler, PSSSampler)):
         raise ValueError(f"smp must be a Sampler (see make_sampler), got {type(smp).__name__}")
     n = _check_int("n", n, 0)
     ndim = _check_int("ndim", ndim, 1)

@@ -8,7 +8,7 @@ import pytest
 
 from raylab.core.rng import uniform01
 from raylab.sampling import pss
-from raylab.sampling.sampler import (SAMPLER_PSS, make_pss_sampler, make_sampler, pss_column,
+from raylab.sampling.sampler import (SAMPLER_PSS, PSSSampler, make_pss_sampler, make_sampler, pss_column,
                                      sample_1d, sample_2d)
 from raylab.sampling.streams import LIGHT_DIM0
 from raylab.testing.stats import assert_uniform, sidak_alpha
@@ -29,9 +29,7 @@ def test01_make_pss_sampler_and_types():
     u = _fill(3, 10)
     smp = make_pss_sampler(u, seed=5)
     assert smp.kind == SAMPLER_PSS and smp.seed == 5 and smp.u is u     # held by reference
-    # the other kinds carry an empty state of the same dtype / layout (one Numba type)
-    e = make_sampler("sobol", 2).u
-    assert e.shape == (0, 0) and e.dtype == np.float64 and e.flags.c_contiguous
+    assert isinstance(smp, PSSSampler) and not hasattr(make_sampler("sobol", 2), "u")
     for bad in (u.astype(np.float32), u[:, ::2], u[0], u.tolist()):
         with pytest.raises(ValueError):
             make_pss_sampler(bad)
