@@ -48,8 +48,8 @@ Strategies
     fresh noise at every evaluation; size the vector for ``max_depth``). ``sample_2d`` returns
     the columns of ``dim`` and ``dim + 1``. The mutations live in ``raylab.sampling.pss``.
     ``PSSSampler`` is a NamedTuple of its own, not a field of ``Sampler``: an array inside
-    ``Sampler`` made every other kind slower (pt-mis on cornell 96², 1 thread: +11 % CPU time
-    even with the PSS branch removed), while with its own Numba type the PSS lookup is resolved
+    ``Sampler`` made every other kind slower (pt-mis, cornell 96², 64 spp, 1 thread: 1.31 s vs
+    1.16 s, and still +11 % with the PSS branch removed), while with its own Numba type the PSS lookup is resolved
     at compile time and the other kinds compile to the code they had before.
 
 All four are unbiased for every (stream, dim): each single value is uniform on [0, 1)
@@ -234,9 +234,9 @@ def sample_1d(smp, stream, index, dim):
 
     Parameters
     ----------
-    smp : Sampler
+    smp : Sampler or PSSSampler
     stream : int
-        Pixel / path id.
+        Pixel / path id (for ``PSSSampler``: the chain, a row of ``u``).
     index : int
         Sample index within the stream (>= 0).
     dim : int
@@ -273,7 +273,7 @@ def sample_2d(smp, stream, index, dim):
 
     Parameters
     ----------
-    smp : Sampler
+    smp : Sampler or PSSSampler
     stream, index, dim : int
 
     Returns
