@@ -99,12 +99,13 @@ def _lt_chunks(scene, cam, smp, prm, n_paths, index, lv, li, rec_pix, rec_rgb, r
                trunc_c):
     for c in prange(rec_count.shape[0]):
         tid = numba.get_thread_id()
+        lvt = lv[tid]          # this thread's scratch sub-path (views made once per chunk)
+        lit = li[tid]
         k = 0
         rays = 0
         trunc = 0
         for j in range(c * CHUNK_PATHS, min(n_paths, (c + 1) * CHUNK_PATHS)):
-            k, ry, tr = lt_path(scene, cam, smp, prm, j, index, lv[tid], li[tid], rec_pix, rec_rgb, rec_base[c],
-                                k, cap)
+            k, ry, tr = lt_path(scene, cam, smp, prm, j, index, lvt, lit, rec_pix, rec_rgb, rec_base[c], k, cap)
             rays += ry
             trunc += tr
         rec_count[c] = k
