@@ -490,13 +490,17 @@ def _bdpt_chunks(scene, cam, smp, prm, order, index, frame, cv, ci, lv, li, rec_
     n = order.shape[0]
     for c in prange(rec_count.shape[0]):
         tid = numba.get_thread_id()
+        cvt = cv[tid]          # this thread's scratch sub-paths (views made once per chunk)
+        cit = ci[tid]
+        lvt = lv[tid]
+        lit = li[tid]
         k = 0
         rays = 0
         trunc = 0
         for j in range(c * CHUNK_PIXELS, min(n, (c + 1) * CHUNK_PIXELS)):
             pixel = order[j]
-            r, g, b, k, ry, tr = bdpt_sample(scene, cam, smp, prm, pixel, index, cv[tid], ci[tid], lv[tid],
-                                             li[tid], rec_pix, rec_rgb, rec_base[c], k, cap, strat)
+            r, g, b, k, ry, tr = bdpt_sample(scene, cam, smp, prm, pixel, index, cvt, cit, lvt, lit, rec_pix, rec_rgb,
+                                             rec_base[c], k, cap, strat)
             frame[pixel, 0] = r       # assigned, not added: a re-run after a record overflow is exact
             frame[pixel, 1] = g
             frame[pixel, 2] = b
