@@ -98,21 +98,39 @@ class Film:
         return mean_relative_error(*self.estimate()[:2])
 
 
+@njit
+def accumulate(acc_sum, acc_sq, acc_bad, pixel, L):
+    """Add one RGB sample ``L`` to pixel ``pixel``'s sum and sum of squares (lecture §9).
+
+    A sample with a NaN or infinite channel is not added: ``acc_bad[pixel]`` is incremented
+    instead, so the renderer can report it (it then counts as a zero sample of that pixel — the
+    convention of Mitsuba, which also zeroes invalid samples — but never silently).
+
+    Parameters
+    ----------
+    acc_sum, acc_sq : float64[H*W, 3]
+    acc_bad : int64[H*W]
+    pixel : int
+    L : 3-tuple of float
+    """
+    r = L[0]
+    g = L[1]
+    b = L[2]
+    if math.isfinite(r) and math.isfinite(g) and math.isfinite(b):
+        acc_sum[pixel, 0] += r
+        acc_sum[pixel, 1] += g
+        acc_sum[pixel, 2] += b
+        acc_sq[pixel, 0] += r * r
+        acc_sq[pixel, 1] += g * g
+        acc_sq[pixel, 2] += b * b
+    else:
+        acc_bad[pixel] += 1
+
+
 @pjit
 def _commit_frame(frame, frame_bad, acc_sum, acc_sq, acc_bad, counts):
     for p in prange(frame.shape[0]):
-        r = frame[p, 0]
-        g = frame[p, 1]
-        b = frame[p, 2]
-        if math.isfinite(r) and math.isfinite(g) and math.isfinite(b):
-            acc_sum[p, 0] += r
-            acc_sum[p, 1] += g
-            acc_sum[p, 2] += b
-            acc_sq[p, 0] += r * r
-            acc_sq[p, 1] += g * g
-            acc_sq[p, 2] += b * b
-        else:
-            acc_bad[p] += 1
+        accumulate(acc_sum, acc_sq, acc_bad, p, (frame[p, 0], frame[p, 1], frame[p, 2]))
         acc_bad[p] += frame_bad[p]
         counts[p] += 1
         frame[p, 0] = 0.0

@@ -61,7 +61,7 @@ from raylab.core.vec import dot, hadamard, madd, max_comp, mul, neg, to_world
 from raylab.core.frame import onb_duff
 from raylab.geometry.offset import offset_ray_origin
 from raylab.geometry.primitives import surface_at
-from raylab.integrators.common import accumulate, camera_sample, check_opts, scene_features
+from raylab.integrators.common import accumulate, camera_sample, check_opts, resolve_depths, scene_features
 from raylab.lights.sample import emitted, env_radiance, light_pdf_w, sample_light
 from raylab.materials.bsdf import bsdf_eval, bsdf_pdf, bsdf_sample, mat_is_delta
 from raylab.sampling.mis import power_heuristic
@@ -105,22 +105,7 @@ def make_path_params(frozen, opts, strategy, name="pt"):
     whether shadow rays are traced at all. Unknown options raise ``ValueError``.
     """
     check_opts(opts, (), name)
-    settings = getattr(frozen, "settings", None) or {}
-    max_depth = opts.get("max_depth")
-    if max_depth is None:
-        max_depth = settings.get("max_depth", -1)
-    rr_depth = opts.get("rr_depth")
-    if rr_depth is None:
-        rr_depth = settings.get("rr_depth", 5)
-    for what, v in (("max_depth", max_depth), ("rr_depth", rr_depth)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
-            raise ValueError(f"{name}: {what} must be an integer, got {v!r}")
-    max_depth = int(max_depth)
-    rr_depth = int(rr_depth)
-    if max_depth < -1:
-        raise ValueError(f"{name}: max_depth must be -1 (unlimited) or >= 0, got {max_depth}")
-    if rr_depth < 1:
-        raise ValueError(f"{name}: rr_depth must be >= 1, got {rr_depth}")
+    max_depth, rr_depth = resolve_depths(frozen, opts, name)
     if isinstance(strategy, str):
         if strategy not in STRATEGY_NAMES:
             raise ValueError(f"unknown path strategy {strategy!r}; expected one of {sorted(STRATEGY_NAMES)}")

@@ -50,7 +50,7 @@ from raylab.core.vec import dot, madd, mul, neg, normalize, sub
 from raylab.film import SplatBuffer, add_splat_records, push_splat
 from raylab.geometry.offset import offset_ray_origin
 from raylab.integrators import registry
-from raylab.integrators.common import camera_sample, check_opts
+from raylab.integrators.common import camera_sample, check_opts, resolve_depths
 from raylab.integrators.subpath import (BETA, DELTA, EM, MAT, NG, NI, NF, NS, P, PDF_FWD, PDF_REV, PRIM, TYPE, V_CAMERA,
                                         V_ENV, V_SURFACE, WO, convert_density, get3, light_at_infinity,
                                         light_subpath, random_walk, set3, subpath_capacity, vertex_on_surface)
@@ -630,26 +630,13 @@ def make_bdpt_params(frozen, opts, strategies=STRATEGIES_ALL, name="bdpt"):
     ``pyramid``: record the (s, t) images of paths up to that many segments; ``mis``: False
     weights every strategy 1, for the lecture's unweighted pyramid)."""
     check_opts(opts, ("pyramid", "mis"), name)
-    settings = getattr(frozen, "settings", None) or {}
-    max_depth = opts.get("max_depth")
-    if max_depth is None:
-        max_depth = settings.get("max_depth", -1)
-    rr_depth = opts.get("rr_depth")
-    if rr_depth is None:
-        rr_depth = settings.get("rr_depth", 5)
+    max_depth, rr_depth = resolve_depths(frozen, opts, name)
     pyramid = opts.get("pyramid", 0)
     mis = opts.get("mis", True)
     if not isinstance(mis, (bool, np.bool_)) and mis not in (0, 1):
         raise ValueError(f"{name}: mis must be true or false, got {mis!r}")
-    for what, v in (("max_depth", max_depth), ("rr_depth", rr_depth), ("pyramid", pyramid)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
-            raise ValueError(f"{name}: {what} must be an integer, got {v!r}")
-    if int(max_depth) < -1:
-        raise ValueError(f"{name}: max_depth must be -1 (unlimited) or >= 0, got {max_depth}")
-    if int(rr_depth) < 1:
-        raise ValueError(f"{name}: rr_depth must be >= 1, got {rr_depth}")
-    if not 0 <= int(pyramid) <= 8:
-        raise ValueError(f"{name}: pyramid must be between 0 and 8 segments, got {pyramid}")
+    if isinstance(pyramid, bool) or not isinstance(pyramid, (int, np.integer)) or not 0 <= int(pyramid) <= 8:
+        raise ValueError(f"{name}: pyramid must be an integer between 0 and 8 segments, got {pyramid!r}")
     cam = frozen.camera
     n_pix = int(cam.width) * int(cam.height)
     features = opts.get("features") or {}

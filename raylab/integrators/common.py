@@ -54,12 +54,12 @@ can sample, delta or transmissive BSDFs, an environment, ...). The renderer hand
 ``make_params`` as ``opts["features"]`` so an integrator can put flags in its parameters (or pick
 a specialised pass) instead of testing per ray for things the scene does not have.
 """
-import math
 
 import numpy as np
 
 from raylab._jit import njit
 from raylab.camera import generate_ray
+from raylab.film import accumulate  # noqa: F401  (the per-sample accumulation, lecture §9)
 from raylab.sampling.sampler import sample_2d
 from raylab.scene.arrays import (EM_AREA_SPHERE, EM_AREA_TRI, EM_CONSTANT, EM_DIRECTIONAL, EM_POINT,
                                  EM_SPOT, LOBE_DELTA, LOBE_GLOSSY, LOBE_TRANSMISSION, MAT_DIFFUSE, MAT_NAMES)
@@ -98,35 +98,6 @@ def camera_sample(cam, smp, pixel, index):
     x = pixel - y * cam.width
     u, v = sample_2d(smp, pixel, index, 0)
     return generate_ray(cam, x + u, y + v)
-
-
-@njit
-def accumulate(acc_sum, acc_sq, acc_bad, pixel, L):
-    """Add one RGB sample ``L`` to pixel ``pixel``'s sum and sum of squares (lecture §9).
-
-    A sample with a NaN or infinite channel is not added: ``acc_bad[pixel]`` is incremented
-    instead, so the renderer can report it (it then counts as a zero sample of that pixel — the
-    convention of Mitsuba, which also zeroes invalid samples — but never silently).
-
-    Parameters
-    ----------
-    acc_sum, acc_sq : float64[H*W, 3]
-    acc_bad : int64[H*W]
-    pixel : int
-    L : 3-tuple of float
-    """
-    r = L[0]
-    g = L[1]
-    b = L[2]
-    if math.isfinite(r) and math.isfinite(g) and math.isfinite(b):
-        acc_sum[pixel, 0] += r
-        acc_sum[pixel, 1] += g
-        acc_sum[pixel, 2] += b
-        acc_sq[pixel, 0] += r * r
-        acc_sq[pixel, 1] += g * g
-        acc_sq[pixel, 2] += b * b
-    else:
-        acc_bad[pixel] += 1
 
 
 def _used_materials(arrays):
@@ -187,6 +158,27 @@ def scene_features(frozen):
         "n_spheres": int(a.sph_c.shape[0]),
         "n_sdf": int(a.sdf_code.shape[0]),
     }
+
+
+def resolve_depths(frozen, opts, name):
+    """(max_depth, rr_depth): ``opts`` (when not None) over ``frozen.settings`` over Mitsuba's
+    defaults (-1 and 5), checked: ``ValueError`` naming the integrator for a non-integer,
+    max_depth < -1 or rr_depth < 1."""
+    settings = getattr(frozen, "settings", None) or {}
+    max_depth = opts.get("max_depth")
+    if max_depth is None:
+        max_depth = settings.get("max_depth", -1)
+    rr_depth = opts.get("rr_depth")
+    if rr_depth is None:
+        rr_depth = settings.get("rr_depth", 5)
+    for what, v in (("max_depth", max_depth), ("rr_depth", rr_depth)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+            raise ValueError(f"{name}: {what} must be an integer, got {v!r}")
+    if int(max_depth) < -1:
+        raise ValueError(f"{name}: max_depth must be -1 (unlimited) or >= 0, got {max_depth}")
+    if int(rr_depth) < 1:
+        raise ValueError(f"{name}: rr_depth must be >= 1, got {rr_depth}")
+    return int(max_depth), int(rr_depth)
 
 
 def check_opts(opts, allowed, integrator):
