@@ -268,3 +268,34 @@ def test_agrees_with_mitsuba_reference(shared_dir, scene, integrator, spp):
     refb = ref.reshape(H // k, k, W // k, k, 3).mean((1, 3))
     seb = np.sqrt((se ** 2).reshape(H // k, k, W // k, k, 3).sum((1, 3))) / k ** 2
     _compare(res, refb, seb, f"{integrator} vs Mitsuba {scene}")
+
+
+@pytest.mark.statistical
+@pytest.mark.slow
+def test_light_tracing_agrees_with_mitsuba_where_it_can_see(shared_dir):
+    """``lt`` on the caustic scene: every 4×4-pixel block that does not see the glass ball (which
+    light tracing cannot render, ``misses`` "specular-seen") matches Mitsuba's reference, the
+    caustic on the floor included; the pixels that see only glass are black."""
+    from raylab.camera import camera_rays, pixel_centers
+    scene = str(shared_dir / "scenes" / "caustic.xml")
+    ref = np.load(shared_dir / "refs" / "caustic_ref.npy").astype(np.float64)
+    se = np.load(shared_dir / "refs" / "caustic_ref_se.npy").astype(np.float64)
+    H, W, _ = ref.shape
+    k = 8
+    refb = ref.reshape(H // k, k, W // k, k, 3).mean((1, 3))
+    seb = np.sqrt((se ** 2).reshape(H // k, k, W // k, k, 3).sum((1, 3))) / k ** 2
+    res = render(scene, integrator="lt", spp=256, width=W // k, height=H // k, seed=41, progress=False)
+    from raylab.render import prepare_scene
+    fr = prepare_scene(scene, W // k, H // k)
+    o, d = camera_rays(fr.camera, *pixel_centers(fr.camera))
+    c = np.array([0.0, 0.5, 0.0])
+    t = np.sum((c - o) * d, axis=-1)
+    sees_ball = np.linalg.norm(o + t[..., None] * d - c, axis=-1) < 0.5 * 1.15   # a margin for partial pixels
+    ball_blocks = block_mean(sees_ball[..., None].astype(float), 4)[..., 0] > 0
+    x, sx = block_mean(res.image, 4), block_se(res.stderr, 4)
+    r, sr = block_mean(refb, 4), block_se(seb, 4)
+    z = ((x - r) / np.sqrt(sx ** 2 + sr ** 2))[~ball_blocks]
+    msg = f"lt vs Mitsuba caustic off the ball: mean z² {np.mean(z * z):.3f}, max |z| {np.abs(z).max():.2f}"
+    assert np.abs(z).max() <= Z_MAX and MEAN_Z2[0] <= np.mean(z * z) <= MEAN_Z2[1], msg
+    inside = np.linalg.norm(o + t[..., None] * d - c, axis=-1) < 0.5 * 0.9        # pixels seeing only glass
+    assert res.image[inside].mean() < 0.05 * refb[inside].mean()
