@@ -37,8 +37,9 @@ from raylab.film import SplatBuffer, add_splat_records, push_splat
 from raylab.geometry.offset import offset_ray_origin
 from raylab.integrators import registry
 from raylab.integrators.bdpt import SHADOW_EPS, _connect_to_camera
-from raylab.integrators.common import check_opts
-from raylab.integrators.subpath import BETA, EM, MAT, NF, NG, NI, P, PRIM, TYPE, V_SURFACE, get3, light_subpath
+from raylab.integrators.common import check_opts, resolve_depths
+from raylab.integrators.subpath import (BETA, EM, MAT, NF, NG, NI, P, PRIM, TYPE, V_SURFACE, get3, light_subpath,
+                                        subpath_capacity)
 from raylab.lights.sample import emitter_is_delta_dir, emitter_is_delta_pos
 from raylab.materials.bsdf import mat_is_delta
 from raylab.sampling.streams import LIGHT_DIM0, LIGHT_STREAM0
@@ -164,14 +165,13 @@ def make_lt_params(frozen, opts):
     """``LTParams`` from the scene settings and ``opts`` (``max_depth``, ``rr_depth``,
     ``light_paths``: light paths per iteration, default one per pixel)."""
     check_opts(opts, ("light_paths",), "lt")
-    from raylab.integrators.bdpt import make_bdpt_params
-    b = make_bdpt_params(frozen, {k: v for k, v in opts.items() if k != "light_paths"}, name="lt")
+    max_depth, rr_depth = resolve_depths(frozen, opts, "lt")
     n = opts.get("light_paths")
     if n is None:
-        n = b.n_light
+        n = int(frozen.camera.width) * int(frozen.camera.height)
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or int(n) < 1:
         raise ValueError(f"lt: light_paths must be a positive integer, got {n!r}")
-    return LTParams(b.max_depth, b.rr_depth, int(n), b.cap_l)
+    return LTParams(max_depth, rr_depth, int(n), subpath_capacity(max_depth, False))
 
 
 registry.register(registry.Integrator(
