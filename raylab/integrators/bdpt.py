@@ -95,15 +95,10 @@ class BDPTParams(NamedTuple):
     mis: int
 
 
+@njit
 def strategy_index(s, t):
     """Row of strategy (s, t) in the pyramid of per-strategy images: paths of k = s + t − 1
     segments take rows (k − 1)(k + 2)/2 + s, s = 0 … k."""
-    k = s + t - 1
-    return (k - 1) * (k + 2) // 2 + s
-
-
-@njit(inline="always")
-def _strategy_index(s, t):
     k = s + t - 1
     return (k - 1) * (k + 2) // 2 + s
 
@@ -240,11 +235,6 @@ def _planar_pdf(scene, e):
 # one sample: both sub-paths and every connection
 # ---------------------------------------------------------------------------------------------
 
-@njit(inline="always")
-def _add(acc, k, s):
-    return (acc[0] + k * s[0], acc[1] + k * s[1], acc[2] + k * s[2])
-
-
 @njit(_nrt=False)
 def bdpt_sample(scene, cam, smp, prm, pixel, index, cv, ci, lv, li, rec_pix, rec_rgb, base, k, cap, strat):
     """Sample ``index`` of ``pixel``: the camera-side estimate, the light-tracing splats.
@@ -257,7 +247,7 @@ def bdpt_sample(scene, cam, smp, prm, pixel, index, cv, ci, lv, li, rec_pix, rec
     n_pix = cam.width * cam.height
     md = prm.max_depth
     # ---- the light sub-path [Veach97 §10.2] ----
-    nl, rays, trunc, pdf_pos = light_subpath(scene, smp, pixel, index, LIGHT_DIM0, lv, li, prm.cap_l, prm.rr_depth)
+    nl, rays, trunc = light_subpath(scene, smp, pixel, index, LIGHT_DIM0, lv, li, prm.cap_l, prm.rr_depth)
     light_delta = False
     if nl >= 1:
         e0 = li[0, EM]
@@ -419,9 +409,9 @@ def bdpt_sample(scene, cam, smp, prm, pixel, index, cv, ci, lv, li, rec_pix, rec
                 k_ = w / d2
                 c = (beta[0] * fc[0] * fl[0] * bq[0] * k_, beta[1] * fc[1] * fl[1] * bq[1] * k_,
                      beta[2] * fc[2] * fl[2] * bq[2] * k_)
-            L = _add(L, 1.0, c)
+            L = (L[0] + c[0], L[1] + c[1], L[2] + c[2])
             if prm.pyramid > 0 and s + t - 1 <= prm.pyramid:
-                row = _strategy_index(s, t)
+                row = strategy_index(s, t)
                 strat[row, pixel, 0] = c[0]
                 strat[row, pixel, 1] = c[1]
                 strat[row, pixel, 2] = c[2]
@@ -453,7 +443,7 @@ def bdpt_sample(scene, cam, smp, prm, pixel, index, cv, ci, lv, li, rec_pix, rec
         rgb = (c[0] * w, c[1] * w, c[2] * w)
         code = k_pix
         if prm.pyramid > 0 and s <= prm.pyramid:
-            code += n_pix * (1 + _strategy_index(s, 1))
+            code += n_pix * (1 + strategy_index(s, 1))
         k = push_splat(rec_pix, rec_rgb, base, k, cap, code, rgb[0], rgb[1], rgb[2])
     return L[0], L[1], L[2], k, rays, trunc
 

@@ -62,7 +62,7 @@ def lt_path(scene, cam, smp, prm, path, index, lv, li, rec_pix, rec_rgb, base, k
 
     Returns (k, rays, truncated).
     """
-    nl, rays, trunc, pdf_pos = light_subpath(scene, smp, LIGHT_STREAM0 + path, index, LIGHT_DIM0, lv, li,
+    nl, rays, trunc = light_subpath(scene, smp, LIGHT_STREAM0 + path, index, LIGHT_DIM0, lv, li,
                                              prm.cap_l, prm.rr_depth)
     if nl == 0:
         return k, rays, trunc

@@ -101,9 +101,6 @@ class Integrator:
         ``"env-seen"`` (the environment seen directly), ``"delta-light-seen"``. Light tracing
         misses all three; an unbiased method with a non-empty ``misses`` is unbiased on the
         paths it renders.
-    consistent : bool
-        True for biased-but-consistent methods whose error falls with work (photon mapping,
-        PPM, the irradiance cache); the generated consistency tests pick these.
     """
     name: str
     render_pass: Callable
@@ -114,7 +111,6 @@ class Integrator:
     method: object = None
     spp_means: str = "samples per pixel"
     misses: tuple = ()
-    consistent: bool = False
 
     def __post_init__(self):
         if self.kind not in ("pixel", "iterative"):

@@ -270,8 +270,8 @@ def light_subpath(scene, smp, stream, index, dim, vf, vi, n_max, rr_depth):
     """Sample a light sub-path: an emission (5 dimensions from ``dim``) and a random walk in
     importance mode (``LIGHT_DIMS_PER_BOUNCE`` per vertex after it).
 
-    Returns (n, rays, truncated, pdf_pos): vertex count (0 if no emission could be sampled) and
-    the emitter's own area density of the origin, pdf_a/pmf (needed for lights at infinity).
+    Returns (n, rays, truncated): the vertex count (0 if no emission could be sampled), the rays
+    traced, 1 if the capacity cut the walk.
 
     Notes
     -----
@@ -286,7 +286,7 @@ def light_subpath(scene, smp, stream, index, dim, vf, vi, n_max, rr_depth):
     u3, u4 = sample_2d(smp, stream, index, dim + 3)
     ok, e, p, n, w, Le, pdf_a, pdf_dir = sample_emission(scene, u_sel, u1, u2, u3, u4)
     if not ok or not pdf_a > 0.0 or not pdf_dir > 0.0:
-        return 0, 0, 0, 0.0
+        return 0, 0, 0
     set3(vf, 0, P, p)
     set3(vf, 0, NG, n)
     set3(vf, 0, NS, n)
@@ -308,7 +308,6 @@ def light_subpath(scene, smp, stream, index, dim, vf, vi, n_max, rr_depth):
     from_dim = dim + 5
     nv, rays, trunc = random_walk(scene, smp, stream, index, from_dim, 4, 0, o, w, beta, pdf_dir, vf, vi, 1,
                                   n_max, MODE_IMPORTANCE, rr_depth, False)
-    pdf_pos = pdf_a / pmf if pmf > 0.0 else 0.0
-    if inf and nv >= 2:
-        vf[1, PDF_FWD] = pdf_pos * abs(dot(get3(vf, 1, NG), w))
-    return nv, rays, trunc, pdf_pos
+    if inf and nv >= 2 and pmf > 0.0:
+        vf[1, PDF_FWD] = pdf_a / pmf * abs(dot(get3(vf, 1, NG), w))
+    return nv, rays, trunc

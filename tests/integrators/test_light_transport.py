@@ -25,7 +25,7 @@ from raylab.integrators import registry
 from raylab.integrators.bdpt import STRATEGIES_ALL, STRATEGIES_PT_LT, mis_weight, n_strategies, strategy_index
 from raylab.integrators.subpath import DELTA, NF, NI, PDF_FWD, PDF_REV
 from raylab.render import render
-from raylab.scene import Scene, SceneWarning, load
+from raylab.scene import load
 from raylab.testing.stats import sidak_alpha
 
 ITERATIVE = registry.names(unbiased=True, kind="iterative")
@@ -67,11 +67,8 @@ def test_mis_weight_is_the_power_heuristic_over_all_strategies(k):
     """Build a path of k segments, compute every strategy's density by hand, and compare
     w_s = p_s²/Σp² with ``mis_weight`` for every (s, t) with t ≥ 1; the weights sum to 1."""
     rng = np.random.default_rng(k)
-    nv = k + 1
-    cam_side = np.r_[1.0, rng.uniform(0.1, 3.0, k)]          # density of x_i sampled from x_{i-1}
-    light_side = np.r_[rng.uniform(0.1, 3.0, k), 1.0]        # density of x_i sampled from x_{i+1}
-    light_side[-1] = rng.uniform(0.1, 3.0)                    # the light vertex's own density
-    cam_side[0] = 1.0
+    cam_side = np.r_[1.0, rng.uniform(0.1, 3.0, k)]      # density of x_i sampled from x_{i-1} (x_0: the eye)
+    light_side = rng.uniform(0.1, 3.0, k + 1)             # from x_{i+1}; x_k: the light's own density
     p = {(s, t): v for s, t, v in _strategy_pdfs(cam_side, light_side)}
     total = 0.0
     for (s, t), ps in p.items():
@@ -165,14 +162,9 @@ def test_closed_sphere_furnace(integrator, max_depth):
 def test_closed_cube_furnace_with_roulette_from_depth_1(integrator):
     """Twelve emitting triangles (each its own emitter row), Russian roulette from the first
     bounce, albedo 0.7."""
+    from tests.integrators.test_furnace import _cube_furnace
     le, rho = 0.3, 0.7
-    s = Scene("cube-furnace", width=12, height=12)
-    from raylab.materials.params import diffuse
-    s.add_cube(material=diffuse(rho), emission=le, flip_normals=True)
-    s.look_at((0.1, -0.2, 0.3), (0.5, 0.1, -1.0), fov=100.0)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", SceneWarning)
-        fr = s.freeze()
+    fr = _cube_furnace(rho, le)
     res = render(fr, integrator=integrator, spp=128, seed=9, rr_depth=1, progress=False, **OPTS.get(integrator, {}))
     _assert_mean(res, le / (1.0 - rho), f"{integrator} cube furnace")
 
