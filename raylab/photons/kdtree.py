@@ -606,7 +606,8 @@ def locate_photons_py(tree, q, k, max_d2=math.inf):
         # squared distance from photon p to x
         dist2 = 0.0
         for a in range(len(q)):
-            dist2 += (q[a] - float(pos[p, a])) ** 2
+            d = q[a] - float(pos[p, a])
+            dist2 += d * d          # d * d, not d ** 2: libm's pow may round differently
         if dist2 < d2[0]:           # insert into the max heap h
             if len(h) < k:
                 heapq.heappush(h, (-dist2, p))
@@ -659,7 +660,10 @@ def locate_trace(points2d, q, k):
                     continue
                 events.append({"event": kind, "slot": child, "delta": delta, "d2": d2[0]})
                 locate(child, depth + 1)
-        dist2 = sum((q[a] - float(pos[p, a])) ** 2 for a in range(len(q)))
+        dist2 = 0.0
+        for a in range(len(q)):
+            d = q[a] - float(pos[p, a])
+            dist2 += d * d
         if dist2 < d2[0]:
             if len(h) < k:
                 heapq.heappush(h, (-dist2, p))
