@@ -265,6 +265,7 @@ SUBCOMMANDS = [
     add_integrators_parser,
     bench_cli.add_parser,
     bench_cli.add_accel_parser,
+    bench_cli.add_knn_parser,
 ]
 """``add_parser(subparsers)`` functions of the subcommands, in ``--help`` order."""
 

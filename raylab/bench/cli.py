@@ -50,6 +50,22 @@ def run_accel(args):
     return 0
 
 
+def add_knn_parser(subparsers):
+    """Register ``bench-knn``: photon kd-tree build, k-NN and layout gather speed against cKDTree;
+    its options are those of ``raylab.bench.knn.main`` (``raylab bench-knn --help``), passed through."""
+    p = subparsers.add_parser("bench-knn", add_help=False, prefix_chars="\0",
+                              help="photon kd-tree build and k-NN queries/s against scipy's cKDTree (--help for options)")
+    p.add_argument("args", nargs="*")
+    p.set_defaults(func=run_knn)
+    return p
+
+
+def run_knn(args):
+    from raylab.bench.knn import main as knn_main
+    knn_main(args.args)
+    return 0
+
+
 def run(args):
     from raylab.bench.plots import efficiency_table, write_outputs
     from raylab.bench.suite import run_bench

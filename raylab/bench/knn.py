@@ -1,0 +1,235 @@
+"""Photon-store benchmark (Lecture §14): ``raylab bench-knn``.
+
+What it measures, on one thread, on the same points and queries in the same run:
+
+* build: :func:`raylab.photons.kdtree.balance` (the left-balanced heap) against
+  ``scipy.spatial.cKDTree(points)`` (its defaults: median splits, ``balanced_tree=True``,
+  buckets of ``leafsize=16`` points);
+* k-NN: queries per second of :func:`~raylab.photons.kdtree.knn` inside a jitted gather loop (the
+  sum of the neighbours' rows and of d² so the search is not optimised away) against
+  ``cKDTree.query(q, k, workers=1)``, after checking on the first queries that both return the
+  same distances;
+* gather: the photon map's radiance estimate Σ ΔΦ/(π r²) over the k nearest
+  (:func:`raylab.photons.layouts.gather`) on each photon layout (float32 40 B, Jensen's 20 B,
+  24 B with ``encodeNormal``), the search reading the positions from the records and the
+  decode of power and direction included, with the layout's bytes per photon and the
+  estimate's error against the float32 layout.
+
+Photons: ``--scene cornell`` (default) puts them uniformly by area on the five walls of the unit
+box and the faces of its two blocks (a photon map is a 2-D manifold: photons lie on surfaces),
+the queries likewise, with the surface normals; ``--scene cloud`` uses uniform points in the
+unit cube. Times are the best of ``--reps`` wall-clock runs after a warm-up (compilation
+excluded). The machine may be shared: the ratios are from one run, the rates are not stable.
+"""
+import math
+import platform
+import time
+
+import numpy as np
+
+from raylab._jit import njit, set_threads
+from raylab.photons.kdtree import knn
+
+
+# ---- photons on the Cornell box ---------------------------------------------------------------
+
+def _box_faces(lo, hi, skip_bottom=True):
+    """Faces of the box [lo, hi] as (origin, edge u, edge v, outward normal)."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    out = []
+    for ax in range(3):
+        u, v = [a for a in range(3) if a != ax]
+        for side, c in ((-1.0, lo[ax]), (1.0, hi[ax])):
+            if skip_bottom and ax == 1 and side < 0:
+                continue
+            o = lo.copy()
+            o[ax] = c
+            eu = np.zeros(3)
+            eu[u] = hi[u] - lo[u]
+            ev = np.zeros(3)
+            ev[v] = hi[v] - lo[v]
+            n = np.zeros(3)
+            n[ax] = side
+            out.append((o, eu, ev, n))
+    return out
+
+
+def cornell_quads():
+    """The quads of a Cornell-like box: the 5 walls of [0, 1]³ (open at z = 1, normals inward)
+    and the 5 visible faces of a short and a tall block standing on the floor y = 0."""
+    walls = [(o, eu, ev, -n) for o, eu, ev, n in _box_faces((0, 0, 0), (1, 1, 1), skip_bottom=False)
+             if not (n[2] > 0)]
+    short = _box_faces((0.55, 0.0, 0.15), (0.85, 0.3, 0.45))
+    tall = _box_faces((0.15, 0.0, 0.45), (0.45, 0.6, 0.75))
+    return walls + short + tall
+
+
+def surface_points(n, seed=0, quads=None):
+    """``(pos (n, 3), normal (n, 3))``: points uniform by area on the quads."""
+    quads = cornell_quads() if quads is None else quads
+    rng = np.random.default_rng(seed)
+    area = np.array([np.linalg.norm(np.cross(eu, ev)) for _, eu, ev, _ in quads])
+    which = rng.choice(len(quads), n, p=area / area.sum())
+    o = np.array([q[0] for q in quads])[which]
+    eu = np.array([q[1] for q in quads])[which]
+    ev = np.array([q[2] for q in quads])[which]
+    nrm = np.array([q[3] for q in quads])[which]
+    uv = rng.random((n, 2))
+    return o + uv[:, :1] * eu + uv[:, 1:] * ev, nrm
+
+
+def photon_set(n, scene="cornell", seed=0):
+    """``(pos, normal, power, dir)`` of ``n`` photons: positions float32-exact, incident
+    directions cosine-distributed into the surface (−n side), power ≈ 1 with a random colour."""
+    rng = np.random.default_rng(seed + 1000)
+    if scene == "cornell":
+        pos, nrm = surface_points(n, seed)
+    elif scene == "cloud":
+        pos = np.random.default_rng(seed).random((n, 3))
+        nrm = rng.normal(size=(n, 3))
+        nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    else:
+        raise ValueError(f"bench-knn: unknown scene {scene!r} (cornell, cloud)")
+    pos = pos.astype(np.float32).astype(np.float64)
+    d = rng.normal(size=(n, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    d -= 1.5 * nrm                                                          # mostly against the normal
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    power = rng.uniform(0.2, 1.0, (n, 3))
+    return pos, nrm, power, d
+
+
+# ---- timing ---------------------------------------------------------------------------------
+
+def best_time(f, reps):
+    best, out = math.inf, None
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        out = f()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+@njit
+def knn_gather_loop(tree, Q, k):
+    """The k-NN search in a jitted loop, one query after the other; returns Σ rows + Σ d²."""
+    hd = np.empty(k)
+    hi = np.empty(k, np.int64)
+    s = 0.0
+    for q in range(Q.shape[0]):
+        c, d2 = knn(tree, Q[q, 0], Q[q, 1], Q[q, 2], k, np.inf, hd, hi)
+        for j in range(c):
+            s += hi[j] + hd[j]
+    return s
+
+
+def cpu_model():
+    """The CPU's model name from /proc/cpuinfo (or the platform's processor string)."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def bench_knn(n_points=1_000_000, n_queries=100_000, k=50, scene="cornell", reps=3, seed=0, check=1000,
+              progress=print):
+    """Build time, k-NN queries per second and layout gather speed against cKDTree (see the module
+    docstring). Returns a dict of the measurements."""
+    from scipy.spatial import cKDTree
+
+    from raylab.photons.kdtree import balance, knn_batch
+    from raylab.photons.layouts import LAYOUTS, gather, pack_heap
+    log = progress or (lambda *a: None)
+    set_threads(1)
+    pos, _, power, dirs = photon_set(n_points, scene, seed)
+    qpos, qnrm, _, _ = photon_set(n_queries, scene, seed + 1)
+    # warm-up: compile everything on a small set
+    wt = balance(pos[:100])
+    knn_gather_loop(wt, qpos[:10], k)
+    knn_batch(wt, qpos[:10], min(k, 100))
+    for name in LAYOUTS:
+        gather(pack_heap(name, wt, power[:100], dirs[:100]), wt.axis, qpos[:4], qnrm[:4], min(k, 100))
+    out = {"cpu": cpu_model(), "points": int(n_points), "queries": int(n_queries), "k": int(k), "scene": scene,
+           "threads": 1}
+    # build
+    t_ours, tree = best_time(lambda: balance(pos), reps)
+    t_ck, ck = best_time(lambda: cKDTree(pos), reps)
+    out.update(build_s=t_ours, ckdtree_build_s=t_ck, build_ratio=t_ours / t_ck)
+    log(f"build: balance {t_ours:.3f} s, cKDTree {t_ck:.3f} s ({t_ours / t_ck:.2f}x)")
+    # the same answers on the first queries
+    m = min(check, n_queries)
+    d2, _ = knn_batch(tree, qpos[:m], k)
+    cd, _ = ck.query(qpos[:m], k=k, workers=1)
+    np.testing.assert_allclose(np.sqrt(d2), cd.reshape(m, -1), rtol=1e-12)
+    # k-NN rate
+    t_q, _ = best_time(lambda: knn_gather_loop(tree, qpos, k), reps)
+    t_cq, _ = best_time(lambda: ck.query(qpos, k=k, workers=1), reps)
+    out.update(knn_qps=n_queries / t_q, ckdtree_qps=n_queries / t_cq, knn_ratio=t_cq / t_q)
+    log(f"k-NN (k={k}): raylab {n_queries / t_q / 1e3:.1f} k queries/s, cKDTree {n_queries / t_cq / 1e3:.1f} "
+        f"k queries/s ({t_cq / t_q:.2f}x)")
+    # gather on each layout
+    est = {}
+    out["layouts"] = {}
+    for name, dt in LAYOUTS.items():
+        rec = pack_heap(name, tree, power, dirs)
+        t_g, e = best_time(lambda: gather(rec, tree.axis, qpos, qnrm, k), reps)
+        est[name] = e
+        out["layouts"][name] = {"bytes": dt.itemsize, "MB": rec.nbytes / 2 ** 20, "gather_qps": n_queries / t_g}
+    ref = est["float32"]
+    ok = ref > 0
+    for name in LAYOUTS:
+        rel = np.abs(est[name][ok] / ref[ok] - 1.0)
+        row = out["layouts"][name]
+        row.update(rel_err_mean=float(rel.mean()) if rel.size else 0.0, rel_err_max=float(rel.max()) if rel.size else 0.0,
+                   speed_vs_float32=row["gather_qps"] / out["layouts"]["float32"]["gather_qps"])
+    return out
+
+
+def format_table(r):
+    """The plain-text table of :func:`bench_knn`'s result."""
+    lines = [f"CPU: {r['cpu']}; {r['points']} photons ({r['scene']}), {r['queries']} queries, k = {r['k']}, 1 thread",
+             "",
+             f"{'':<28}{'raylab':>12}{'cKDTree':>12}{'ratio':>8}",
+             f"{'build [s]':<28}{r['build_s']:>12.3f}{r['ckdtree_build_s']:>12.3f}{r['build_ratio']:>8.2f}",
+             f"{'k-NN [k queries/s]':<28}{r['knn_qps'] / 1e3:>12.1f}{r['ckdtree_qps'] / 1e3:>12.1f}"
+             f"{r['knn_ratio']:>8.2f}",
+             "",
+             f"{'gather (decode included)':<28}{'B/photon':>9}{'MB':>8}{'k q/s':>9}{'vs f32':>8}{'err mean':>10}"
+             f"{'err max':>10}"]
+    for name, x in r["layouts"].items():
+        lines.append(f"{name:<28}{x['bytes']:>9d}{x['MB']:>8.1f}{x['gather_qps'] / 1e3:>9.1f}"
+                     f"{x['speed_vs_float32']:>8.2f}{x['rel_err_mean']:>10.2e}{x['rel_err_max']:>10.2e}")
+    lines.append("build ratio = raylab/cKDTree time; k-NN ratio = raylab/cKDTree queries per second; "
+                 "err = relative error of the radiance estimate against the float32 layout")
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    """Command line of ``benchmarks/bench_knn.py`` and ``raylab bench-knn``: prints the table.
+
+    Options: ``--points N``, ``--queries M``, ``--k K``, ``--scene cornell|cloud``, ``--reps R``,
+    ``--seed S``, ``--json PATH``. Returns the result dict of :func:`bench_knn`.
+    """
+    import argparse
+    import json
+    ap = argparse.ArgumentParser(prog="raylab bench-knn",
+                                 description="photon kd-tree: build and k-NN speed against scipy's cKDTree, "
+                                             "and the gather speed of the photon layouts (one thread)")
+    ap.add_argument("--points", type=int, default=1_000_000, help="number of photons (default 1 M)")
+    ap.add_argument("--queries", type=int, default=100_000, help="number of gather queries")
+    ap.add_argument("--k", type=int, default=50, help="photons per estimate")
+    ap.add_argument("--scene", choices=["cornell", "cloud"], default="cornell")
+    ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", default=None, help="write the result as JSON here")
+    args = ap.parse_args(argv)
+    r = bench_knn(args.points, args.queries, args.k, args.scene, args.reps, args.seed, progress=None)
+    print(format_table(r))
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(r, f, indent=1)
+    return r
