@@ -8,7 +8,7 @@ What it measures, on one thread, on the same points and queries in the same run:
 * k-NN: queries per second of :func:`~raylab.photons.kdtree.knn` inside a jitted gather loop (the
   sum of the neighbours' rows and of d² so the search is not optimised away) against
   ``cKDTree.query(q, k, workers=1)``, after checking on the first queries that both return the
-  same distances;
+  same distances; in random order and sorted along a Morton curve (:func:`morton_order`);
 * gather: the photon map's radiance estimate Σ ΔΦ/(π r²) over the k nearest
   (:func:`raylab.photons.layouts.gather`) on each photon layout (float32 40 B, Jensen's 20 B,
   24 B with ``encodeNormal``), the search reading the positions from the records and the
@@ -99,6 +99,20 @@ def photon_set(n, scene="cornell", seed=0):
     return pos, nrm, power, d
 
 
+def morton_order(points, bits=10):
+    """The permutation that sorts ``points`` along a Morton (Z-order) curve of their bounding box:
+    consecutive queries then touch the same parts of the tree (what a renderer gets by gathering
+    tile by tile)."""
+    p = np.asarray(points, np.float64)
+    lo, hi = p.min(0), p.max(0)
+    q = np.clip(((p - lo) / np.maximum(hi - lo, 1e-300) * (1 << bits)).astype(np.int64), 0, (1 << bits) - 1)
+    code = np.zeros(p.shape[0], np.int64)
+    for b in range(bits):
+        for a in range(3):
+            code |= ((q[:, a] >> b) & 1) << (3 * b + a)
+    return np.argsort(code, kind="stable")
+
+
 # ---- timing ---------------------------------------------------------------------------------
 
 def best_time(f, reps):
@@ -171,6 +185,11 @@ def bench_knn(n_points=1_000_000, n_queries=100_000, k=50, scene="cornell", reps
     out.update(knn_qps=n_queries / t_q, ckdtree_qps=n_queries / t_cq, knn_ratio=t_cq / t_q)
     log(f"k-NN (k={k}): raylab {n_queries / t_q / 1e3:.1f} k queries/s, cKDTree {n_queries / t_cq / 1e3:.1f} "
         f"k queries/s ({t_cq / t_q:.2f}x)")
+    # the same queries in Morton order (locality), both sides
+    qs = np.ascontiguousarray(qpos[morton_order(qpos)])
+    t_s, _ = best_time(lambda: knn_gather_loop(tree, qs, k), reps)
+    t_cs, _ = best_time(lambda: ck.query(qs, k=k, workers=1), reps)
+    out.update(knn_sorted_qps=n_queries / t_s, ckdtree_sorted_qps=n_queries / t_cs, knn_sorted_ratio=t_cs / t_s)
     # gather on each layout
     est = {}
     out["layouts"] = {}
@@ -197,6 +216,8 @@ def format_table(r):
              f"{'build [s]':<28}{r['build_s']:>12.3f}{r['ckdtree_build_s']:>12.3f}{r['build_ratio']:>8.2f}",
              f"{'k-NN [k queries/s]':<28}{r['knn_qps'] / 1e3:>12.1f}{r['ckdtree_qps'] / 1e3:>12.1f}"
              f"{r['knn_ratio']:>8.2f}",
+             f"{'k-NN, Morton-sorted queries':<28}{r['knn_sorted_qps'] / 1e3:>12.1f}"
+             f"{r['ckdtree_sorted_qps'] / 1e3:>12.1f}{r['knn_sorted_ratio']:>8.2f}",
              "",
              f"{'gather (decode included)':<28}{'B/photon':>9}{'MB':>8}{'k q/s':>9}{'vs f32':>8}{'err mean':>10}"
              f"{'err max':>10}"]

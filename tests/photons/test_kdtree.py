@@ -297,3 +297,22 @@ def test30_locate_trace_tells_the_search():
     assert [r for _, r in final] == np.argsort(d, kind="stable")[:4].tolist()
     visited = sum(e["event"] == "visit" for e in ev)
     assert visited < 40                         # pruning skipped part of the tree
+
+
+def test31_batches_do_not_depend_on_the_thread_count():
+    import numba
+
+    from raylab._jit import set_threads
+    pts = blobs(20000)
+    tree = balance(pts)
+    Q = queries(pts, m=3000)
+    try:
+        set_threads(1)
+        a = knn_batch(tree, Q, 10), radius_batch(tree, Q, 0.02)
+        set_threads(numba.config.NUMBA_NUM_THREADS)
+        b = knn_batch(tree, Q, 10), radius_batch(tree, Q, 0.02)
+    finally:
+        set_threads(None)
+    for x, y in zip(a, b):
+        for u, v in zip(x, y):
+            np.testing.assert_array_equal(u, v)
