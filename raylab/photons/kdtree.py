@@ -37,6 +37,14 @@ Exactness
     bound (``max_d2``, then the heap root), like ``cKDTree.query(distance_upper_bound=…)``; the
     radius query keeps d² ≤ r², like ``cKDTree.query_ball_point``.
 
+Measured
+    ``raylab bench-knn`` (1 M photons on the surfaces of a Cornell box, 100 k queries on the same
+    surfaces, k = 50, one thread, AMD EPYC, a shared machine): build 0.32 s against
+    ``cKDTree(points)`` 0.60 s; k-NN in a jitted gather loop 138 k queries/s against
+    ``cKDTree.query(q, k=50, workers=1)`` 66 k (2.1×); with the queries in Morton order 162 k
+    against 121 k (1.3×). A uniform cloud in the unit cube: 108 k against 46 k queries/s.
+    About 200 nodes are visited per query; the prefetch of the next two levels gave 1.3×.
+
 References
 ----------
 .. [1] H. W. Jensen, "Realistic Image Synthesis Using Photon Mapping", A K Peters, 2001, §6.3

@@ -42,6 +42,16 @@ Jitted side
     (a 32-entry power-of-two table). :func:`gather` runs the photon map's radiance-estimate
     loop on any of the three layouts, decode included (``raylab bench-knn`` times it).
 
+Measured (``raylab bench-knn``: 1 M photons on a Cornell box, 100 k queries, k = 50, one thread,
+AMD EPYC, shared machine): gather 108 k queries/s on float32 (40 B), 137 k on jensen20 (20 B,
+1.26×), 131 k on normal24 (24 B, 1.21×): the smaller records cost less memory traffic in the
+search than their decode costs. Relative error of the estimate against float32: mean 2.1e-4 /
+max 1.4e-3 (jensen20), mean 3.4e-5 / max 6.4e-2 (normal24: its maximum comes from grazing
+photons whose decoded direction crosses the surface's plane, flipping the dir·n test).
+Half decoding by arithmetic (here) against a 65 536-entry table: the table is 1.2–1.8× faster
+per decode in isolation, but the decodes are a few per cent of a gather, and the table would
+take 256 KB of cache from the tree.
+
 References
 ----------
 .. [1] H. W. Jensen, "Realistic Image Synthesis Using Photon Mapping", A K Peters, 2001.
