@@ -9,6 +9,9 @@ What it measures, on one thread, on the same points and queries in the same run:
   sum of the neighbours' rows and of d² so the search is not optimised away) against
   ``cKDTree.query(q, k, workers=1)``, after checking on the first queries that both return the
   same distances; in random order and sorted along a Morton curve (:func:`morton_order`);
+* radius: :func:`~raylab.photons.kdtree.radius_search` (rows written to a buffer) against
+  ``cKDTree.query_ball_point(q, r, workers=1, return_length=True)`` (counts only: no Python
+  lists), r the median distance of the k-th neighbour;
 * gather: the photon map's radiance estimate Σ ΔΦ/(π r²) over the k nearest
   (:func:`raylab.photons.layouts.gather`) on each photon layout (float32 40 B, Jensen's 20 B,
   24 B with ``encodeNormal``), the search reading the positions from the records and the
@@ -28,7 +31,7 @@ import time
 import numpy as np
 
 from raylab._jit import njit, set_threads
-from raylab.photons.kdtree import knn
+from raylab.photons.kdtree import knn, radius_search
 
 
 # ---- photons on the Cornell box ---------------------------------------------------------------
@@ -137,6 +140,20 @@ def knn_gather_loop(tree, Q, k):
     return s
 
 
+@njit
+def radius_gather_loop(tree, Q, r2, cap):
+    """The radius query in a jitted loop (rows written to a buffer of ``cap``); returns Σ rows + Σ counts."""
+    stack = np.empty(64, np.int64)
+    buf = np.empty(cap, np.int64)
+    s = 0.0
+    for q in range(Q.shape[0]):
+        c = radius_search(tree, Q[q, 0], Q[q, 1], Q[q, 2], r2, buf, stack)
+        s += c
+        for j in range(min(c, cap)):
+            s += buf[j]
+    return s
+
+
 def cpu_model():
     """The CPU's model name from /proc/cpuinfo (or the platform's processor string)."""
     try:
@@ -190,6 +207,12 @@ def bench_knn(n_points=1_000_000, n_queries=100_000, k=50, scene="cornell", reps
     t_s, _ = best_time(lambda: knn_gather_loop(tree, qs, k), reps)
     t_cs, _ = best_time(lambda: ck.query(qs, k=k, workers=1), reps)
     out.update(knn_sorted_qps=n_queries / t_s, ckdtree_sorted_qps=n_queries / t_cs, knn_sorted_ratio=t_cs / t_s)
+    # the fixed-radius query, r = the median distance of the k-th neighbour (≈ k photons per query)
+    r = float(np.median(cd.reshape(m, -1)[:, -1]))
+    radius_gather_loop(tree, qpos[:10], r * r, 4 * k)
+    t_r, _ = best_time(lambda: radius_gather_loop(tree, qpos, r * r, 4 * k), reps)
+    t_cr, _ = best_time(lambda: ck.query_ball_point(qpos, r, workers=1, return_length=True), reps)
+    out.update(radius=r, radius_qps=n_queries / t_r, ckdtree_radius_qps=n_queries / t_cr, radius_ratio=t_cr / t_r)
     # gather on each layout
     est = {}
     out["layouts"] = {}
@@ -218,14 +241,18 @@ def format_table(r):
              f"{r['knn_ratio']:>8.2f}",
              f"{'k-NN, Morton-sorted queries':<28}{r['knn_sorted_qps'] / 1e3:>12.1f}"
              f"{r['ckdtree_sorted_qps'] / 1e3:>12.1f}{r['knn_sorted_ratio']:>8.2f}",
+             f"{'radius [k queries/s]':<28}{r['radius_qps'] / 1e3:>12.1f}"
+             f"{r['ckdtree_radius_qps'] / 1e3:>12.1f}{r['radius_ratio']:>8.2f}",
              "",
              f"{'gather (decode included)':<28}{'B/photon':>9}{'MB':>8}{'k q/s':>9}{'vs f32':>8}{'err mean':>10}"
              f"{'err max':>10}"]
     for name, x in r["layouts"].items():
         lines.append(f"{name:<28}{x['bytes']:>9d}{x['MB']:>8.1f}{x['gather_qps'] / 1e3:>9.1f}"
                      f"{x['speed_vs_float32']:>8.2f}{x['rel_err_mean']:>10.2e}{x['rel_err_max']:>10.2e}")
-    lines.append("build ratio = raylab/cKDTree time; k-NN ratio = raylab/cKDTree queries per second; "
-                 "err = relative error of the radiance estimate against the float32 layout")
+    lines.append("build ratio = raylab / cKDTree time; query ratios = raylab / "
+                 "cKDTree queries per second; radius: r = median k-th neighbour distance, cKDTree counts only "
+                 "(return_length=True), raylab writes the rows; err = relative error of the radiance estimate "
+                 "against the float32 layout")
     return "\n".join(lines)
 
 
