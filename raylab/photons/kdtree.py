@@ -39,11 +39,12 @@ Exactness
 
 Measured
     ``raylab bench-knn`` (1 M photons on the surfaces of a Cornell box, 100 k queries on the same
-    surfaces, k = 50, one thread, AMD EPYC, a shared machine): build 0.32 s against
-    ``cKDTree(points)`` 0.60 s; k-NN in a jitted gather loop 138 k queries/s against
-    ``cKDTree.query(q, k=50, workers=1)`` 66 k (2.1×); with the queries in Morton order 162 k
-    against 121 k (1.3×). A uniform cloud in the unit cube: 108 k against 46 k queries/s.
-    About 200 nodes are visited per query; the prefetch of the next two levels gave 1.3×.
+    surfaces, k = 50, one thread, AMD EPYC, a shared machine, two runs): build 0.30 s against
+    ``cKDTree(points)`` 0.52–0.54 s; k-NN in a jitted gather loop 140–146 k queries/s against
+    ``cKDTree.query(q, k=50, workers=1)`` 67–69 k (2.1×); with the queries in Morton order
+    175 k against 136 k (1.3×); the radius query (r = median k-th neighbour distance) 392–413 k
+    against 115–127 k queries/s of ``query_ball_point(..., return_length=True)``. About 200 nodes
+    are visited per query; prefetching the next two levels gave 1.3×.
 
 References
 ----------

@@ -43,11 +43,15 @@ Jitted side
     loop on any of the three layouts, decode included (``raylab bench-knn`` times it).
 
 Measured (``raylab bench-knn``: 1 M photons on a Cornell box, 100 k queries, k = 50, one thread,
-AMD EPYC, shared machine): gather 108 k queries/s on float32 (40 B), 137 k on jensen20 (20 B,
-1.26×), 131 k on normal24 (24 B, 1.21×): the smaller records cost less memory traffic in the
-search than their decode costs. Relative error of the estimate against float32: mean 2.1e-4 /
-max 1.4e-3 (jensen20), mean 3.4e-5 / max 6.4e-2 (normal24: its maximum comes from grazing
-photons whose decoded direction crosses the surface's plane, flipping the dir·n test).
+AMD EPYC, shared machine, two runs): gather 123–146 k queries/s on float32 (40 B, 38 MB),
+124–150 k on jensen20 (20 B, 19 MB), 118–142 k on normal24 (24 B, 23 MB): within a few per
+cent of each other in the same run. The search prefetches the next two heap levels, which
+hides most of the larger records' memory latency (before that prefetch covered every line of
+a record, the 20- and 24-byte records were 1.2× faster than float32); what the compact
+records buy is memory: half the photons' bytes. Relative error of the estimate against
+float32: mean 2.1e-4 / max 1.4e-3 (jensen20), mean 3.4e-5 / max 6.4e-2 (normal24: its maximum
+comes from grazing photons whose decoded direction crosses the surface's plane, flipping the
+dir·n test).
 Half decoding by arithmetic (here) against a 65 536-entry table: the table is 1.2–1.8× faster
 per decode in isolation, but the decodes are a few per cent of a gather, and the table would
 take 256 KB of cache from the tree.
