@@ -43,7 +43,8 @@ Measured
     ``cKDTree(points)`` 0.52–0.54 s; k-NN in a jitted gather loop 140–146 k queries/s against
     ``cKDTree.query(q, k=50, workers=1)`` 67–69 k (2.1×); with the queries in Morton order
     175 k against 136 k (1.3×); the radius query (r = median k-th neighbour distance) 392–413 k
-    against 115–127 k queries/s of ``query_ball_point(..., return_length=True)``. About 200 nodes
+    against 115–127 k queries/s of ``query_ball_point(..., return_length=True)``. A uniform
+    cloud in the unit cube (``--scene cloud``): k-NN 108 k against 47 k queries/s. About 200 nodes
     are visited per query; prefetching the next two levels gave 1.3×.
 
 References
