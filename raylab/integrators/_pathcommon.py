@@ -63,7 +63,7 @@ from raylab.geometry.offset import offset_ray_origin
 from raylab.geometry.primitives import surface_at
 from raylab.integrators.common import accumulate, camera_sample, check_opts, resolve_depths, scene_features
 from raylab.lights.sample import emitted, env_radiance, light_pdf_w, sample_light
-from raylab.materials.bsdf import bsdf_eval, bsdf_pdf, bsdf_sample, mat_is_delta
+from raylab.materials.bsdf import bsdf_eval, bsdf_pdf, bsdf_sample, mat_has_nondelta, mat_is_delta
 from raylab.sampling.mis import power_heuristic
 from raylab.sampling.sampler import sample_1d, sample_2d
 from raylab.sampling.warp import sample_uniform_hemisphere, uniform_hemisphere_pdf
@@ -146,11 +146,42 @@ def sample_uniform_reflection(wo, ng, u1, u2):
 # the loop
 # ---------------------------------------------------------------------------------------------
 
+REC_P = 0
+REC_NG = 3
+REC_NS = 6
+REC_WO = 9
+REC_BETA = 12
+REC_MAT = 15
+REC_COLS = 16
+_NO_RECORDS = np.zeros((0, REC_COLS))
+"""The record buffer of the path tracers that record nothing (a constant: never written)."""
+
+
 @njit(inline="always")
-def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee):
-    """Body of ``trace_path`` (inlined into the specialised entry points)."""
+def record_vertex(rec, i, p, ng, ns, wo, beta, m):
+    for a in range(3):
+        rec[i, REC_P + a] = p[a]
+        rec[i, REC_NG + a] = ng[a]
+        rec[i, REC_NS + a] = ns[a]
+        rec[i, REC_WO + a] = wo[a]
+        rec[i, REC_BETA + a] = beta[a]
+    rec[i, REC_MAT] = m
+
+
+@njit(inline="always")
+def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee, cut_caustics, rec):
+    """Body of ``trace_path`` (inlined into the specialised entry points).
+
+    ``cut_caustics`` (``pt-ppm``, lecture §15 "PT + PPM for caustics"): every vertex with a
+    diffuse or glossy lobe is recorded into ``rec`` (one row per vertex, ``REC_*`` columns: the
+    vertex and the throughput β arriving there) while rows last, and the emission a path reaches
+    from a recorded vertex through a non-delta bounce there and then one or more delta bounces
+    — a caustic at that vertex, vertex → specular⁺ → light — is dropped: the caustic photons
+    gathered at the recorded vertices supply exactly those paths. ``chain_cut`` is True while
+    the path since its last recorded vertex is such a chain. Returns (r, g, b, rays, records).
+    """
     if max_depth == 0:
-        return (0.0, 0.0, 0.0, 0)     # Mitsuba: no segment, no light
+        return (0.0, 0.0, 0.0, 0, 0)  # Mitsuba: no segment, no light
     do_nee = strategy >= STRATEGY_NEE and nee != 0
     do_mis = strategy == STRATEGY_MIS and nee != 0
     r = 0.0
@@ -165,6 +196,9 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee):
     prev_p = o
     dim = FIRST_BOUNCE_DIM
     rays = 0                  # rays traced (closest-hit and shadow), for the benchmarks
+    n_rec = 0                 # vertices recorded (cut_caustics)
+    left_recorded = False     # the last lobe sampled was a non-delta one at a recorded vertex
+    chain_cut = False         # the path since then is that lobe and delta lobes only
     while True:
         prim, t, b1, b2 = intersect(scene, o, d, 0.0, np.inf)
         rays += 1
@@ -181,6 +215,8 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee):
                                                 light_pdf_w(scene, env, prev_p, madd(prev_p, d, 1.0), neg(d), d))
                     elif not all_delta:
                         w = 0.0
+                if cut_caustics and chain_cut:
+                    w = 0.0
                 if w > 0.0:
                     Le = env_radiance(scene, d)
                     r += beta[0] * Le[0] * w
@@ -203,6 +239,8 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee):
                     # Algorithm 4: after the first non-delta vertex light comes from shadow rays only,
                     # so caustics (diffuse -> specular -> light) are lost
                     w = 0.0
+            if cut_caustics and chain_cut:
+                w = 0.0
             if w > 0.0:
                 Le = emitted(scene, e, p, ng, wo)
                 r += beta[0] * Le[0] * w
@@ -214,6 +252,11 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee):
             break
 
         m = scene.prim_mat[prim]
+        recorded = False
+        if cut_caustics and n_rec < rec.shape[0] and mat_has_nondelta(scene, m):
+            record_vertex(rec, n_rec, p, ng, ns, wo, beta, m)
+            n_rec += 1
+            recorded = True
 
         # ---- next-event estimation: a shadow ray to a sampled light point [Alg. 4] ----
         if do_nee and not mat_is_delta(scene, m):
@@ -249,6 +292,9 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee):
             if not ok:
                 break
         beta = hadamard(beta, weight)
+        if cut_caustics:
+            chain_cut = s_delta and (chain_cut or left_recorded)
+            left_recorded = recorded and not s_delta
         eta2 *= eta * eta                 # relative IOR crossed (1 for reflection)
         prev_delta = s_delta
         all_delta = all_delta and s_delta
@@ -268,7 +314,7 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee):
                 break
             beta = mul(beta, 1.0 / q)
         dim += DIMS_PER_BOUNCE
-    return (r, g, b, rays)
+    return (r, g, b, rays, n_rec)
 
 
 @njit(_nrt=False)
@@ -302,13 +348,23 @@ def trace_path(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, n
     each sampled BSDF weight f·cos/pdf, and the emitted terms are added with the current
     ``beta`` (Lecture §8, Alg. 2–3; §10, Alg. 4; §11).
     """
-    return _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee)
+    L = _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee, False, _NO_RECORDS)
+    return (L[0], L[1], L[2], L[3])
 
 
 @njit(_nrt=False)
 def trace_path_mis(scene, smp, stream, index, o, d, max_depth, rr_depth, nee):
     """``trace_path`` with the strategy fixed to ``STRATEGY_MIS`` at compile time."""
-    return _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, STRATEGY_MIS, nee)
+    L = _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, STRATEGY_MIS, nee, False, _NO_RECORDS)
+    return (L[0], L[1], L[2], L[3])
+
+
+@njit(_nrt=False)
+def trace_path_cut_caustics(scene, smp, stream, index, o, d, max_depth, rr_depth, nee, rec):
+    """``pt-mis`` without the caustic paths at its diffuse and glossy vertices, which it records
+    into ``rec`` (``_trace``'s ``cut_caustics``): the path-traced half of ``pt-ppm``.
+    Returns (r, g, b, rays, records)."""
+    return _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, STRATEGY_MIS, nee, True, rec)
 
 
 @njit(_nrt=False)

@@ -10,7 +10,9 @@ Streams
 * ``0 <= stream < W·H``: the pixel ``y·W + x`` — its camera samples, and in BDPT the light
   sub-path traced together with each camera sample (``index`` = the sample / iteration);
 * ``LIGHT_STREAM0 + k``: light path ``k`` of an iteration of a method whose light paths belong
-  to no pixel (light tracing, photon passes), with ``index`` = the iteration.
+  to no pixel (light tracing), with ``index`` = the iteration;
+* ``PHOTON_STREAM0 + k``: photon path ``k`` of a photon pass (photon maps, PPM), with ``index``
+  = the pass, so a method that traces both light paths and photons never reuses numbers.
 
 Dimensions of one sample
 ------------------------
@@ -29,3 +31,4 @@ LIGHT_DIM0 = 1 << 16
 EMISSION_DIMS = 5
 LIGHT_DIMS_PER_BOUNCE = 4
 LIGHT_STREAM0 = 1 << 40
+PHOTON_STREAM0 = 1 << 41
