@@ -22,6 +22,9 @@ SUITES = {
     # Lecture §12: path tracing against light tracing, PT + LT and BDPT at equal time (≈ 2 min).
     "light-transport": dict(scenes=["cornell", "veach-mis", "caustic"], integrators=["pt-mis", "lt", "pt-lt", "bdpt"],
                             spp=None, times=[1.0, 4.0], seeds=[0, 1], scale=1),
+    # Lecture §14–15: the photon methods against path tracing and BDPT at equal time (≈ 3 min).
+    "photons": dict(scenes=["cornell", "caustic"], integrators=["pt-mis", "bdpt", "pm", "ppm", "sppm", "pt-ppm"],
+                    spp=None, times=[1.0, 4.0], seeds=[0, 1], scale=1),
     # The full figures: finer budgets, several seeds, full resolution.
     "full": dict(scenes=["cornell", "veach-mis", "caustic"], integrators=None, spp=None,
                  times=[1.0, 2.0, 4.0, 8.0, 16.0], seeds=[0, 1, 2], scale=1),

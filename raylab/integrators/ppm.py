@@ -20,10 +20,11 @@ squared radius r², a photon count N and a flux τ, and runs iterations of
      r²ᵢ₊₁/r²ᵢ = (i + α)/(i + 1) — each iteration is an independent photon-map image with its own
      radius and the image is their plain mean (the probabilistic view of PPM).
 
-α (``alpha``) defaults to 2/3: Knaus & Zwicker show the global sequence's error falls as
-O(i^{-α}) in variance and O(i^{-(1−α)})... in bias², balanced at α = 2/3 for the asymptotically
-fastest mean squared error O(i^{-2/3}); Hachisuka & Jensen use 0.7. ``lectures/15_ppm.py``
-shows the effect of α on the error curve.
+α (``alpha``, in (0, 1]; 1 keeps the radius fixed) defaults to 2/3. With the global sequence
+r²ᵢ ∝ i^(α−1), so one iteration's variance grows as 1/r²ᵢ ∝ i^(1−α) and the mean of i iterations
+has variance O(i^−α) and bias O(r²) = O(i^(α−1)): the mean squared error O(i^−α) + O(i^(2α−2))
+falls fastest, as O(i^−2/3), when the two balance at α = 2/3 (Knaus & Zwicker 2011, §4);
+Hachisuka et al. use 0.7. ``lectures/15_ppm.py`` shows the effect of α on the error curve.
 
 The three methods differ in the camera pass:
 
@@ -384,8 +385,8 @@ def _make(kind, name):
         if rule not in RULES:
             raise ValueError(f"{name}: radius must be 'local' or 'global', got {rule!r}")
         alpha = positive_float(opts, "alpha", 2.0 / 3.0, name)
-        if not alpha < 1.0:
-            raise ValueError(f"{name}: alpha must lie in (0, 1), got {alpha!r}")
+        if not alpha <= 1.0:
+            raise ValueError(f"{name}: alpha must lie in (0, 1], got {alpha!r} (1 keeps the radius fixed)")
         r0 = positive_float(opts, "initial_radius", 0.005 if kind == KIND_PT_PPM else 0.01, name) \
             * scene_radius(frozen.arrays)
         nee = int(scene_features(frozen)["has_lights_for_nee"])
@@ -398,13 +399,14 @@ _SPP = "iterations: an eye pass and a photon pass of photons paths (default one 
 registry.register(registry.Integrator(
     name="ppm", render_pass=None, make_params=_make(KIND_PPM, "ppm"), unbiased=False,
     description="progressive photon mapping (Hachisuka 2008): fixed visible points, shrinking radius "
-                "(Lecture §15)", kind="iterative", method=PPMMethod(), spp_means=_SPP))
+                "(Lecture §15)", kind="iterative", method=PPMMethod(), spp_means=_SPP, consistent=True))
 registry.register(registry.Integrator(
     name="sppm", render_pass=None, make_params=_make(KIND_SPPM, "sppm"), unbiased=False,
     description="stochastic progressive photon mapping (Hachisuka & Jensen 2009): a new eye pass per "
-                "iteration (Lecture §15)", kind="iterative", method=PPMMethod(), spp_means=_SPP))
+                "iteration (Lecture §15)", kind="iterative", method=PPMMethod(), spp_means=_SPP, consistent=True))
 registry.register(registry.Integrator(
     name="pt-ppm", render_pass=None, make_params=_make(KIND_PT_PPM, "pt-ppm"), unbiased=False,
     description="path tracing for everything but caustics, progressive photon mapping for those "
                 "(Lecture §15, 'PT + PPM for caustics')", kind="iterative", method=PPMMethod(),
-    spp_means="iterations: pt_spp path-traced samples per pixel and a caustic photon pass each"))
+    spp_means="iterations: pt_spp path-traced samples per pixel and a caustic photon pass each",
+    consistent=True))

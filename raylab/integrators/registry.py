@@ -101,6 +101,10 @@ class Integrator:
         ``"env-seen"`` (the environment seen directly), ``"delta-light-seen"``. Light tracing
         misses all three; an unbiased method with a non-empty ``misses`` is unbiased on the
         paths it renders.
+    consistent : bool
+        For a biased method: True if its error still goes to zero as the budget grows
+        (progressive photon mapping), False if a bias stays (a photon map with fixed k).
+        Unbiased methods are consistent too; the field says it for the others.
     """
     name: str
     render_pass: Callable
@@ -111,6 +115,7 @@ class Integrator:
     method: object = None
     spp_means: str = "samples per pixel"
     misses: tuple = ()
+    consistent: bool = False
 
     def __post_init__(self):
         if self.kind not in ("pixel", "iterative"):
@@ -142,7 +147,9 @@ def get(name):
         raise ValueError(f"unknown integrator {name!r}; available: {', '.join(names())}") from None
 
 
-def names(unbiased=None, kind=None):
-    """Sorted names of the registered integrators, optionally only the (un)biased ones or one kind."""
+def names(unbiased=None, kind=None, consistent=None):
+    """Sorted names of the registered integrators, optionally only the (un)biased ones, one kind,
+    or the (in)consistent ones (an unbiased method counts as consistent)."""
     return sorted(n for n, i in _REGISTRY.items()
-                  if (unbiased is None or i.unbiased == unbiased) and (kind is None or i.kind == kind))
+                  if (unbiased is None or i.unbiased == unbiased) and (kind is None or i.kind == kind)
+                  and (consistent is None or (i.consistent or i.unbiased) == consistent))
