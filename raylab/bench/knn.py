@@ -256,6 +256,43 @@ def format_table(r):
     return "\n".join(lines)
 
 
+_PASS_SCRIPT = """
+import json, resource, sys, time
+from raylab.photons.gather import build_map
+from raylab.photons.trace import PhotonTracer
+from raylab.render import prepare_scene
+from raylab.sampling.sampler import make_sampler
+from raylab.scene import builtin
+frozen = prepare_scene(builtin.cornell())
+tracer = PhotonTracer(frozen.arrays, make_sampler("independent", seed=0), -1)
+build_map(tracer.trace(1, 0))                  # compile (or load) every kernel first
+base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+t = time.perf_counter()
+ph = tracer.trace(int(sys.argv[1]), 1)
+t_trace = time.perf_counter() - t
+t = time.perf_counter()
+pm = build_map(ph)
+t_build = time.perf_counter() - t
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+store = sum(a.nbytes for a in (pm.pos, pm.axis, pm.index, pm.power, pm.wi, pm.flag))
+print(json.dumps(dict(paths=int(sys.argv[1]), photons=int(ph.pos.shape[0]), trace_s=t_trace, build_s=t_build,
+                      rss_before_mb=base / 1024, rss_peak_mb=peak / 1024, store_mb=store / 2**20,
+                      bytes_per_photon=store / max(ph.pos.shape[0], 1), threads=__import__("numba").get_num_threads())))
+"""
+
+
+def photon_pass_memory(n_paths=2_000_000):
+    """Peak resident memory of a photon pass of ``n_paths`` paths on the Cornell box and its
+    balanced map, measured in a fresh process (``ru_maxrss`` after the kernels are loaded and
+    after the pass), with the photon count, the times and the store's bytes per photon."""
+    import json
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, "-c", _PASS_SCRIPT, str(int(n_paths))], capture_output=True, text=True,
+                         check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
 def main(argv=None):
     """Command line of ``benchmarks/bench_knn.py`` and ``raylab bench-knn``: prints the table.
 
@@ -274,9 +311,19 @@ def main(argv=None):
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", default=None, help="write the result as JSON here")
+    ap.add_argument("--photon-pass", type=int, default=0, metavar="PATHS",
+                    help="also measure the peak memory of a photon pass of PATHS paths on the Cornell box (e.g. 2000000)")
     args = ap.parse_args(argv)
     r = bench_knn(args.points, args.queries, args.k, args.scene, args.reps, args.seed, progress=None)
     print(format_table(r))
+    if args.photon_pass:
+        m = photon_pass_memory(args.photon_pass)
+        r["photon_pass"] = m
+        print(f"photon pass: {m['paths']} paths -> {m['photons']} photons in {m['trace_s']:.2f} s "
+              f"({m['threads']} threads), map built in {m['build_s']:.2f} s; store {m['store_mb']:.1f} MB "
+              f"({m['bytes_per_photon']:.1f} B/photon: float32 position, power, direction, int8 flag, the "
+              f"tree's axis and index); peak RSS {m['rss_peak_mb']:.0f} MB, {m['rss_peak_mb'] - m['rss_before_mb']:.0f} "
+              f"MB above the loaded renderer")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(r, f, indent=1)

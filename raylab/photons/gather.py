@@ -76,8 +76,9 @@ def photon_f(scene, m, wo, ng, ns, pm, j):
 def estimate_knn(scene, pm, m, x, ng, ns, wo, k, max_d2, mask, filt, heap_d2, heap_idx):
     """The k-NN radiance estimate L ≈ Σ f ΔΦ / (πr²) at ``x`` (module docstring).
 
-    The disc is the k nearest photons' (r² = the k-th distance²), or r² = ``max_d2`` when fewer
-    than k lie inside it. Only photons with a ``mask`` flag bit add power (the others still set
+    The disc is the k nearest photons' (r² = the k-th distance²; the k-th photon itself is left
+    out of the sum [Loftsgaarden & Quesenberry 1965]), or r² = ``max_d2`` when fewer than k lie
+    inside it. Only photons with a ``mask`` flag bit add power (the others still set
     the disc: a valid estimate of the masked photons' density). Returns ((r, g, b), r²).
     """
     cnt, d2far = knn(pm, x[0], x[1], x[2], k, max_d2, heap_d2, heap_idx)
@@ -90,7 +91,10 @@ def estimate_knn(scene, pm, m, x, ng, ns, wo, k, max_d2, mask, filt, heap_d2, he
     g = 0.0
     b = 0.0
     rad = math.sqrt(r2)
-    for i in range(cnt):
+    # a full heap's farthest photon (entry 0) only marks the disc's edge: (k − 1)/(πr²) is the
+    # unbiased density of uniformly scattered photons, k/(πr²) overestimates it by k/(k − 1)
+    first = 1 if (cnt >= k and r2 == d2far) else 0
+    for i in range(first, cnt):
         j = heap_idx[i]
         if (pm.flag[j] & mask) == 0:
             continue
