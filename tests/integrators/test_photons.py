@@ -5,10 +5,10 @@
 2. photon tracing is deterministic at any thread count, and the caustic pass stores exactly
    the caustic photons of the full pass (same numbers: the same paths up to their first
    diffuse bounce);
-3. white furnace: the fixed-radius estimate from a photon map of a closed diffuse sphere that
-   emits Le returns the analytic reflected radiance ρ·Le/(1 − ρ), z-tested over independent
-   query points (on a sphere the cap within chord distance r has area exactly πr², so the
-   estimate has no geometric bias);
+3. white furnace: the fixed-radius and the k-NN estimates from a photon map of a closed diffuse
+   sphere that emits Le return the analytic reflected radiance ρ·Le/(1 − ρ), z-tested over
+   independent query points (on a sphere the cap within chord distance r has area exactly πr²,
+   so the estimates have no geometric bias);
 4. consistency: ``sppm`` and ``pt-ppm`` errors against the Mitsuba references fall along a
    log-log line of clearly negative slope, and at a fixed radius (α = 1) the bias shrinks with
    the radius;
@@ -23,7 +23,7 @@ import pytest
 
 from raylab.bench.metrics import block_mean
 from raylab.integrators import registry
-from raylab.photons.gather import build_map, gather_radius
+from raylab.photons.gather import FILTER_BOX, build_map, estimate_knn, gather_radius
 from raylab.photons.kdtree import STACK
 from raylab.photons.trace import (FLAG_CAUSTIC, FLAG_DIRECT, FLAG_INDIRECT, FLAGS_ALL, PhotonTracer,
                                   photon_roulette)
@@ -115,34 +115,41 @@ def test_photon_buffer_overflow_reruns_with_the_same_photons():
 def test_white_furnace_photon_map_returns_the_analytic_radiance():
     """Closed sphere, albedo ρ, emitting Le inward: reflected radiance ρ·Le/(1 − ρ) everywhere.
 
-    200 query points on the sphere, each a fixed-radius estimate from one photon map; the
-    queries are 10 radii apart, so their photons are disjoint and the estimates independent
-    given the map, and the z-test uses their spread."""
+    200 query points of a Fibonacci lattice on the sphere (≈ 0.25 apart: 5 gather radii, 10 k-NN
+    radii), each an estimate from one photon map: their photons are disjoint, the estimates
+    independent, and the z-test uses their spread."""
     rho, Le = 0.5, 0.5
     frozen, tracer = _tracer(builtin.furnace(albedo=rho, emission=Le))
     ph = tracer.trace(200_000, 0)
     pm = build_map(ph)
-    rng = np.random.default_rng(11)
-    q = rng.normal(size=(200, 3))
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    i = np.arange(200) + 0.5
+    z = 1.0 - 2.0 * i / 200
+    phi = math.pi * (1.0 + math.sqrt(5.0)) * i
+    q = np.stack([np.sqrt(1 - z * z) * np.cos(phi), np.sqrt(1 - z * z) * np.sin(phi), z], axis=1)
     r = 0.05
     out_idx = np.zeros(100_000, np.int64)
     stack = np.zeros(STACK, np.int64)
+    heap_d2 = np.zeros(50)
+    heap_idx = np.zeros(50, np.int64)
     est = []
+    est_knn = []
     m = int(frozen.arrays.prim_mat[0])
     for x in q:
         n = tuple(-x)                              # the inward normal (flip_normals)
-        f, M, total = gather_radius.py_func(frozen.arrays, pm, m, tuple(x), n, n, n, r * r, FLAGS_ALL, out_idx,
-                                            stack)
+        f, M, total = gather_radius(frozen.arrays, pm, m, tuple(x), n, n, n, r * r, FLAGS_ALL, out_idx, stack)
         assert total <= out_idx.shape[0]
         est.append(np.array(f) * pm.inv_n / (math.pi * r * r))
-    est = np.array(est)
+        L, r2 = estimate_knn(frozen.arrays, pm, m, tuple(x), n, n, n, 50, np.inf, FLAGS_ALL, FILTER_BOX, heap_d2,
+                             heap_idx)
+        est_knn.append(L)
     expect = rho * Le / (1 - rho)
-    mean = est.mean(axis=0)
-    se = est.std(axis=0, ddof=1) / math.sqrt(len(est))
-    assert np.all(se < 0.02 * expect)
-    z = np.abs(mean - expect) / se
-    assert np.all(z < 5.0), (mean, expect, z)
+    # fixed radius, and k-NN with the (k − 1)/(πr²) density (with k/(πr²) it would be 2 % high: z ≈ 7)
+    for e in (np.array(est), np.array(est_knn)):
+        mean = e.mean(axis=0)
+        se = e.std(axis=0, ddof=1) / math.sqrt(len(e))
+        assert np.all(se < 0.02 * expect)
+        z = np.abs(mean - expect) / se
+        assert np.all(z < 5.0), (mean, expect, z)
 
 
 # ---- 4. consistency -------------------------------------------------------------------------
