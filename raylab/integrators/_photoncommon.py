@@ -39,8 +39,10 @@ unlimited (a closed mirror box would otherwise never end); a path cut there is c
 
 
 @njit(_nrt=False)
-def visible_point(scene, cam, smp, pixel, index, max_depth):
-    """Walk sample ``index`` of ``pixel`` through delta bounces to its visible point.
+def visible_point(scene, cam, smp, pixel, index, max_depth, jitter_index):
+    """Walk sample ``index`` of ``pixel`` through delta bounces to its visible point, the
+    camera ray jittered as sample ``jitter_index`` (``index`` itself, or a fixed one for a
+    method whose eye ray stays, ``ppm``).
 
     Returns (found, x, ng, ns, wo, m, beta, Le, dim, depth, rays, cut): the visible point's
     position, normals, direction to the eye and material; the throughput β of the camera path
@@ -48,7 +50,7 @@ def visible_point(scene, cam, smp, pixel, index, max_depth):
     reaches them); the first sample dimension of the visible point's bounce; the segments
     traced; rays traced; 1 if the specular chain limit cut the walk.
     """
-    o, d = camera_sample(cam, smp, pixel, index)
+    o, d = camera_sample(cam, smp, pixel, jitter_index)
     beta = (1.0, 1.0, 1.0)
     Le = (0.0, 0.0, 0.0)
     dim = CAMERA_DIM0

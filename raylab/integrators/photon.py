@@ -125,7 +125,7 @@ def final_gather(scene, gmap, prm, smp, pixel, index, x, ng, ns, wo, m, heap_d2,
 def pm_sample(scene, cam, smp, prm, gmap, cmap, pixel, index, heap_d2, heap_idx):
     """One camera sample of ``pm``: (r, g, b, rays)."""
     found, x, ng, ns, wo, m, beta, Le, dim, depth, rays, cut = visible_point(scene, cam, smp, pixel, index,
-                                                                             prm.max_depth)
+                                                                             prm.max_depth, index)
     r, g, b = Le
     if not found or (prm.max_depth >= 0 and depth >= prm.max_depth):
         return r, g, b, rays

@@ -29,17 +29,26 @@ Hachisuka et al. use 0.7. ``lectures/15_ppm.py`` shows the effect of α on the e
 The three methods differ in the camera pass:
 
 ``ppm``
-    Hachisuka et al. 2008: one eye pass at the first iteration; the visible points stay (one per
-    pixel, at the jitter of that pass, so edges alias: the limit is a point sample per pixel).
-    Direct light is re-estimated at the fixed points every iteration.
+    Hachisuka et al. 2008: one eye ray per pixel for the whole render (the jitter of sample 0,
+    so edges alias: the limit is a point sample per pixel), and where it sees a diffuse surface
+    directly, one fixed hit point. Hachisuka's eye pass splits the ray at glass into a tree of
+    hit points; here the fixed eye ray picks its specular branches anew each iteration and the
+    pixel's statistics follow the hit point it reaches (as in SPPM), which converges on glass
+    without storing a tree (a single frozen branch would keep that branch's noise for ever).
+    Direct light is re-estimated every iteration.
 ``sppm``
     Hachisuka & Jensen 2009: a new eye pass every iteration (new jitter: anti-aliasing, and
     glossy reflections and depth of field converge); the statistics stay per pixel.
 ``pt-ppm``
     The lecture's "PT + PPM for caustics": ``pt-mis`` renders everything except the caustic
-    paths (eye → specular* → visible point → specular⁺ → light), which it drops, and PPM on a
-    caustic-only photon map supplies exactly those at the visible point — no path is counted
-    twice (:func:`raylab.integrators._pathcommon.trace_path_cut_caustics`).
+    paths — … → diffuse or glossy vertex → specular⁺ → light, at any of the path's first
+    ``MAX_RECORDS`` such vertices — which it drops, and a caustic-only photon map supplies
+    exactly those: at the pixel's visible point with the progressive per-pixel radius, at the
+    deeper vertices with the iteration's global radius (Knaus & Zwicker). No path is counted
+    twice (:func:`raylab.integrators._pathcommon.trace_path_cut_caustics`). Measured on
+    ``caustic`` (128², 10 s): without the deeper vertices (caustics seen after a diffuse bounce
+    left to the path tracer) relMSE 1.2e-2, worse than pt-mis's 9.3e-3 for their fireflies;
+    with them 7.3e-4.
 
 Standard error: the per-iteration estimates (the direct light of the iteration plus its photons
 at its radius) are committed to the film as batches; with ``radius="global"`` their mean is the
@@ -62,14 +71,15 @@ from numba import prange
 
 from raylab._jit import njit, pjit
 from raylab.integrators import registry
-from raylab.integrators._pathcommon import REC_BETA, REC_COLS, REC_MAT, REC_NG, REC_NS, REC_P, REC_WO, trace_path_cut_caustics
+from raylab.integrators._pathcommon import (REC_BETA, REC_COLS, REC_MAT, REC_NG, REC_NS, REC_P, REC_WO,
+                                            trace_path_cut_caustics)
 from raylab.integrators._photoncommon import direct_mis, visible_point
 from raylab.integrators.common import camera_sample, check_opts, resolve_depths, scene_features
 from raylab.integrators.photon import positive_float, positive_int, scene_radius
+from raylab.integrators.subpath import get3, set3
 from raylab.photons.gather import build_map, gather_radius
 from raylab.photons.kdtree import STACK
 from raylab.photons.trace import FLAG_CAUSTIC, FLAGS_NOT_DIRECT, Photons, PhotonTracer
-from raylab.sampling.streams import CAMERA_DIM0
 
 KIND_PPM = 0
 KIND_SPPM = 1
@@ -98,8 +108,8 @@ class PPMParams(NamedTuple):
 
 class VisiblePoints(NamedTuple):
     """Per pixel: ok (1 if the pixel has a visible point), x, ng, ns, wo (N, 3), m, beta (N, 3),
-    le (N, 3): the emitters the eye ray saw on its way, and ld (N, 3): what the camera pass found
-    without photons (le plus direct light, or the path tracer's estimate in ``pt-ppm``)."""
+    and ld (N, 3): what the camera pass found without photons (the emitters the eye saw on its
+    way plus direct light, or the path tracer's estimate in ``pt-ppm``)."""
     ok: np.ndarray
     x: np.ndarray
     ng: np.ndarray
@@ -107,70 +117,37 @@ class VisiblePoints(NamedTuple):
     wo: np.ndarray
     m: np.ndarray
     beta: np.ndarray
-    le: np.ndarray
     ld: np.ndarray
 
 
-@njit(inline="always")
-def _put3(a, i, v):
-    a[i, 0] = v[0]
-    a[i, 1] = v[1]
-    a[i, 2] = v[2]
-
-
-@njit(inline="always")
-def _get3(a, i):
-    return (a[i, 0], a[i, 1], a[i, 2])
-
-
 @pjit
-def _eye_pass(scene, cam, smp, prm, index, keep_points, ok, X, NG, NS, WO, MAT, BETA, LE, LD, rays_px):
-    """The eye pass of ``ppm`` / ``sppm`` in iteration ``index``: visible points (unless
-    ``keep_points``: ``ppm`` after its first pass) and the photon-free part of each pixel's
-    estimate (emitters seen, direct light).
+def _eye_pass(scene, cam, smp, prm, index, ok, X, NG, NS, WO, MAT, BETA, LD, rays_px):
+    """The eye pass of ``ppm`` / ``sppm`` in iteration ``index``: the visible points and the
+    photon-free part of each pixel's estimate (emitters seen, direct light). ``ppm`` keeps its
+    eye ray (the jitter of sample 0) and picks its specular branches anew.
 
     The ``VisiblePoints`` arrays come one by one: Numba's parallel loop writes into copies of
     the arrays of a tuple argument (measured: nothing written back), not into the arrays.
     """
+    jitter_fixed = prm.kind == KIND_PPM
     for pixel in prange(ok.shape[0]):
-        rays = 0
-        if keep_points:
-            # ppm: the eye ray of the first pass again, with new numbers for its direct light
-            found = ok[pixel] != 0
-            x = _get3(X, pixel)
-            ng = _get3(NG, pixel)
-            ns = _get3(NS, pixel)
-            wo = _get3(WO, pixel)
-            m = MAT[pixel]
-            beta = _get3(BETA, pixel)
-            Le = _get3(LE, pixel)
-            dim = CAMERA_DIM0
-        else:
-            found, x, ng, ns, wo, m, beta, Le, dim, depth, r_, cut = visible_point(scene, cam, smp, pixel, index,
-                                                                                   prm.max_depth)
-            rays += r_
-            if prm.max_depth >= 0 and depth >= prm.max_depth:
-                found = False
-            ok[pixel] = 1 if found else 0
-            _put3(LE, pixel, Le)
-            if found:
-                _put3(X, pixel, x)
-                _put3(NG, pixel, ng)
-                _put3(NS, pixel, ns)
-                _put3(WO, pixel, wo)
-                MAT[pixel] = m
-                _put3(BETA, pixel, beta)
+        found, x, ng, ns, wo, m, beta, Le, dim, depth, rays, cut = visible_point(
+            scene, cam, smp, pixel, index, prm.max_depth, 0 if jitter_fixed else index)
+        if prm.max_depth >= 0 and depth >= prm.max_depth:
+            found = False
+        ok[pixel] = 1 if found else 0
         if found:
+            set3(X, pixel, 0, x)
+            set3(NG, pixel, 0, ng)
+            set3(NS, pixel, 0, ns)
+            set3(WO, pixel, 0, wo)
+            MAT[pixel] = m
+            set3(BETA, pixel, 0, beta)
             Ld, r_ = direct_mis(scene, smp, pixel, index, dim, x, ng, ns, wo, m)
             rays += r_
             Le = (Le[0] + beta[0] * Ld[0], Le[1] + beta[1] * Ld[1], Le[2] + beta[2] * Ld[2])
-        _put3(LD, pixel, Le)
+        set3(LD, pixel, 0, Le)
         rays_px[pixel] = rays
-
-
-@njit(inline="always")
-def _rec3(rec, j, c):
-    return (rec[j, c], rec[j, c + 1], rec[j, c + 2])
 
 
 @pjit
@@ -201,25 +178,25 @@ def _pt_pass(scene, cam, smp, prm, pmap, index, r2_global, ok, X, NG, NS, WO, MA
             first = 0
             if s == 0 and L[4] > 0:
                 ok[pixel] = 1
-                _put3(X, pixel, _rec3(rb, 0, REC_P))
-                _put3(NG, pixel, _rec3(rb, 0, REC_NG))
-                _put3(NS, pixel, _rec3(rb, 0, REC_NS))
-                _put3(WO, pixel, _rec3(rb, 0, REC_WO))
+                set3(X, pixel, 0, get3(rb, 0, REC_P))
+                set3(NG, pixel, 0, get3(rb, 0, REC_NG))
+                set3(NS, pixel, 0, get3(rb, 0, REC_NS))
+                set3(WO, pixel, 0, get3(rb, 0, REC_WO))
                 MAT[pixel] = int(rb[0, REC_MAT])
-                _put3(BETA, pixel, _rec3(rb, 0, REC_BETA))
+                set3(BETA, pixel, 0, get3(rb, 0, REC_BETA))
                 first = 1
             for v in range(first, L[4]):
-                f, cnt, total = gather_radius(scene, pmap, int(rb[v, REC_MAT]), _rec3(rb, v, REC_P),
-                                              _rec3(rb, v, REC_NG), _rec3(rb, v, REC_NS), _rec3(rb, v, REC_WO),
+                f, cnt, total = gather_radius(scene, pmap, int(rb[v, REC_MAT]), get3(rb, v, REC_P),
+                                              get3(rb, v, REC_NG), get3(rb, v, REC_NS), get3(rb, v, REC_WO),
                                               r2_global, FLAG_CAUSTIC, out_idx[tid], stack[tid])
                 if total > out_idx.shape[1]:
                     need[pixel] = max(need[pixel], total)
-                beta = _rec3(rb, v, REC_BETA)
+                beta = get3(rb, v, REC_BETA)
                 r += beta[0] * f[0] * norm
                 g += beta[1] * f[1] * norm
                 b += beta[2] * f[2] * norm
         inv = 1.0 / prm.pt_spp
-        _put3(LD, pixel, (r * inv, g * inv, b * inv))
+        set3(LD, pixel, 0, (r * inv, g * inv, b * inv))
         rays_px[pixel] = rays
 
 
@@ -235,13 +212,13 @@ def _gather_pass(scene, pmap, vp, r2, mask, phi, M, need, out_idx, stack):
         if vp.ok[pixel] == 0:
             continue
         tid = numba.get_thread_id()
-        f, cnt, total = gather_radius(scene, pmap, vp.m[pixel], _get3(vp.x, pixel), _get3(vp.ng, pixel),
-                                      _get3(vp.ns, pixel), _get3(vp.wo, pixel), r2[pixel], mask, out_idx[tid],
+        f, cnt, total = gather_radius(scene, pmap, vp.m[pixel], get3(vp.x, pixel, 0), get3(vp.ng, pixel, 0),
+                                      get3(vp.ns, pixel, 0), get3(vp.wo, pixel, 0), r2[pixel], mask, out_idx[tid],
                                       stack[tid])
         if total > out_idx.shape[1]:
             need[pixel] = total
             continue
-        _put3(phi, pixel, f)
+        set3(phi, pixel, 0, f)
         M[pixel] = cnt
 
 
@@ -250,12 +227,12 @@ def _update(vp, phi, M, r2, N, tau, ld_sum, frame, frame_bad, n_emitted, rule, a
     """Iteration ``it``'s estimate into ``frame`` and the radius statistics (module docstring)."""
     k_global = (it + 1 + alpha) / (it + 2)
     for p in range(frame.shape[0]):
-        beta = _get3(vp.beta, p) if vp.ok[p] else (0.0, 0.0, 0.0)
+        beta = get3(vp.beta, p, 0) if vp.ok[p] else (0.0, 0.0, 0.0)
         c = beta[0] * phi[p, 0], beta[1] * phi[p, 1], beta[2] * phi[p, 2]
         norm = 1.0 / (n_emitted * math.pi * r2[p])
         est = (vp.ld[p, 0] + c[0] * norm, vp.ld[p, 1] + c[1] * norm, vp.ld[p, 2] + c[2] * norm)
         if math.isfinite(est[0]) and math.isfinite(est[1]) and math.isfinite(est[2]):
-            _put3(frame, p, est)
+            set3(frame, p, 0, est)
             for a in range(3):
                 ld_sum[p, a] += vp.ld[p, a]
                 tau[p, a] += c[a]
@@ -279,7 +256,7 @@ class PPMState:
         n = ctx.film.n_pixels
         nthreads = numba.config.NUMBA_NUM_THREADS
         z3 = lambda: np.zeros((n, 3))  # noqa: E731
-        self.vp = VisiblePoints(np.zeros(n, np.int8), z3(), z3(), z3(), z3(), np.zeros(n, np.int64), z3(), z3(), z3())
+        self.vp = VisiblePoints(np.zeros(n, np.int8), z3(), z3(), z3(), z3(), np.zeros(n, np.int64), z3(), z3())
         self.r2 = np.full(n, prm.r2_0)
         self.N = np.zeros(n)
         self.tau = z3()
@@ -329,8 +306,7 @@ class PPMMethod:
                 ctx.arrays, ctx.cam, ctx.smp, prm, pmap if pmap is not None else st.empty_map, i, r2_global, vp.ok,
                 vp.x, vp.ng, vp.ns, vp.wo, vp.m, vp.beta, vp.ld, st.rays_px, st.rec, st.out_idx, st.stack, st.need))
         else:
-            keep = prm.kind == KIND_PPM and st.iterations > 0
-            _eye_pass(ctx.arrays, ctx.cam, ctx.smp, prm, i, keep, *st.vp, st.rays_px)
+            _eye_pass(ctx.arrays, ctx.cam, ctx.smp, prm, i, *st.vp, st.rays_px)
         rays += int(st.rays_px.sum())
         if pmap is not None:
             self._with_room(st, lambda: _gather_pass(ctx.arrays, pmap, st.vp, st.r2, st.mask, st.phi, st.M, st.need,
