@@ -475,11 +475,9 @@ def main(argv=None):
     plt.close(fig)
 
     # ---- 5. the photon records ----
-    from raylab._jit import set_threads
     from raylab.bench.knn import bench_knn
     n_pts, n_q = (100_000, 10_000) if fast else (200_000, 20_000)
     b = bench_knn(n_points=n_pts, n_queries=n_q, k=50, reps=2 if fast else 3, seed=args.seed, progress=None)
-    set_threads(None)                      # bench_knn times one thread
     print(f"§14 claim 5: the photon records, {n_pts} photons on the Cornell box's walls, {n_q} gathers of k = 50 "
           f"(one thread); balance {b['build_s']:.3f} s (cKDTree {b['ckdtree_build_s']:.3f} s), k-NN "
           f"{b['knn_qps'] / 1e3:.0f} k queries/s (cKDTree {b['ckdtree_qps'] / 1e3:.0f} k)")

@@ -166,7 +166,7 @@ def cpu_model():
     return platform.processor() or "unknown"
 
 
-def bench_knn(n_points=1_000_000, n_queries=100_000, k=50, scene="cornell", reps=3, seed=0, check=1000,
+def _bench_knn(n_points=1_000_000, n_queries=100_000, k=50, scene="cornell", reps=3, seed=0, check=1000,
               progress=print):
     """Build time, k-NN queries per second and layout gather speed against cKDTree (see the module
     docstring). Returns a dict of the measurements."""
@@ -229,6 +229,19 @@ def bench_knn(n_points=1_000_000, n_queries=100_000, k=50, scene="cornell", reps
         row.update(rel_err_mean=float(rel.mean()) if rel.size else 0.0, rel_err_max=float(rel.max()) if rel.size else 0.0,
                    speed_vs_float32=row["gather_qps"] / out["layouts"]["float32"]["gather_qps"])
     return out
+
+
+def bench_knn(n_points=1_000_000, n_queries=100_000, k=50, scene="cornell", reps=3, seed=0, check=1000,
+              progress=print):
+    """Build time, k-NN queries per second and layout gather speed against cKDTree, on one
+    thread (the caller's thread count is restored afterwards). Returns a dict of the
+    measurements (see the module docstring)."""
+    import numba
+    prev = numba.get_num_threads()
+    try:
+        return _bench_knn(n_points, n_queries, k, scene, reps, seed, check, progress)
+    finally:
+        numba.set_num_threads(prev)
 
 
 def format_table(r):
