@@ -360,7 +360,7 @@ def main(argv=None):
         err = ""
         if ref is not None:
             err = f"; relMSE one map {relmse(one.image, ref):.4f}, equal time {relmse(eq.image, ref):.4f}"
-        print(f"  {label:36s} {one.elapsed:.3f} s and {one.rays / size ** 2:.1f} rays per pixel per iteration; "
+        print(f"  {label:36s} {eq.elapsed / eq.iterations:.3f} s and {one.rays / size ** 2:.1f} rays per pixel per iteration; "
               f"{eq.iterations} iterations in {eq.elapsed:.1f} s{err}")
     # the corners: where the k-NN disc reaches over the edge of a wall (dark corners, light leaks)
     h = max(size // 8, 4)
