@@ -197,8 +197,9 @@ class PMMethod:
 
     def _run(self, ctx, st, index, n_photons, n_caustic):
         gmap, cmap, rays = self._maps(ctx, st, index, n_photons, n_caustic)
-        _pm_pass(ctx.arrays, ctx.cam, ctx.smp, ctx.params, gmap, cmap, index, ctx.film.frame, ctx.film.frame_bad,
-                 st.rays_px, st.heap_d2, st.heap_idx)
+        with numba.parallel_chunksize(64):      # pixels differ in cost: threads take chunks
+            _pm_pass(ctx.arrays, ctx.cam, ctx.smp, ctx.params, gmap, cmap, index, ctx.film.frame,
+                     ctx.film.frame_bad, st.rays_px, st.heap_d2, st.heap_idx)
         return rays + int(st.rays_px.sum())
 
     def warmup(self, ctx, st):

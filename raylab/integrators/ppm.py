@@ -86,6 +86,7 @@ KIND_SPPM = 1
 KIND_PT_PPM = 2
 RULES = {"local": 0, "global": 1}
 GATHER_CAP0 = 1024
+PIXEL_CHUNK = 64
 MAX_RECORDS = 32
 """Diffuse or glossy vertices of a ``pt-ppm`` path whose caustics the photons supply; the
 path tracer keeps the caustics of any vertex beyond them."""
@@ -267,8 +268,8 @@ class PPMState:
         self.rays_px = np.zeros(n, np.int64)
         self.out_idx = np.zeros((nthreads, GATHER_CAP0), np.int64)
         self.stack = np.zeros((nthreads, STACK), np.int64)
-        self.rec = np.zeros((nthreads, MAX_RECORDS, REC_COLS))
         has_delta = scene_features(ctx.arrays)["has_delta_bsdfs"]
+        self.rec = np.zeros((nthreads, MAX_RECORDS if has_delta else 0, REC_COLS))
         if prm.kind == KIND_PT_PPM:
             # caustic photons only, and none at all in a scene without specular surfaces
             self.tracer = PhotonTracer(ctx.arrays, ctx.smp, prm.max_depth, FLAG_CAUSTIC, caustic_only=True) \
@@ -298,19 +299,13 @@ class PPMMethod:
             rays += ph.rays
             st.photons_stored = ph.pos.shape[0]
             pmap = build_map(ph)
-        if prm.kind == KIND_PT_PPM:
-            # the global radius of iteration i, for the caustics of the vertices after the first
-            r2_global = prm.r2_0 * float(np.prod([(j + 1 + prm.alpha) / (j + 2) for j in range(st.iterations)]))
-            vp = st.vp
-            self._with_room(st, lambda: _pt_pass(
-                ctx.arrays, ctx.cam, ctx.smp, prm, pmap if pmap is not None else st.empty_map, i, r2_global, vp.ok,
-                vp.x, vp.ng, vp.ns, vp.wo, vp.m, vp.beta, vp.ld, st.rays_px, st.rec, st.out_idx, st.stack, st.need))
-        else:
-            _eye_pass(ctx.arrays, ctx.cam, ctx.smp, prm, i, *st.vp, st.rays_px)
+        with numba.parallel_chunksize(PIXEL_CHUNK):     # pixels differ in cost: threads take chunks
+            self._eye_side(ctx, st, i, pmap)
         rays += int(st.rays_px.sum())
         if pmap is not None:
-            self._with_room(st, lambda: _gather_pass(ctx.arrays, pmap, st.vp, st.r2, st.mask, st.phi, st.M, st.need,
-                                                     st.out_idx, st.stack))
+            with numba.parallel_chunksize(PIXEL_CHUNK):
+                self._with_room(st, lambda: _gather_pass(ctx.arrays, pmap, st.vp, st.r2, st.mask, st.phi, st.M,
+                                                         st.need, st.out_idx, st.stack))
         else:
             st.phi[:] = 0.0
             st.M[:] = 0
@@ -320,6 +315,20 @@ class PPMMethod:
                 float(n_photons), prm.rule, prm.alpha, st.iterations)
         st.iterations += 1
         return rays
+
+    def _eye_side(self, ctx, st, i, pmap):
+        prm = ctx.params
+        if prm.kind == KIND_PT_PPM:
+            # the global radius of iteration i, for the caustics of the vertices after the first
+            r2_global = prm.r2_0 * float(np.prod([(j + 1 + prm.alpha) / (j + 2) for j in range(st.iterations)]))
+            vp = st.vp
+            self._with_room(st, lambda: _pt_pass(
+                ctx.arrays, ctx.cam, ctx.smp, prm, pmap if pmap is not None else st.empty_map, i, r2_global, vp.ok,
+                vp.x, vp.ng, vp.ns, vp.wo, vp.m, vp.beta, vp.ld, st.rays_px, st.rec, st.out_idx, st.stack, st.need))
+            # (a scene without specular surfaces has no caustics: its record buffer has no rows, so
+            # the path tracer records and cuts nothing and pt-ppm is pt-mis)
+        else:
+            _eye_pass(ctx.arrays, ctx.cam, ctx.smp, prm, i, *st.vp, st.rays_px)
 
     @staticmethod
     def _with_room(st, kernel):

@@ -206,6 +206,15 @@ def test_pt_ppm_image_mean_matches_the_reference(scene):
     assert abs(res.image.mean() - ref.mean()) < 5 * se + 0.005 * ref.mean(), (res.image.mean(), ref.mean(), se)
 
 
+def test_pt_ppm_is_pt_mis_in_a_scene_without_caustics():
+    """No specular surface, no caustic: pt-ppm records and cuts nothing, traces no photons and
+    gives pt-mis's image bit for bit at equal samples."""
+    kw = dict(spp=6, width=24, height=24, seed=5, progress=False)
+    a = render(builtin.cornell(), integrator="pt-ppm", **kw)
+    b = render(builtin.cornell(), integrator="pt-mis", **kw)
+    np.testing.assert_array_equal(a.image, b.image)
+
+
 @pytest.mark.parametrize("integrator", PHOTON_METHODS)
 def test_photon_integrators_are_deterministic_at_any_thread_count(integrator):
     kw = dict(integrator=integrator, spp=3, width=24, height=24, seed=9, progress=False)
