@@ -63,6 +63,11 @@ from raylab.scene.mesh import angle_weighted_normals, load_mesh
 __all__ = ["Scene", "FrozenScene", "ShapeRecord", "perspective_camera", "resize_camera",
            "default_camera", "emitter_power", "DEFAULT_SETTINGS", "DISK_SEGMENTS", "freeze"]
 
+MAX_COORD = 1e100
+"""Largest coordinate magnitude a scene may have: the intersection tests multiply up to three
+coordinates (a cube of 1e100 is 1e300, still below float64's 1.8e308), so a shape beyond it
+would give inf/NaN hits instead of an image. Larger values are refused with a SceneError."""
+
 DEFAULT_SETTINGS = {"width": 256, "height": 256, "spp": 16, "max_depth": -1, "rr_depth": 5}
 """Settings of a new :class:`Scene` (Mitsuba's ``path`` defaults for depth and roulette)."""
 
@@ -151,11 +156,16 @@ def _matrix(to_world, where):
         mm = np.eye(4)
         mm[:3, :3] = m
         m = mm
-    if m.shape != (4, 4) or not np.all(np.isfinite(m)):
-        raise SceneError(f"to_world: expected a finite 4x4 matrix, got shape {m.shape}", *where)
+    if m.shape != (4, 4):
+        raise SceneError(f"to_world: expected a 4x4 matrix, got shape {m.shape}", *where)
+    if not np.all(np.isfinite(m)):
+        r, c = (int(i) for i in np.argwhere(~np.isfinite(m))[0])
+        raise SceneError(f"to_world: expected a finite 4x4 matrix, got {m[r, c]} at row {r}, column {c}", *where)
     if not np.allclose(m[3], [0.0, 0.0, 0.0, 1.0]):
         raise SceneError("to_world: projective transforms are not supported (last row must be 0 0 0 1)", *where)
-    if abs(np.linalg.det(m[:3, :3])) < 1e-300:
+    with np.errstate(over="ignore", invalid="ignore"):
+        det = np.linalg.det(m[:3, :3])
+    if abs(det) < 1e-300:
         raise SceneError("to_world: the linear part is singular", *where)
     return m
 
@@ -219,6 +229,9 @@ def perspective_camera(to_world, fov, width, height, fov_axis="x", near=0.01, fa
         raise SceneError("sensor to_world: scale factors in the camera-to-world transformation are not "
                          "allowed (Mitsuba rejects them too)", *where)
     origin = m[:3, 3]
+    if float(np.max(np.abs(origin))) > MAX_COORD:
+        raise SceneError(f"sensor: the camera origin {origin.tolist()} is beyond |coordinate| = {MAX_COORD:g}; "
+                         "expected a position float64 ray tests can handle", *where)
     fwd = m[:3, 2] / np.linalg.norm(m[:3, 2])
     up = m[:3, 1]
     try:
@@ -413,9 +426,16 @@ class Scene:
             raise SceneError(f"{label}: {int(bad.sum())} of {len(v)} vertices are NaN or infinite "
                              f"(first: vertex {i} = {v[i].tolist()}); expected finite coordinates", *where)
         m = _matrix(to_world, where)
-        vw = T.apply_point(m, v)
+        with np.errstate(over="ignore", invalid="ignore"):
+            vw = T.apply_point(m, v)
         if not np.all(np.isfinite(vw)):
-            raise SceneError(f"{label}: vertices overflow after to_world", *where)
+            raise SceneError(f"{label}: vertices overflow after to_world; expected |coordinates| <= {MAX_COORD:g}",
+                             *where)
+        big = float(np.max(np.abs(vw)))
+        if big > MAX_COORD:
+            raise SceneError(f"{label}: a vertex reaches |coordinate| = {big:.3g}"
+                             f"{' after to_world' if to_world is not None else ''}; expected <= {MAX_COORD:g} "
+                             "(the intersection tests would overflow float64)", *where)
         nw = None
         if normals is not None:
             n = np.asarray(normals, dtype=np.float64)
@@ -539,8 +559,13 @@ class Scene:
             if s is None:
                 raise SceneError(f"sphere {name!r}: to_world must be a similarity (uniform scale, rotation, "
                                  "translation); use a mesh for an ellipsoid", *where)
-            c = T.apply_point(m, c)
-            r = r * s
+            with np.errstate(over="ignore", invalid="ignore"):
+                c = T.apply_point(m, c)
+                r = r * s
+        big = float(np.max(np.abs(c))) + r
+        if not math.isfinite(big) or big > MAX_COORD:
+            raise SceneError(f"sphere {name!r}: reaches |coordinate| = {big:.3g}; expected <= {MAX_COORD:g} "
+                             "(the intersection tests would overflow float64)", *where)
         self._spheres.append(_Sphere(name, c, r, bool(flip_normals), _as_spec(material, where),
                                      self._emission(emission, where, f"sphere {name!r}"), where))
         return name
@@ -658,7 +683,16 @@ class Scene:
         return freeze(self, build_accel=build_accel, check_camera=check_camera)
 
 
-def _check_settings(settings):
+def _check_settings(settings, source=None):
+    try:
+        return _check_settings_values(settings)
+    except SceneError as e:
+        if source is None or e.file is not None:
+            raise
+        raise SceneError(e.message, source) from None
+
+
+def _check_settings_values(settings):
     out = dict(settings)
     for k in ("width", "height", "spp", "max_depth", "rr_depth"):
         if k not in out:
@@ -687,7 +721,7 @@ def _i32(a):
 
 def freeze(scene, build_accel=True, check_camera=True):
     """Freeze a :class:`Scene` (see :meth:`Scene.freeze`)."""
-    settings = _check_settings(scene.settings)
+    settings = _check_settings(scene.settings, scene.source)
     tris = scene._tris
     sphs = scene._spheres
     sdfs = scene._sdfs

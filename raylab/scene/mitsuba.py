@@ -58,6 +58,11 @@ MITSUBA_DEFAULTS = {"width": 768, "height": 576, "spp": 4, "max_depth": -1, "rr_
 """Mitsuba's settings when the file does not say: hdrfilm 768×576, independent sampler 4 spp,
 ``path`` integrator with unlimited depth and Russian roulette from depth 5."""
 
+MAX_NESTING = 100
+"""Deepest element nesting a scene file may have (includes count as one level each): deeper
+files (e.g. thousands of nested ``twosided``) are refused with a SceneError instead of
+exhausting Python's recursion limit."""
+
 _PROPERTY_TAGS = {"boolean", "integer", "float", "string", "point", "vector", "rgb", "spectrum", "transform"}
 _TRANSFORM_OPS = {"translate", "rotate", "scale", "matrix", "lookat", "lookAt"}
 _OBJECT_TAGS = {"scene", "sensor", "film", "emitter", "sampler", "shape", "texture", "volume", "medium", "bsdf",
@@ -334,6 +339,8 @@ class _Loader:
         self.aliases = {}
         self.attached = set()
         self.bsdf_cache = {}
+        self.bsdf_active = set()
+        self.include_stack = [os.path.realpath(self.path)]
         self.top = []
 
     # -- pass 1: read files, substitute $params, expand include/default/path/alias, collect ids --
@@ -373,6 +380,10 @@ class _Loader:
     def _expand(self, children, depth, version):
         """Process children in document order: returns the resulting node list."""
         out = []
+        if depth + len(self.include_stack) - 1 > MAX_NESTING and children:
+            ch = children[0]
+            raise SceneError(f"elements nested deeper than {MAX_NESTING} levels; expected a flatter scene "
+                             "(a recursion bomb?)", *ch.where)
         for ch in children:
             self._subst(ch)
             self._upgrade(ch, version)
@@ -413,14 +424,24 @@ class _Loader:
                 if "filename" not in ch.attrs:
                     raise SceneError("<include> needs a 'filename' attribute", *ch.where)
                 fname = self._resolve(ch.attrs["filename"], ch, what="included file")
+                real = os.path.realpath(fname)
+                if real in self.include_stack:
+                    loop = self.include_stack[self.include_stack.index(real):]
+                    chain = " -> ".join(os.path.basename(f) for f in loop)
+                    raise SceneError(f"include cycle: {chain} -> {os.path.basename(real)}; expected each file "
+                                     "to be included at most once along a chain", *ch.where)
                 sub = _parse_file(fname, ch.where)
                 sub_version = version
                 if "version" in sub.attrs:
                     sub_version = _version(sub.attrs["version"], sub)
-                if sub.tag == "scene":
-                    out.extend(self._expand(sub.children, depth, sub_version))
-                else:
-                    out.extend(self._expand([sub], depth, sub_version))
+                self.include_stack.append(real)
+                try:
+                    if sub.tag == "scene":
+                        out.extend(self._expand(sub.children, depth, sub_version))
+                    else:
+                        out.extend(self._expand([sub], depth, sub_version))
+                finally:
+                    self.include_stack.pop()
                 continue
             self._register(ch)
             ch.children = self._expand(ch.children, depth + 1, version)
@@ -487,9 +508,12 @@ class _Loader:
             if tag == "float":
                 need("value")
                 try:
-                    return float(a["value"].strip())
+                    v = float(a["value"].strip())
                 except ValueError:
                     raise ValueError(f"could not parse floating point value {a['value']!r}") from None
+                if not math.isfinite(v):
+                    raise ValueError(f"expected a finite number, got {a['value']!r} (NaN and Inf are not allowed)")
+                return v
             if tag == "string":
                 need("value")
                 return a["value"]
@@ -514,7 +538,8 @@ class _Loader:
                                            context=node.where)
                 toks = [t for t in a["value"].replace(",", " ").split() if t]
                 if len(toks) == 1 and ":" not in toks[0]:
-                    return spectrum_to_rgb(float(toks[0]), within_emitter=within_emitter, name=name)
+                    return spectrum_to_rgb(T.parse_floats(toks[0], "value")[0], within_emitter=within_emitter,
+                                           name=name)
                 wl, val = parse_spectrum_pairs(a["value"])
                 return spectrum_to_rgb(wavelengths=wl, values=val, within_emitter=within_emitter, name=name,
                                        context=node.where)
@@ -537,8 +562,11 @@ class _Loader:
                                        "Mitsuba; shading normals use the exact inverse transpose, which Mitsuba "
                                        "does not for such a rotation)", *ch.where)
                 m = np.eye(4)
-                for op in ops:
-                    m = op @ m
+                for op, ch in zip(ops, node.children):
+                    try:
+                        m = T.premultiply(op, m)
+                    except ValueError as e:
+                        raise SceneError(str(e), *ch.where) from None
                 return m
         except ValueError as e:
             raise SceneError(str(e), *node.where) from None
@@ -657,7 +685,9 @@ class _Loader:
             P.used.update(P.props)
             P.objects = []
         if s["max_depth"] == 0 or s["max_depth"] < -1:
-            raise SceneError(f"max_depth must be -1 or >= 1, got {s['max_depth']}", *node.where)
+            raise SceneError(f"max_depth must be -1 or >= 1, got {s['max_depth']}", *P.where_of("max_depth"))
+        if s["rr_depth"] < 1:
+            raise SceneError(f"rr_depth must be >= 1, got {s['rr_depth']}", *P.where_of("rr_depth"))
 
     def _sensor(self, node):
         t = self._check_type(node, "sensor")
@@ -772,8 +802,12 @@ class _Loader:
         key = id(node)
         if key in self.bsdf_cache:
             return self.bsdf_cache[key]
+        if key in self.bsdf_active:
+            raise SceneError(f"{node.describe()} refers to itself (directly or through nested BSDFs); expected "
+                             "a reference to a BSDF defined elsewhere", *node.where)
         t = self._check_type(node, "bsdf")
         P = _Props(self, node)
+        self.bsdf_active.add(key)
         try:
             if t == "twosided":
                 inner = P.take("bsdf")
@@ -824,6 +858,8 @@ class _Loader:
                 expected = {"diffuse_reflectance", "int_ior", "ext_ior", "nonlinear", "specular_reflectance"}
         except ValueError as e:
             raise SceneError(str(e), *node.where) from None
+        finally:
+            self.bsdf_active.discard(key)
         P.finish(expected)
         self.bsdf_cache[key] = spec
         return spec

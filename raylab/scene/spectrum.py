@@ -216,6 +216,8 @@ def parse_spectrum_pairs(text):
             val.append(float(pair[1]))
         except ValueError:
             raise ValueError(f"could not parse wavelength:value pair {tok!r}") from None
+        if not (np.isfinite(wl[-1]) and np.isfinite(val[-1])):
+            raise ValueError(f"wavelength:value pair {tok!r}: expected finite numbers (NaN and Inf are not allowed)")
     return np.array(wl), np.array(val)
 
 
@@ -238,6 +240,8 @@ def read_spd(path):
                 val.append(float(parts[1]))
             except ValueError:
                 raise ValueError(f"{path}:{lineno}: could not parse {line!r}") from None
+            if not (np.isfinite(wl[-1]) and np.isfinite(val[-1])):
+                raise ValueError(f"{path}:{lineno}: expected finite numbers, got {line!r}")
     return np.array(wl), np.array(val)
 
 

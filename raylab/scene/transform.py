@@ -22,7 +22,7 @@ import numpy as np
 
 __all__ = ["identity", "translate", "scale", "rotate", "look_at", "matrix", "coordinate_system",
            "apply_point", "apply_vector", "apply_normal", "parse_floats", "op_matrix", "compose",
-           "uniform_scale", "is_rigid"]
+           "premultiply", "uniform_scale", "is_rigid"]
 
 
 def identity():
@@ -78,16 +78,25 @@ def look_at(origin, target, up=None):
     """Mitsuba's ``Transform4f::look_at``: camera-local +x = left, +y = up, +z = view direction."""
     o = np.asarray(origin, dtype=np.float64).reshape(3)
     t = np.asarray(target, dtype=np.float64).reshape(3)
-    d = t - o
-    dn = np.linalg.norm(d)
-    if not np.isfinite(dn) or dn == 0.0:
+    for what, v in (("origin", o), ("target", t)) + ((("up", np.asarray(up, dtype=np.float64).reshape(3)),)
+                                                     if up is not None else ()):
+        if not np.all(np.isfinite(v)):
+            raise ValueError(f"lookat: '{what}' must be 3 finite numbers, got {v.tolist()}")
+    with np.errstate(over="ignore", invalid="ignore"):
+        d = t - o
+        dn = np.linalg.norm(d)
+    if dn == 0.0:
         raise ValueError(f"lookat: origin and target must differ, got origin={o.tolist()} target={t.tolist()}")
+    if not np.isfinite(dn):
+        raise ValueError(f"lookat: origin {o.tolist()} and target {t.tolist()} are too far apart for float64; "
+                         "expected coordinates of at most 1e100")
     d = d / dn
     if up is None or np.dot(up, up) == 0.0:
         up = coordinate_system(d)[0]
     up = np.asarray(up, dtype=np.float64).reshape(3)
-    left = np.cross(up, d)
-    ln = np.linalg.norm(left)
+    with np.errstate(over="ignore", invalid="ignore"):
+        left = np.cross(up, d)
+        ln = np.linalg.norm(left)
     if not np.isfinite(ln) or ln < 1e-12:
         raise ValueError(f"lookat: 'up' {up.tolist()} is parallel to the view direction {d.tolist()}")
     left = left / ln
@@ -134,9 +143,12 @@ def parse_floats(text, what="value"):
     """Numbers separated by commas and/or whitespace (Mitsuba's ``string::tokenize``)."""
     toks = [t for t in str(text).replace(",", " ").split() if t]
     try:
-        return [float(t) for t in toks]
+        out = [float(t) for t in toks]
     except ValueError:
         raise ValueError(f"could not parse floating point values in {what}={text!r}") from None
+    if not all(math.isfinite(v) for v in out):
+        raise ValueError(f"{what}={text!r}: expected finite numbers (NaN and Inf are not allowed)")
+    return out
 
 
 def _xyz(attrs, default, op):
@@ -170,8 +182,17 @@ _OP_ATTRS = {"translate": {"x", "y", "z", "value"}, "scale": {"x", "y", "z", "va
 def op_matrix(op, attrs):
     """The 4×4 of one transform operation element (``op`` its tag, ``attrs`` its attributes).
 
-    Raises ``ValueError`` with a message naming the attribute for malformed input.
+    Raises ``ValueError`` with a message naming the attribute for malformed input, and for
+    non-finite numbers or an operation whose matrix overflows float64.
     """
+    with np.errstate(over="ignore", invalid="ignore"):
+        m = _op_matrix(op, attrs)
+    if not np.all(np.isfinite(m)):
+        raise ValueError(f"<{op}>: the operation's matrix overflows float64; expected finite entries")
+    return m
+
+
+def _op_matrix(op, attrs):
     op = "lookat" if op == "lookAt" else op
     if op not in _OP_ATTRS:
         raise ValueError(f"unknown transform operation <{op}> (expected one of: {', '.join(sorted(_OP_ATTRS))})")
@@ -210,11 +231,25 @@ def op_matrix(op, attrs):
 
 
 def compose(ops):
-    """Compose ``[(op, attrs), ...]`` in document order: each new operation pre-multiplies."""
+    """Compose ``[(op, attrs), ...]`` in document order: each new operation pre-multiplies.
+
+    Raises ``ValueError`` when the product overflows (a non-finite entry), without NumPy's
+    overflow warnings.
+    """
     m = np.eye(4)
     for op, attrs in ops:
-        m = op_matrix(op, attrs) @ m
+        m = premultiply(op_matrix(op, attrs), m)
     return m
+
+
+def premultiply(op, m):
+    """``op @ m``, or ``ValueError`` naming the overflow when the product is not finite."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        out = op @ m
+    if not np.all(np.isfinite(out)):
+        raise ValueError("the composed transform overflows (an entry is beyond ±1.8e308 or NaN); "
+                         "expected a transform with finite entries")
+    return out
 
 
 def uniform_scale(m, rtol=1e-5):
