@@ -276,8 +276,15 @@ def _ply_header(data, path):
             fmt = parts[1]
         elif parts[0] == "element":
             if len(parts) != 3:
-                _fail(path, f"PLY: bad element line {raw.strip()!r}", lineno)
-            elements.append((parts[1], int(parts[2]), []))
+                _fail(path, f"PLY: bad element line {raw.strip()!r}; expected 'element NAME COUNT'", lineno)
+            try:
+                count = int(parts[2])
+            except ValueError:
+                count = -1
+            if count < 0:
+                _fail(path, f"PLY: element '{parts[1]}' count {parts[2]!r} is not a non-negative integer "
+                            f"(line {raw.strip()!r})", lineno)
+            elements.append((parts[1], count, []))
         elif parts[0] == "property":
             if not elements:
                 _fail(path, "PLY: property before any element", lineno)
@@ -298,6 +305,11 @@ def _ply_header(data, path):
 def _ply_read_binary(data, offset, count, props, endian, path, elem):
     """Read one binary element: fixed records with numpy; list properties vectorised when uniform."""
     has_list = any(isinstance(t, tuple) for _, t in props)
+    # smallest record: every scalar plus every list's count field; checked before allocating
+    min_record = sum(np.dtype(t[1] if isinstance(t, tuple) else t).itemsize for _, t in props)
+    if offset + min_record * count > len(data):
+        _fail(path, f"PLY: file ends inside element '{elem}' (the header declares {count} records of at least "
+                    f"{min_record} bytes, the file has {len(data) - offset} bytes left)")
     if not has_list:
         dt = np.dtype([(n, endian + t) for n, t in props])
         need = dt.itemsize * count
@@ -376,6 +388,10 @@ def _ply_read_ascii(tokens, tpos, count, props, path, elem):
                 _fail(path, f"PLY: file ends inside element '{elem}'")
             if isinstance(t, tuple):
                 ln = int(tokens[tpos])
+                if ln < 0:
+                    raise ValueError(f"list length {ln} is negative")
+                if tpos + 1 + ln > len(tokens):
+                    _fail(path, f"PLY: file ends inside element '{elem}'")
                 out[n].append(np.array(tokens[tpos + 1:tpos + 1 + ln], dtype=np.float64))
                 tpos += 1 + ln
             else:
@@ -467,11 +483,37 @@ def load_ply(path, flip_tex_coords=False):
 # STL, glTF/GLB through trimesh
 # ---------------------------------------------------------------------------------------------
 
+def _check_stl(path):
+    """Refuse a file that is neither a binary STL (80-byte header, uint32 triangle count, 50 bytes a
+    triangle, the size matching) nor an ASCII one (``solid`` ... ``facet`` ... ``vertex``)."""
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read()
+    except IsADirectoryError:
+        _fail(path, "expected a mesh file, got a directory")
+    except OSError as e:
+        _fail(path, f"cannot read mesh file: {e.strerror}")
+    if len(data) >= 84:
+        n = int(np.frombuffer(data, dtype="<u4", count=1, offset=80)[0])
+        if len(data) == 84 + 50 * n:
+            if n == 0:
+                _fail(path, "STL: the file has no triangles")
+            return
+    head = data[:1024].lstrip().lower()
+    if head.startswith(b"solid") and b"facet" in data.lower() and b"vertex" in data.lower():
+        return
+    _fail(path, f"not a valid STL file: expected a binary STL (80-byte header, triangle count, 50 bytes a "
+                f"triangle) or an ASCII STL ('solid' ... 'facet normal' ... 'vertex'), got {len(data)} bytes "
+                "of neither")
+
+
 def _load_trimesh(path):
     import trimesh
     if not os.path.exists(path):
         _fail(path, "mesh file not found")
     ext = os.path.splitext(path)[1].lower()
+    if ext == ".stl":
+        _check_stl(path)
     try:
         loaded = trimesh.load(path, process=False, force="scene" if ext in (".gltf", ".glb") else None)
     except Exception as e:   # trimesh raises many kinds; name the file and the reason
