@@ -18,8 +18,10 @@ H×W×1, e.g. a variance or depth buffer) are accepted too. HDR formats store fl
 ``write_image`` refuses NaN/Inf pixels (they would silently turn into black or white in a
 PNG and poison error metrics in an EXR) unless ``allow_nonfinite=True``.
 """
+import os
 import pathlib
 import struct
+import tempfile
 import zlib
 
 import numpy as np
@@ -88,7 +90,9 @@ def write_image(path, img, exposure=0.0, allow_nonfinite=False):
     Parameters
     ----------
     path : str or Path
-        Output file; missing parent folders are created.
+        Output file; missing parent folders are created. The file is written atomically (a
+        temporary file in the same folder renamed over it): a failed or interrupted write leaves
+        an existing file unchanged and no partial file.
     img : array_like
         Linear image (H, W, 3), (H, W, 1) or (H, W); stored as float32 (PNG: tone-mapped 8-bit).
     exposure : float
@@ -119,15 +123,36 @@ def write_image(path, img, exposure=0.0, allow_nonfinite=False):
         raise ImageError(f"{path}: {nbad} of {bad.size} pixels are NaN or Inf{extra}; "
                          f"pass allow_nonfinite=True to write them anyway")
     path.parent.mkdir(parents=True, exist_ok=True)
-    if suffix == ".exr":
-        _write_exr(path, f32)
-    elif suffix == ".pfm":
-        _write_pfm(path, f32)
-    elif suffix == ".npy":
-        np.save(path, f32)
-    else:
-        _write_png(path, tonemap_srgb(a, exposure))
+    # Atomic: write a temporary file in the same folder, then rename it over ``path``
+    # (os.replace is atomic on POSIX and Windows). A failed or interrupted write leaves ``path``
+    # as it was and removes the temporary file.
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp{suffix}", dir=path.parent)
+    os.close(fd)
+    try:
+        if suffix == ".exr":
+            _write_exr(tmp, f32)
+        elif suffix == ".pfm":
+            _write_pfm(tmp, f32)
+        elif suffix == ".npy":
+            np.save(tmp, f32)
+        else:
+            _write_png(tmp, tonemap_srgb(a, exposure))
+        mode = os.stat(path).st_mode & 0o7777 if path.exists() else 0o666 & ~_umask()
+        os.chmod(tmp, mode)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
     return path
+
+
+def _umask():
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def _write_exr(path, a):
