@@ -27,60 +27,19 @@ import sys
 import warnings
 
 import raylab
+from raylab._argtypes import OneLineParser, depth, nonneg_int, positive_float, positive_int
 from raylab.bench import cli as bench_cli
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors (the usage is a ``--help`` away)."""
-
-    def error(self, message):
-        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
 
 class CLIError(Exception):
     """A user error found by the CLI itself (exit status 1)."""
 
 
-# ---- argument types ----
-
-def _positive_int(s):
-    try:
-        v = int(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {s!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {s!r}")
-    return v
-
-
-def _nonneg_int(s):
-    try:
-        v = int(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {s!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {s!r}")
-    return v
-
-
-def _depth(s):
-    try:
-        v = int(s)
-    except ValueError:
-        v = 0
-    if v < -1 or v == 0:
-        raise argparse.ArgumentTypeError(f"expected -1 (unlimited) or a positive integer, got {s!r}")
-    return v
-
-
-def _positive_float(s):
-    try:
-        v = float(s)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {s!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {s!r}")
-    return v
+_Parser = OneLineParser
+_positive_int = positive_int
+_nonneg_int = nonneg_int
+_depth = depth
+_positive_float = positive_float
 
 
 def _option(s):
@@ -105,37 +64,58 @@ def _option(s):
 
 
 def _check_writable(path, what):
+    """Refuse an output that cannot be written, before anything is rendered: a directory, a
+    missing folder, an unknown suffix, or a folder where a file cannot be created (probed by
+    creating and removing a temporary file there, which also catches read-only file systems and
+    root's writes that ``os.access`` would allow)."""
+    import tempfile
     p = pathlib.Path(path)
     parent = p.parent if str(p.parent) else pathlib.Path(".")
     if p.is_dir():
-        raise CLIError(f"{what} {str(p)!r} is a directory")
-    if not parent.is_dir():
-        raise CLIError(f"cannot write {what} {str(p)!r}: folder {str(parent)!r} does not exist")
-    if not os.access(parent, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
-        raise CLIError(f"cannot write {what} {str(p)!r}: permission denied")
+        raise CLIError(f"cannot write {what} {str(p)!r}: it is a directory; expected a file name")
     from raylab.image import SUFFIXES
     if p.suffix.lower() not in SUFFIXES:
         raise CLIError(f"cannot write {what} {str(p)!r}: unknown image format {p.suffix or '(no suffix)'!r}; "
-                       f"use one of {', '.join(SUFFIXES)}")
+                       f"expected one of {', '.join(SUFFIXES)}")
+    if not parent.is_dir():
+        kind = "is not a folder" if parent.exists() else "does not exist"
+        raise CLIError(f"cannot write {what} {str(p)!r}: folder {str(parent)!r} {kind}")
+    if p.exists() and not os.access(p, os.W_OK):
+        raise CLIError(f"cannot write {what} {str(p)!r}: permission denied")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".probe", dir=parent)
+    except OSError as e:
+        raise CLIError(f"cannot write {what} {str(p)!r}: cannot create a file in {str(parent)!r} "
+                       f"({e.strerror or e})") from None
+    os.close(fd)
+    os.unlink(probe)
+
+
+def _same_file(a, b):
+    """True when paths ``a`` and ``b`` name the same file (existing or not)."""
+    try:
+        if os.path.exists(a) and os.path.exists(b):
+            return os.path.samefile(a, b)
+    except OSError:
+        pass
+    return os.path.realpath(a) == os.path.realpath(b)
 
 
 class _one_line_warnings(warnings.catch_warnings):
-    """Collect the warnings of a block (scene loader, non-finite samples) and print each as one
-    ``raylab: warning: ...`` line on stderr when the block ends."""
-
-    def __init__(self):
-        super().__init__(record=True)
+    """Print each warning of a block (scene loader, clip planes, non-finite samples) as one
+    ``raylab: warning: ...`` line on stderr when it is issued (a warning about the camera comes
+    before the render, not after it)."""
 
     def __enter__(self):
-        self._caught = super().__enter__()
+        out = super().__enter__()
         warnings.simplefilter("always")
-        return self._caught
+        warnings.showwarning = _show_warning
+        return out
 
-    def __exit__(self, *exc):
-        super().__exit__(*exc)
-        for w in self._caught:
-            print(f"raylab: warning: {str(w.message).splitlines()[0]}", file=sys.stderr)
-        return False
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    text = str(message).strip()
+    print(f"raylab: warning: {text.splitlines()[0] if text else category.__name__}", file=sys.stderr, flush=True)
 
 
 # ---- render ----
@@ -177,6 +157,9 @@ def cmd_render(args):
     from raylab.render import render
     _check_writable(args.output, "output")
     if args.stderr_out:
+        if _same_file(args.output, args.stderr_out):
+            raise CLIError(f"--stderr-out {args.stderr_out!r} names the same file as -o {args.output!r}; "
+                           "expected two different files (the standard-error image would replace the render)")
         _check_writable(args.stderr_out, "stderr image")
     opts = dict(args.opt)
     with _one_line_warnings():

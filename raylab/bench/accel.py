@@ -146,6 +146,8 @@ def box_rays(lo, hi, n=1 << 20, seed=1):
 
 def best_time(f, reps):
     """``(seconds, result)``: the fastest of ``reps`` wall-clock runs of ``f()`` and its last result."""
+    if int(reps) < 1:
+        raise ValueError(f"reps must be >= 1, got {reps!r}")
     best = math.inf
     out = None
     for _ in range(reps):
@@ -336,17 +338,17 @@ def main(argv=None):
     W×W), ``--rays N`` (random rays), ``--reps R``, ``--max-leaf L``, ``--no-embree``,
     ``--json PATH``. Returns the rows of :func:`bench_bvh`.
     """
-    import argparse
     import json
-    ap = argparse.ArgumentParser(prog="raylab bench-accel",
-                                 description="BVH build and closest-hit throughput vs mesh size")
-    ap.add_argument("--sizes", type=int, nargs="+", default=[1280, 20480, 327680, 1310720],
+
+    from raylab._argtypes import OneLineParser, positive_int
+    ap = OneLineParser(prog="raylab bench-accel", description="BVH build and closest-hit throughput vs mesh size")
+    ap.add_argument("--sizes", type=positive_int, nargs="+", default=[1280, 20480, 327680, 1310720],
                     help="triangle counts (icosphere levels: 1280 5120 20480 81920 327680 1310720)")
-    ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
-    ap.add_argument("--width", type=int, default=1024, help="coherent rays: width x width camera rays")
-    ap.add_argument("--rays", type=int, default=1 << 20, help="number of random rays")
-    ap.add_argument("--reps", type=int, default=3)
-    ap.add_argument("--max-leaf", type=int, default=4)
+    ap.add_argument("--threads", type=positive_int, nargs="+", default=[1, 2])
+    ap.add_argument("--width", type=positive_int, default=1024, help="coherent rays: width x width camera rays")
+    ap.add_argument("--rays", type=positive_int, default=1 << 20, help="number of random rays")
+    ap.add_argument("--reps", type=positive_int, default=3, help="timed runs per measurement (>= 1)")
+    ap.add_argument("--max-leaf", type=positive_int, default=4)
     ap.add_argument("--no-embree", action="store_true", help="skip embreex even when installed")
     ap.add_argument("--json", default=None, help="write the rows as JSON here")
     args = ap.parse_args(argv)

@@ -1,7 +1,8 @@
 """``raylab bench``: the command-line face of :mod:`raylab.bench`."""
-import argparse
 import pathlib
+import sys
 
+from raylab._argtypes import OneLineParser, positive_float, positive_int
 from raylab.bench.suite import SUITES
 
 
@@ -15,16 +16,17 @@ def add_parser(subparsers):
     p.add_argument("--suite", choices=sorted(SUITES), default="default", help="preset scenes and budgets")
     p.add_argument("--scene", action="append", help="built-in name or Mitsuba XML (repeatable; overrides the suite)")
     p.add_argument("--integrator", action="append", help="integrator name (repeatable; default: every unbiased one)")
-    p.add_argument("--spp", type=int, action="append", help="a samples-per-pixel budget (repeatable)")
-    p.add_argument("--time", type=float, action="append", help="a time budget in seconds (repeatable)")
-    p.add_argument("--seeds", type=int, help="number of seeds per point (spread reported)")
-    p.add_argument("--scale", type=int, help="render at film size / SCALE (compared with the block-mean reference)")
+    p.add_argument("--spp", type=positive_int, action="append", help="a samples-per-pixel budget (repeatable)")
+    p.add_argument("--time", type=positive_float, action="append", help="a time budget in seconds (repeatable)")
+    p.add_argument("--seeds", type=positive_int, help="number of seeds per point (spread reported)")
+    p.add_argument("--scale", type=positive_int,
+                   help="render at film size / SCALE (compared with the block-mean reference)")
     p.add_argument("--reference", help="reference image (EXR/PFM/NPY) instead of the automatic shared/refs lookup")
     p.add_argument("--reference-se", help="standard-error image of --reference")
     p.add_argument("--make-reference", action="store_true", help="render and cache a long reference when none is found")
-    p.add_argument("--reference-spp", type=int, help="spp of a --make-reference render (default 4096)")
+    p.add_argument("--reference-spp", type=positive_int, help="spp of a --make-reference render (default 4096)")
     p.add_argument("--sampler", default="independent", help="sample generator: independent, stratified, halton, sobol")
-    p.add_argument("--threads", type=int, help="Numba threads")
+    p.add_argument("--threads", type=positive_int, help="Numba threads")
     p.add_argument("--mitsuba", action="store_true", help="also run Mitsuba 3 (if installed) at the same spp; variant scalar_rgb, "
                    "or $RAYLAB_MITSUBA_VARIANT")
     p.add_argument("--out", default="figures", help="output folder for CSV/JSON/tables/plots (default figures/)")
@@ -44,10 +46,20 @@ def add_accel_parser(subparsers):
     return p
 
 
+def _run_main(main, argv):
+    """Run a benchmark's own ``main(argv)``; its argparse exit (``--help``, a bad option: one line
+    already printed) becomes the return status instead of a SystemExit."""
+    try:
+        main(argv)
+    except SystemExit as e:
+        sys.stdout.flush()
+        return e.code if isinstance(e.code, int) else (0 if e.code is None else 2)
+    return 0
+
+
 def run_accel(args):
     from raylab.bench.accel import main as accel_main
-    accel_main(args.args)
-    return 0
+    return _run_main(accel_main, args.args)
 
 
 def add_knn_parser(subparsers):
@@ -62,8 +74,7 @@ def add_knn_parser(subparsers):
 
 def run_knn(args):
     from raylab.bench.knn import main as knn_main
-    knn_main(args.args)
-    return 0
+    return _run_main(knn_main, args.args)
 
 
 def run(args):
@@ -86,7 +97,7 @@ def run(args):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="raylab-bench")
+    parser = OneLineParser(prog="raylab-bench")
     sub = parser.add_subparsers(dest="command", required=True)
     add_parser(sub)
     args = parser.parse_args(["bench", *(argv or [])])

@@ -299,19 +299,20 @@ def main(argv=None):
     Options: ``--points N``, ``--queries M``, ``--k K``, ``--scene cornell|cloud``, ``--reps R``,
     ``--seed S``, ``--json PATH``. Returns the result dict of :func:`bench_knn`.
     """
-    import argparse
     import json
-    ap = argparse.ArgumentParser(prog="raylab bench-knn",
+
+    from raylab._argtypes import OneLineParser, nonneg_int, positive_int
+    ap = OneLineParser(prog="raylab bench-knn",
                                  description="photon kd-tree: build and k-NN speed against scipy's cKDTree, "
                                              "and the gather speed of the photon layouts (one thread)")
-    ap.add_argument("--points", type=int, default=1_000_000, help="number of photons (default 1 M)")
-    ap.add_argument("--queries", type=int, default=100_000, help="number of gather queries")
-    ap.add_argument("--k", type=int, default=50, help="photons per estimate")
+    ap.add_argument("--points", type=positive_int, default=1_000_000, help="number of photons (default 1 M)")
+    ap.add_argument("--queries", type=positive_int, default=100_000, help="number of gather queries")
+    ap.add_argument("--k", type=positive_int, default=50, help="photons per estimate")
     ap.add_argument("--scene", choices=["cornell", "cloud"], default="cornell")
-    ap.add_argument("--reps", type=int, default=3)
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--reps", type=positive_int, default=3)
+    ap.add_argument("--seed", type=nonneg_int, default=0)
     ap.add_argument("--json", default=None, help="write the result as JSON here")
-    ap.add_argument("--photon-pass", type=int, default=0, metavar="PATHS",
+    ap.add_argument("--photon-pass", type=nonneg_int, default=0, metavar="PATHS",
                     help="also measure the peak memory of a photon pass of PATHS paths on the Cornell box (e.g. 2000000)")
     args = ap.parse_args(argv)
     r = bench_knn(args.points, args.queries, args.k, args.scene, args.reps, args.seed, progress=None)
