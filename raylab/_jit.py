@@ -49,6 +49,53 @@ def _cache_dir():
 CACHE_DIR = _cache_dir()
 numba.config.CACHE_DIR = CACHE_DIR
 
+COLD_COMPILE_SECONDS = 120
+"""What the first render costs in compiling when this machine has not measured it yet
+(``raylab render cornell`` on 2 cores with other work running: 122 s); see
+:func:`cold_compile_estimate`."""
+
+
+def _compile_record():
+    return os.path.join(os.path.dirname(CACHE_DIR), "last_cold_compile_seconds")
+
+
+def cold_compile_estimate():
+    """Seconds the first-run line quotes: the last cold compile measured on this machine (any
+    version of raylab, recorded by :func:`record_cold_compile`), else ``COLD_COMPILE_SECONDS``."""
+    try:
+        with open(_compile_record()) as fh:
+            return max(1, round(float(fh.read().strip())))
+    except (OSError, ValueError):
+        return COLD_COMPILE_SECONDS
+
+
+def record_cold_compile(seconds):
+    """Remember how long a cold compile took (best effort: an unwritable cache folder is ignored)."""
+    try:
+        os.makedirs(os.path.dirname(_compile_record()), exist_ok=True)
+        with open(_compile_record(), "w") as fh:
+            fh.write(f"{float(seconds):.1f}\n")
+    except OSError:
+        pass
+
+
+def cache_is_cold(dispatcher=None):
+    """True when this source version's kernel cache does not hold ``dispatcher`` (a Numba
+    dispatcher, e.g. an integrator's ``render_pass``), or holds nothing at all when it is None or
+    its cache file cannot be located. Cheap: a few ``stat`` calls, nothing is compiled or loaded.
+    """
+    if not os.path.isdir(CACHE_DIR):
+        return True
+    cache = getattr(dispatcher, "_cache", None)
+    index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
+    if index is not None:
+        return not os.path.exists(index)
+    for _dirpath, _dirs, files in os.walk(CACHE_DIR):
+        if any(f.endswith(".nbi") for f in files):
+            return False
+    return True
+
+
 njit = functools.partial(numba.njit, cache=True, error_model="numpy", nogil=True)
 """Serial kernel: ``@njit`` or ``@njit(inline="always")``."""
 

@@ -30,6 +30,78 @@ from numba import prange
 from raylab._jit import njit, pjit
 
 
+# ---------------------------------------------------------------------------------------------
+# Memory a film needs, checked before anything is allocated
+# ---------------------------------------------------------------------------------------------
+
+FILM_BYTES_PER_PIXEL = 104
+"""The accumulators of :class:`Film`: ``acc_sum``, ``acc_sq`` and ``frame`` (3 float64 each) and
+``acc_bad``, ``acc_rays``, ``counts`` and ``frame_bad`` (one int64 each)."""
+PEAK_BYTES_PER_PIXEL = 232
+"""Peak bytes a pixel of a render takes in the driver, measured with ``tracemalloc`` on a
+1000×1000 film: the accumulators (104), the tile-ordered pixel list (8), the finished mean,
+standard-error, spp and bad images with their NumPy temporaries (105, also reached by every
+relative-error check during the render) and the per-pass index temporaries (16). The
+integrator's own state (BDPT's splat records and light vertices, photon maps, caches) is not
+counted: it depends on the method and its options, not on the film alone."""
+
+
+def available_memory():
+    """Bytes of memory available to a new allocation: Linux's ``MemAvailable`` (free memory plus
+    what the kernel can reclaim), else ``os.sysconf`` free pages; ``None`` when neither is known."""
+    import os
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return int(os.sysconf("SC_AVPHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def format_bytes(n):
+    """``n`` bytes as a short human string (binary units: 1 GiB = 2^30 bytes)."""
+    n = float(n)
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if n < 1024.0 or unit == "PiB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1024.0
+
+
+def check_film_memory(width, height, limit=None):
+    """Refuse a film whose render would not fit in memory, before anything is allocated.
+
+    Parameters
+    ----------
+    width, height : int
+    limit : int, optional
+        Bytes allowed; default :func:`available_memory` (no check when that is unknown).
+
+    Returns
+    -------
+    int
+        The estimate, ``width · height · PEAK_BYTES_PER_PIXEL`` bytes.
+
+    Raises
+    ------
+    ValueError
+        When the estimate is above the limit; the message says how much it needs and what the
+        estimate counts.
+    """
+    need = int(width) * int(height) * PEAK_BYTES_PER_PIXEL
+    limit = available_memory() if limit is None else int(limit)
+    if limit is not None and need > limit:
+        raise ValueError(f"a {int(width)}x{int(height)} film needs about {format_bytes(need)} to render "
+                         f"({PEAK_BYTES_PER_PIXEL} bytes a pixel for the accumulators, pixel order and result "
+                         f"images; the integrator's own buffers come on top), more than the "
+                         f"{format_bytes(limit)} of memory available; expected a smaller film")
+    return need
+
+
 class Film:
     """Accumulators of one render, for ``H·W`` pixels (flat pixel id ``y·W + x``).
 

@@ -83,6 +83,11 @@ class Progress:
         self._bar.set_postfix_str(post, refresh=False)
         self._bar.update(delta)
 
+    def note(self, text):
+        """Show ``text`` after the bar until the next :meth:`update` (e.g. "compiling kernels")."""
+        if self._bar is not None:
+            self._bar.set_postfix_str(text, refresh=True)
+
     def close(self):
         """Finish the bar (it stays on screen)."""
         if self._bar is not None:

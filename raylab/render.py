@@ -40,6 +40,7 @@ indices; nothing per sample.
 import dataclasses
 import math
 import os
+import sys
 import time as _time
 import warnings
 from typing import NamedTuple
@@ -47,8 +48,9 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from raylab._jit import set_threads
-from raylab.film import Film, bad_sample_message, finish_accumulators, mean_relative_error  # noqa: F401
+from raylab._jit import cache_is_cold, cold_compile_estimate, record_cold_compile, set_threads
+from raylab.film import (Film, bad_sample_message, check_film_memory, finish_accumulators,  # noqa: F401
+                         mean_relative_error)
 from raylab.integrators import registry
 from raylab.integrators.common import scene_features
 from raylab.progress import Progress
@@ -243,6 +245,34 @@ def prepare_scene(scene, width=None, height=None, max_depth=None, rr_depth=None)
     return _replace(frozen, **changes)
 
 
+def check_clip_planes(frozen):
+    """Warn when the camera's clip planes cut away everything: the near plane beyond the farthest
+    corner of the scene's bounds, or the far plane before the nearest one (measured along the
+    view direction, as the planes are). Such a camera renders a black image (or only the
+    environment); the usual cause is a scene scaled down (or up) without its ``near_clip`` /
+    ``far_clip``. Returns the warning text or None.
+    """
+    cam, arrays = frozen.camera, frozen.arrays
+    lo, hi = getattr(arrays, "bounds_lo", None), getattr(arrays, "bounds_hi", None)
+    if cam is None or lo is None or not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))) or np.any(lo > hi):
+        return None
+    corners = np.array([[(lo, hi)[i >> k & 1][k] for k in range(3)] for i in range(8)])
+    z = (corners - np.asarray(cam.origin)) @ np.asarray(cam.forward)
+    src = getattr(frozen, "source", None) or getattr(frozen, "name", None) or "scene"
+    msg = None
+    if z.max() < cam.near:
+        msg = (f"{src}: the camera's near clip {cam.near:g} is larger than the distance to everything in the "
+               f"scene (at most {z.max():.3g} along the view direction): the image will be black; expected "
+               f"near_clip below {z.max():.3g} (scale it with the scene)")
+    elif z.min() > cam.far:
+        msg = (f"{src}: the camera's far clip {cam.far:g} is smaller than the distance to anything in the scene "
+               f"(at least {z.min():.3g} along the view direction): the image will be black; expected far_clip "
+               f"above {z.min():.3g}")
+    if msg is not None:
+        warnings.warn(msg, RuntimeWarning, stacklevel=3)
+    return msg
+
+
 # ---------------------------------------------------------------------------------------------
 # The driver
 # ---------------------------------------------------------------------------------------------
@@ -327,6 +357,16 @@ def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed
         raise ValueError(f"render: adaptive sampling needs a per-pixel integrator; {integrator!r} is "
                          f"iterative ({integ.spp_means})")
     frozen = prepare_scene(scene, width, height, max_depth, rr_depth)
+    cam = frozen.camera
+    try:
+        check_film_memory(cam.width, cam.height)
+    except ValueError as e:
+        src = getattr(frozen, "source", None) or getattr(frozen, "name", None)
+        if width is not None or height is not None:
+            raise ValueError(f"{src}: {e} (the size set by the width/height override)") from None
+        film = ' <film type="hdrfilm">:' if str(src).lower().endswith(".xml") else ""
+        raise ValueError(f"{src}:{film} {e}") from None
+    check_clip_planes(frozen)
     if spp is None and time_budget is None and rel_error is None:
         spp = _check_int("scene spp", frozen.settings.get("spp") or DEFAULT_SPP, 1)
 
@@ -335,7 +375,6 @@ def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed
     user_opts = dict(opts)
     full_opts = dict(user_opts, max_depth=max_depth, rr_depth=rr_depth, features=scene_features(frozen))
     params = integ.make_params(frozen, full_opts)
-    cam = frozen.camera
     film = Film(int(cam.width), int(cam.height))
     ctx = RenderContext(frozen, frozen.arrays, cam, smp, params, film, seed, integrator)
 
@@ -345,13 +384,21 @@ def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed
     try:
         n_threads = set_threads(threads)
         prev_chunk = numba.set_parallel_chunksize(tile * tile if chunk is None and tile else (chunk or 0))
+        cold = cache_is_cold(integ.render_pass if integ.kind == "pixel" else None)
+        if cold and progress:   # the first render of this version of raylab: say why it is silent for a while
+            print(f"raylab: compiling kernels (first run only, about {cold_compile_estimate()} s)…",
+                  file=sys.stderr, flush=True)
         bar = Progress(film.n_pixels, total=spp * film.n_pixels if spp is not None else None,
                        time_budget=time_budget, rel_error=rel_error, quiet=not progress,
                        desc=integrator if integ.kind == "pixel" else f"{integrator} (spp = iterations)")
         sched = Schedule(film.n_pixels if integ.kind == "pixel" else 1, spp, time_budget, rel_error,
                          pass_seconds, min_spp)
         run = _run_pixel_passes if integ.kind == "pixel" else _run_iterations
+        if cold and progress:
+            bar.note("compiling kernels…")
         compile_time, elapsed, passes, state = run(integ, ctx, sched, bar, progress, tile, adaptive)
+        if cold and compile_time > 5.0:
+            record_cold_compile(compile_time)
     finally:
         numba.set_num_threads(prev_threads)
         if prev_chunk is not None:
