@@ -77,3 +77,26 @@ def test_registry_checks_the_iterative_contract():
         integ = registry.get(name)
         assert integ.spp_means.startswith("iterations"), name
     assert set(registry.names(unbiased=True)) >= {"pt-mis", "lt", "bdpt", "pt-lt"}
+
+
+def test_film_memory_estimate_covers_the_measured_peak():
+    """``PEAK_BYTES_PER_PIXEL`` is at least what the driver's own arrays take at their peak
+    (accumulators, tile order, the finished images during a relative-error check), measured."""
+    import tracemalloc
+
+    from raylab.film import PEAK_BYTES_PER_PIXEL, check_film_memory
+    from raylab.schedule import tile_order
+    W, H = 300, 200
+    tracemalloc.start()
+    try:
+        film = Film(W, H)
+        order = tile_order(W, H, 16)
+        film.rel_error()
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert order.size == W * H
+    assert peak <= PEAK_BYTES_PER_PIXEL * W * H
+    assert check_film_memory(W, H, limit=10 ** 12) == PEAK_BYTES_PER_PIXEL * W * H
+    with pytest.raises(ValueError, match=r"a 100000x100000 film needs about 2\.1 TiB .* more than the 1\.0 GiB"):
+        check_film_memory(100000, 100000, limit=2 ** 30)

@@ -16,3 +16,19 @@ def test_a_kernel_is_cached_in_that_folder():
     from raylab.core.rng import uniform01
     uniform01(1, 2, 3, 4)
     assert uniform01.stats.cache_path.startswith(_jit.CACHE_DIR)
+
+
+def test_cold_cache_is_detected_without_compiling(monkeypatch, tmp_path):
+    """``cache_is_cold``: a missing folder or one without index files is cold; a dispatcher's own
+    index file decides for that kernel (what the CLI's first-run line is based on)."""
+    from raylab.core.rng import uniform01
+    monkeypatch.setattr(_jit, "CACHE_DIR", str(tmp_path / "none"))
+    assert _jit.cache_is_cold()
+    (tmp_path / "none").mkdir()
+    assert _jit.cache_is_cold()
+    (tmp_path / "none" / "sub").mkdir()
+    (tmp_path / "none" / "sub" / "x.f-1.py311.nbi").write_bytes(b"")
+    assert not _jit.cache_is_cold()
+    uniform01(1, 2, 3, 4)                      # now in the real cache folder
+    monkeypatch.setattr(_jit, "CACHE_DIR", numba.config.CACHE_DIR)
+    assert not _jit.cache_is_cold(uniform01)

@@ -123,3 +123,16 @@ def test_python_dash_m_entry_point(tmp_path):
                          "normals", "--spp", "1", "--width", "8", "--height", "8", "--quiet"], **env_run)
     assert ok.returncode == 0, ok.stderr
     assert out.read_bytes()[:2] == b"PF"
+
+
+def test_first_run_says_it_is_compiling(tmp_path, capsys, monkeypatch):
+    """On a cold kernel cache the render prints one line before compiling, and not with --quiet."""
+    import raylab.render
+    monkeypatch.setattr(raylab.render, "cache_is_cold", lambda dispatcher=None: True)
+    args = ["render", "cornell", "-o", str(tmp_path / "x.png"), "--integrator", "albedo", "--spp", "1",
+            "--width", "8", "--height", "8"]
+    assert main(args) == 0
+    err = capsys.readouterr().err
+    assert err.startswith("raylab: compiling kernels (first run only, about ")
+    assert main(args + ["--quiet"]) == 0
+    assert "compiling" not in capsys.readouterr().err
