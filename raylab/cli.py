@@ -14,7 +14,10 @@
 SCENE is a built-in name (``raylab scenes``) or a Mitsuba 3 XML file; the output format follows
 OUT's suffix (``raylab.image.write_image``: .exr, .pfm, .npy linear; .png tone-mapped sRGB).
 Every error is one line on stderr and a non-zero exit status (2 for bad arguments, 1 for a
-scene, integrator or file that does not work), never a traceback.
+scene, integrator or file that does not work), never a traceback. Outputs are checked before
+rendering (the folder must take a new file, ``--stderr-out`` must differ from ``-o``, the film
+must fit in memory) and written atomically, so a failed render changes no file. On a cold
+kernel cache ``render`` first prints ``raylab: compiling kernels (first run only, about N s)…``.
 
 Each subcommand is a function ``add_parser(subparsers)`` that registers its parser and sets
 ``func``; :data:`SUBCOMMANDS` lists them, so a new subcommand is one entry there.

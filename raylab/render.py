@@ -33,9 +33,12 @@ Iterative methods parallelise inside ``iterate`` (light paths in fixed chunks, t
 recorded per chunk and added in chunk order, :mod:`raylab.film`), so they are bit-identical
 for a seed at any thread count too.
 
-Memory: per-pixel state only — sums and squares (6 float64), the bad-sample and sample counts
-and the tile order (3 int64), 72 bytes a pixel, plus a pass's list of pixel ids and their start
-indices; nothing per sample.
+Memory: per-pixel state only — the film's accumulators (104 bytes a pixel,
+``raylab.film.FILM_BYTES_PER_PIXEL``) and the tile order (8), plus a pass's list of pixel ids and
+their start indices; nothing per sample. The peak, with the mean and standard-error images, is
+about ``raylab.film.PEAK_BYTES_PER_PIXEL`` = 232 bytes a pixel; a film whose peak would exceed
+the available memory is refused before anything is allocated (``check_film_memory``), with the
+amount in the message. The integrator's own state (splat records, photon maps) comes on top.
 """
 import dataclasses
 import math

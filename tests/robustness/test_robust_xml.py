@@ -255,10 +255,11 @@ def test_deeply_nested_twosided(depth, tmp_path, outdir):
 
 
 def test_entity_expansion_bomb(tmp_path, outdir):
+    """10 MB of text from 400 bytes ("billion laughs", cut to 10^7): expat's amplification limit."""
     ents = '<!ENTITY a "aaaaaaaaaa">' + "".join(f'<!ENTITY {c} "{("&" + p + ";") * 10}">'
-                                                 for p, c in zip("abcdefgh", "bcdefghi"))
-    text = f'<?xml version="1.0"?>\n<!DOCTYPE scene [{ents}]>\n<scene version="3.0.0"><!-- &i; -->\n' \
-           f'<shape type="sphere"><string name="x" value="&i;"/></shape></scene>\n'
+                                                 for p, c in zip("abcdef", "bcdefg"))
+    text = f'<?xml version="1.0"?>\n<!DOCTYPE scene [{ents}]>\n<scene version="3.0.0">\n' \
+           f'<shape type="sphere"><string name="x" value="&g;"/></shape></scene>\n'
     _render_fails(tmp_path, outdir, text, where=r"bad\.xml:\d+: ", expect="malformed XML")
 
 
