@@ -2,7 +2,7 @@
 
 Pass 1 traces photons (:mod:`raylab.photons.trace`) into a **global** map (every photon stored
 on a diffuse or glossy surface) and a **caustic** map (light → specular⁺ → diffuse photons, from
-a pass of its own that stops every path at its first diffuse hit). Pass 2 traces camera rays to
+a pass of its own that stops every path at its first diffuse bounce). Pass 2 traces camera rays to
 their visible points (:mod:`raylab.integrators._photoncommon`) and splits the radiance there as
 Jensen does (*Realistic Image Synthesis Using Photon Mapping*, 2001, §9):
 

@@ -8,8 +8,8 @@ photons inside the disc of radius r around x: the k nearest (r the distance to t
 f is the BSDF of the gather point with the photon's incident direction ω_k. The photon density
 is per unit geometric area, so with shading normals a photon adds f·|ω_k·n_s|/|ω_k·n_g|·ΔΦ_k:
 ``bsdf_eval`` (which is f·|ω_k·n_s|) divided by |ω_k·n_g|; without shading normals, f·ΔΦ_k.
-A photon on the back of a one-sided surface, or
-arriving from below the gather point's surface, gets f = 0 from the BSDF's side test.
+A photon on the back of a one-sided surface, or arriving from below the gather point's surface,
+gets f = 0 from the BSDF's side test.
 
 The **cone filter** (Jensen 2001, §7.2.1) weights a photon at distance d by w = 1 − d/(k_c·r) and
 normalises by 1 − 2/(3k_c) (k_c = 1 here), sharpening edges of caustics at the cost of noise.
