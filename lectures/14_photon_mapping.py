@@ -305,8 +305,8 @@ def main(argv=None):
           f"caustic-only pass of {4 * n_show} paths stores {ph_c.pos.shape[0]} caustic photons "
           f"({ph_c.rays / 4 / n_show:.2f} rays per path: it stops at the first diffuse hit)")
     fig, axes = plt.subplots(1, 4, figsize=(14, 3.9))
-    xy, ok = project_points(glass.camera, ph.pos)
-    xyc, okc = project_points(glass.camera, ph_c.pos)
+    xy, ok = project_points(glass.camera, ph.pos + ph.origin)
+    xyc, okc = project_points(glass.camera, ph_c.pos + ph_c.origin)
     col = {FLAG_DIRECT: "tab:orange", FLAG_CAUSTIC: "cyan", FLAG_INDIRECT: "tab:purple"}
     name = {FLAG_DIRECT: "direct", FLAG_CAUSTIC: "caustic", FLAG_INDIRECT: "indirect"}
     for f in (FLAG_INDIRECT, FLAG_DIRECT, FLAG_CAUSTIC):

@@ -123,3 +123,28 @@ def __getattr__(name):
         from raylab.demos import acne
         return getattr(acne, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+@njit
+def segment_tmax(o, x, n, w, dist, eps_rel):
+    """Where a visibility ray from ``o`` along unit ``w`` towards the surface point ``x`` (unit
+    normal ``n``, either orientation, ``dist`` from the ray's start point) must stop so that it
+    cannot hit the surface of ``x`` itself (Lecture §4).
+
+    The earlier of dist·(1 − eps_rel) — the usual relative shortening — and the ray's crossing of
+    the plane of ``x`` moved towards the ray by :func:`offset_point` (256 ulps of each coordinate,
+    the rule the ray's origin was offset by), measured from ``o``. Far from the world origin the
+    relative rule alone ends the ray inside the rounding error of ``x`` (a Cornell box scaled by
+    1e-5 and moved 1e5 away rendered 16 % too dark); at ordinary scales the plane is further than
+    dist·(1 − eps_rel) and nothing changes.
+    """
+    t = dist * (1.0 - eps_rel)
+    c = n[0] * w[0] + n[1] * w[1] + n[2] * w[2]
+    if c > 0.0:
+        n = (-n[0], -n[1], -n[2])          # the side the ray comes from
+        c = -c
+    if not c < 0.0:
+        return t
+    q = offset_point(x, n)
+    t_plane = ((q[0] - o[0]) * n[0] + (q[1] - o[1]) * n[1] + (q[2] - o[2]) * n[2]) / c
+    return min(t, t_plane)

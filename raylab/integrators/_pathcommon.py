@@ -62,7 +62,7 @@ from raylab.core.frame import onb_duff
 from raylab.geometry.offset import offset_ray_origin
 from raylab.geometry.primitives import surface_at
 from raylab.integrators.common import accumulate, camera_sample, check_opts, resolve_depths, scene_features
-from raylab.lights.sample import emitted, env_radiance, light_pdf_w, sample_light
+from raylab.lights.sample import emitted, env_radiance, light_pdf_w, sample_light, shadow_ray_tmax
 from raylab.materials.bsdf import bsdf_eval, bsdf_pdf, bsdf_sample, mat_has_nondelta, mat_is_delta
 from raylab.sampling.mis import power_heuristic
 from raylab.sampling.sampler import sample_1d, sample_2d
@@ -78,7 +78,6 @@ STRATEGY_NAMES = {"uniform": STRATEGY_UNIFORM, "cosine": STRATEGY_COSINE, "nee":
 
 DIMS_PER_BOUNCE = 7
 FIRST_BOUNCE_DIM = 4
-SHADOW_EPS = 1e-4      # shadow rays stop this fraction short of the light sample (Mitsuba's ShadowEpsilon idea)
 
 
 class PathParams(NamedTuple):
@@ -268,7 +267,7 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee, 
                 if f[0] > 0.0 or f[1] > 0.0 or f[2] > 0.0:
                     ps = offset_ray_origin(p, ng, wi)
                     rays += 1
-                    if not occluded(scene, ps, wi, 0.0, dist * (1.0 - SHADOW_EPS)):
+                    if not occluded(scene, ps, wi, 0.0, shadow_ray_tmax(scene, el, ps, p, wi, dist)):
                         w = 1.0 / pdf_l
                         if do_mis and not l_delta:
                             w = power_heuristic(1.0, pdf_l, 1.0, bsdf_pdf(scene, m, wo, wi, ng, ns)) / pdf_l

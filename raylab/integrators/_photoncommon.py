@@ -26,13 +26,12 @@ from raylab.core.vec import hadamard, madd, neg
 from raylab.geometry.offset import offset_ray_origin
 from raylab.geometry.primitives import surface_at
 from raylab.integrators.common import camera_sample
-from raylab.lights.sample import emitted, env_radiance, light_pdf_w, sample_light
+from raylab.lights.sample import emitted, env_radiance, light_pdf_w, sample_light, shadow_ray_tmax
 from raylab.materials.bsdf import bsdf_eval, bsdf_pdf, bsdf_sample, mat_has_nondelta
 from raylab.sampling.mis import power_heuristic
 from raylab.sampling.sampler import sample_1d, sample_2d
 from raylab.sampling.streams import CAMERA_DIM0, DIMS_PER_BOUNCE
 
-SHADOW_EPS = 1e-4
 SPECULAR_CHAIN_LIMIT = 64
 """Delta bounces a camera path may take before its visible point when ``max_depth`` is
 unlimited (a closed mirror box would otherwise never end); a path cut there is counted."""
@@ -104,7 +103,8 @@ def direct_mis(scene, smp, stream, index, dim, x, ng, ns, wo, m):
         f = bsdf_eval(scene, m, wo, wi, ng, ns, 0)
         if f[0] > 0.0 or f[1] > 0.0 or f[2] > 0.0:
             rays += 1
-            if not occluded(scene, offset_ray_origin(x, ng, wi), wi, 0.0, dist * (1.0 - SHADOW_EPS)):
+            o = offset_ray_origin(x, ng, wi)
+            if not occluded(scene, o, wi, 0.0, shadow_ray_tmax(scene, el, o, x, wi, dist)):
                 w = 1.0 / pdf_l
                 if not l_delta:
                     w *= power_heuristic(1.0, pdf_l, 1.0, bsdf_pdf(scene, m, wo, wi, ng, ns))

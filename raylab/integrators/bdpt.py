@@ -48,20 +48,19 @@ from raylab.accel.bvh import occluded
 from raylab.camera import camera_pdf_dir, sample_camera_connection
 from raylab.core.vec import dot, madd, mul, neg, normalize, sub
 from raylab.film import SplatBuffer, add_splat_records, push_splat
-from raylab.geometry.offset import offset_ray_origin
+from raylab.geometry.offset import offset_ray_origin, segment_tmax
 from raylab.integrators import registry
 from raylab.integrators.common import camera_sample, check_opts, resolve_depths
 from raylab.integrators.subpath import (BETA, DELTA, EM, MAT, NG, NI, NF, NS, P, PDF_FWD, PDF_REV, PRIM, TYPE, V_CAMERA,
                                         V_ENV, V_SURFACE, WO, convert_density, get3, light_at_infinity,
                                         light_subpath, random_walk, set3, subpath_capacity, vertex_on_surface)
-from raylab.lights.sample import emission_pdf, emitted, emitter_is_delta_dir, emitter_is_delta_pos, env_radiance, \
-    light_pdf_w, sample_light
+from raylab.lights.sample import (SHADOW_EPS, emission_pdf, emitted, emitter_is_delta_dir, emitter_is_delta_pos,
+                                 env_radiance, light_pdf_w, sample_light, shadow_ray_tmax)
 from raylab.materials.bsdf import bsdf_eval, bsdf_pdf, mat_is_delta
 from raylab.sampling.sampler import sample_1d, sample_2d
 from raylab.sampling.streams import CAMERA_DIM0, DIMS_PER_BOUNCE, LIGHT_DIM0
 from raylab.scene.arrays import EM_AREA_SPHERE, EM_AREA_TRI
 
-SHADOW_EPS = 1e-4          # connections stop this fraction short of their end (as the path tracer's shadow rays)
 CHUNK_PIXELS = 256         # one 16×16 tile of the pixel order: the unit of work and of splat order
 STRATEGIES_ALL = 0
 STRATEGIES_PT_LT = 1       # s ≤ 1 or t ≤ 1
@@ -337,7 +336,8 @@ def bdpt_sample(scene, cam, smp, prm, pixel, index, cv, ci, lv, li, rec_pix, rec
                 if f[0] == 0.0 and f[1] == 0.0 and f[2] == 0.0:
                     continue
                 rays += 1
-                if occluded(scene, offset_ray_origin(p, ng, wi), wi, 0.0, dist * (1.0 - SHADOW_EPS)):
+                o = offset_ray_origin(p, ng, wi)
+                if occluded(scene, o, wi, 0.0, shadow_ray_tmax(scene, e, o, p, wi, dist)):
                     continue
                 inf = light_at_infinity(scene, e)
                 x = p if inf else madd(p, wi, dist)
@@ -395,7 +395,8 @@ def bdpt_sample(scene, cam, smp, prm, pixel, index, cv, ci, lv, li, rec_pix, rec
                 if fl[0] == 0.0 and fl[1] == 0.0 and fl[2] == 0.0:
                     continue
                 rays += 1
-                if occluded(scene, offset_ray_origin(p, ng, w_), w_, 0.0, dist * (1.0 - SHADOW_EPS)):
+                o = offset_ray_origin(p, ng, w_)
+                if occluded(scene, o, w_, 0.0, segment_tmax(o, q, ngq, w_, dist, SHADOW_EPS)):
                     continue
                 bq = get3(lv, qs, BETA)
                 pt_rev = convert_density(scene, bsdf_pdf(scene, mq, woq, neg(w_), ngq, nsq), q, cv, ci, pt)

@@ -36,11 +36,11 @@ from raylab.core.vec import dot
 from raylab.film import SplatBuffer, add_splat_records, push_splat
 from raylab.geometry.offset import offset_ray_origin
 from raylab.integrators import registry
-from raylab.integrators.bdpt import SHADOW_EPS, _connect_to_camera
+from raylab.integrators.bdpt import _connect_to_camera
 from raylab.integrators.common import check_opts, resolve_depths
 from raylab.integrators.subpath import (BETA, EM, MAT, NF, NG, NI, P, PRIM, TYPE, V_SURFACE, get3, light_subpath,
                                         subpath_capacity)
-from raylab.lights.sample import emitter_is_delta_dir, emitter_is_delta_pos
+from raylab.lights.sample import SHADOW_EPS, emitter_is_delta_dir, emitter_is_delta_pos
 from raylab.materials.bsdf import mat_is_delta
 from raylab.sampling.streams import LIGHT_DIM0, LIGHT_STREAM0
 

@@ -275,7 +275,8 @@ class PPMState:
             self.tracer = PhotonTracer(ctx.arrays, ctx.smp, prm.max_depth, FLAG_CAUSTIC, caustic_only=True) \
                 if has_delta else None
             self.mask = FLAG_CAUSTIC
-            self.empty_map = build_map(Photons(*(np.zeros((0, 3), np.float32),) * 3, np.zeros(0, np.int8), 1, 0, 0))
+            self.empty_map = build_map(Photons(*(np.zeros((0, 3), np.float32),) * 3, np.zeros(0, np.int8), 1, 0, 0,
+                                                    np.zeros(3)))
         else:
             self.tracer = PhotonTracer(ctx.arrays, ctx.smp, prm.max_depth, FLAGS_NOT_DIRECT)
             self.mask = FLAGS_NOT_DIRECT

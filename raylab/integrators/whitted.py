@@ -53,14 +53,13 @@ from raylab.geometry.offset import offset_ray_origin
 from raylab.geometry.primitives import surface_at
 from raylab.integrators.common import accumulate, camera_sample, check_opts
 from raylab.integrators.registry import Integrator, register
-from raylab.lights.sample import emitted, env_radiance, sample_light
+from raylab.lights.sample import emitted, env_radiance, sample_light, shadow_ray_tmax
 from raylab.materials.bsdf import bsdf_eval, bsdf_sample, mat_is_delta
 from raylab.sampling.sampler import sample_1d, sample_2d
 from raylab.scene.arrays import EM_DIRECTIONAL, EM_POINT, EM_SPOT
 
 WHITTED_UNLIMITED_DEPTH = 16
 PER_LIGHT_MAX_ROWS = 64    # above this many emitter rows, shadow rays pick lights by power instead
-SHADOW_EPS = 1e-4
 _U_LAST = 1.0 - 2.0 ** -53
 
 
@@ -94,7 +93,8 @@ def _shadow_sample(scene, m, p, ng, ns, wo, u_sel, u1, u2, want):
     f = bsdf_eval(scene, m, wo, wi, ng, ns, 0)
     if not (f[0] > 0.0 or f[1] > 0.0 or f[2] > 0.0):
         return (0.0, 0.0, 0.0), 0
-    if occluded(scene, offset_ray_origin(p, ng, wi), wi, 0.0, dist * (1.0 - SHADOW_EPS)):
+    o = offset_ray_origin(p, ng, wi)
+    if occluded(scene, o, wi, 0.0, shadow_ray_tmax(scene, e, o, p, wi, dist)):
         return (0.0, 0.0, 0.0), 1
     k = 1.0 / pdf_l
     return (f[0] * Le[0] * k, f[1] * Le[1] * k, f[2] * Le[2] * k), 1

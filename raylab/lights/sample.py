@@ -24,6 +24,7 @@ import numpy as np
 from raylab._jit import njit
 from raylab.core.frame import onb_duff
 from raylab.core.vec import add, cross, dot, length, madd, mul, neg, normalize, sub, to_world
+from raylab.geometry.offset import segment_tmax
 from raylab.sampling.warp import (cosine_hemisphere_pdf, sample_cosine_hemisphere, sample_spherical_cap,
                                   sample_sphere_cone, sample_uniform_disk_concentric, sample_uniform_sphere,
                                   sample_uniform_triangle, sphere_cone, spherical_cap_pdf, uniform_sphere_pdf)
@@ -221,6 +222,34 @@ def sample_light(scene, p, u_sel, u1, u2):
         wi = sample_uniform_sphere(u1, u2)
         return True, e, wi, np.inf, _rgb(scene, e, 0), pmf * uniform_sphere_pdf(), False
     return fail
+
+
+SHADOW_EPS = 1e-4
+"""Shadow rays stop this fraction short of the light sample (Mitsuba's ShadowEpsilon idea)."""
+
+
+@njit(_nrt=False)
+def shadow_ray_tmax(scene, e, o, p, wi, dist):
+    """Where a shadow ray from ``o`` towards the point :func:`sample_light` chose on emitter ``e``
+    (at ``dist`` along ``wi`` from the shading point ``p``) must stop so that it cannot hit the
+    light itself (Lecture §4).
+
+    The relative shortening dist·(1 − ``SHADOW_EPS``) alone fails far from the origin: a Cornell
+    box scaled by 1e-5 and moved 1e5 away rendered 16 % too dark, because the light point's
+    rounding error grows with its coordinates while the shortening shrinks with the scene. For
+    an area light the ray also stops at the light's plane moved towards ``p`` by the origin
+    offset's rule (:func:`raylab.geometry.offset.segment_tmax`), measured from the ray's actual
+    origin ``o``.
+    """
+    typ = scene.em_type[e]
+    x = madd(p, wi, dist)
+    if typ == EM_AREA_TRI:
+        n = _tri(scene, scene.em_prim[e])[3]
+    elif typ == EM_AREA_SPHERE:
+        n = normalize(sub(x, _sphere(scene, scene.em_prim[e])[0]))
+    else:
+        return dist * (1.0 - SHADOW_EPS)
+    return segment_tmax(o, x, n, wi, dist, SHADOW_EPS)
 
 
 @njit(_nrt=False)

@@ -33,7 +33,8 @@ class PhotonMap(NamedTuple):
     """A balanced photon store: the fields of :class:`raylab.photons.kdtree.PhotonTree` (so the
     map is itself a tree for ``knn`` and ``radius_search``; flat, because Numba's parallel loops
     do not take nested tuples of arrays), the photons' power, direction and flag (in input
-    order, the rows the queries return) and 1/N, N the photon paths emitted."""
+    order, the rows the queries return), 1/N (N the photon paths emitted) and the origin
+    (ox, oy, oz) the positions are relative to (:class:`raylab.photons.trace.Photons`)."""
     pos: np.ndarray
     axis: np.ndarray
     index: np.ndarray
@@ -42,6 +43,9 @@ class PhotonMap(NamedTuple):
     wi: np.ndarray
     flag: np.ndarray
     inv_n: float
+    ox: float
+    oy: float
+    oz: float
 
 
 def build_map(photons, flags=None):
@@ -58,7 +62,7 @@ def build_map(photons, flags=None):
         flag = np.zeros(1, np.int8)
     tree = balance(np.ascontiguousarray(pos))
     return PhotonMap(tree.pos, tree.axis, tree.index, tree.n, np.ascontiguousarray(power), np.ascontiguousarray(wi), np.ascontiguousarray(flag),
-                     1.0 / max(int(photons.n_emitted), 1))
+                     1.0 / max(int(photons.n_emitted), 1), *(float(v) for v in photons.origin))
 
 
 @njit(inline="always")
@@ -81,7 +85,7 @@ def estimate_knn(scene, pm, m, x, ng, ns, wo, k, max_d2, mask, filt, heap_d2, he
     inside it. Only photons with a ``mask`` flag bit add power (the others still set
     the disc: a valid estimate of the masked photons' density). Returns ((r, g, b), r²).
     """
-    cnt, d2far = knn(pm, x[0], x[1], x[2], k, max_d2, heap_d2, heap_idx)
+    cnt, d2far = knn(pm, x[0] - pm.ox, x[1] - pm.oy, x[2] - pm.oz, k, max_d2, heap_d2, heap_idx)
     if cnt == 0:
         return (0.0, 0.0, 0.0), max_d2
     r2 = d2far if (cnt >= k or not max_d2 < np.inf) else max_d2
@@ -120,7 +124,7 @@ def gather_radius(scene, pm, m, x, ng, ns, wo, r2, mask, out_idx, stack):
     exceeds ``len(out_idx)`` the sums are incomplete and the caller must retry with a larger
     buffer.
     """
-    total = radius_search(pm, x[0], x[1], x[2], r2, out_idx, stack)
+    total = radius_search(pm, x[0] - pm.ox, x[1] - pm.oy, x[2] - pm.oz, r2, out_idx, stack)
     n = min(total, out_idx.shape[0])
     r = 0.0
     g = 0.0

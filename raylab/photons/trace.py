@@ -64,7 +64,9 @@ FLAGS_NOT_DIRECT = FLAG_CAUSTIC | FLAG_INDIRECT
 class Photons(NamedTuple):
     """The photons of one pass, in emission order (chunk by chunk).
 
-    pos (N, 3) float32, power (N, 3) float32 (β of the path at the hit: divide by ``n_emitted``
+    pos (N, 3) float32 relative to ``origin`` (float64 (3,), the centre of the scene's bounds:
+    a float32 coordinate far from the world origin would round a small scene's photons
+    together — a box of size 1e-3 at 1e5 lies within 2 float32 ulps), power (N, 3) float32 (β of the path at the hit: divide by ``n_emitted``
     for ΔΦ), wi (N, 3) float32 (unit direction back towards where the photon came from),
     flag (N,) int8, n_emitted (int: photon paths traced), rays (int), truncated (int: paths cut
     by the bounce limit).
@@ -76,6 +78,7 @@ class Photons(NamedTuple):
     n_emitted: int
     rays: int
     truncated: int
+    origin: np.ndarray
 
 
 @njit(inline="always")
@@ -98,7 +101,8 @@ def photon_roulette(beta, w, u):
 
 
 @njit(_nrt=False)
-def trace_photon(scene, smp, path, index, max_depth, store_mask, caustic_only, pos, power, wi, flag, base, k, cap):
+def trace_photon(scene, smp, path, index, max_depth, store_mask, caustic_only, origin, pos, power, wi, flag, base, k,
+                 cap):
     """Trace photon path ``path`` of pass ``index`` and store its photons from slot base + k on.
 
     ``store_mask`` selects the flags that are kept (``FLAG_*`` bits); ``caustic_only`` stops a
@@ -140,7 +144,7 @@ def trace_photon(scene, smp, path, index, max_depth, store_mask, caustic_only, p
                 if k < cap:
                     j = base + k
                     for a in range(3):
-                        pos[j, a] = x[a]
+                        pos[j, a] = x[a] - origin[a]
                         power[j, a] = beta[a]
                         wi[j, a] = wo[a]
                     flag[j] = f
@@ -164,8 +168,8 @@ def trace_photon(scene, smp, path, index, max_depth, store_mask, caustic_only, p
 
 
 @pjit
-def _photon_chunks(scene, smp, n_paths, index, max_depth, store_mask, caustic_only, pos, power, wi, flag, cap,
-                   count, rays_c, over_c, trunc_c):
+def _photon_chunks(scene, smp, n_paths, index, max_depth, store_mask, caustic_only, origin, pos, power, wi, flag,
+                   cap, count, rays_c, over_c, trunc_c):
     for c in prange(count.shape[0]):
         k = 0
         rays = 0
@@ -173,8 +177,8 @@ def _photon_chunks(scene, smp, n_paths, index, max_depth, store_mask, caustic_on
         trunc = 0
         base = c * cap
         for j in range(c * CHUNK_PHOTONS, min(n_paths, (c + 1) * CHUNK_PHOTONS)):
-            k, r, o, t = trace_photon(scene, smp, j, index, max_depth, store_mask, caustic_only, pos, power, wi,
-                                      flag, base, k, cap)
+            k, r, o, t = trace_photon(scene, smp, j, index, max_depth, store_mask, caustic_only, origin, pos,
+                                      power, wi, flag, base, k, cap)
             rays += r
             over |= o
             trunc += t
@@ -231,6 +235,10 @@ class PhotonTracer:
         self.caustic_only = bool(caustic_only)
         self.cap = CHUNK_PHOTONS * (1 if caustic_only else per_path)
         self._buf = None
+        lo = np.asarray(arrays.bounds_lo, np.float64)
+        hi = np.asarray(arrays.bounds_hi, np.float64)
+        c = 0.5 * (lo + hi)
+        self.origin = c if np.all(np.isfinite(c)) else np.zeros(3)
 
     def _alloc(self, n_chunks):
         if self._buf is None or self._buf[0].shape[0] < n_chunks * self.cap:
@@ -251,9 +259,10 @@ class PhotonTracer:
             pos, power, wi, flag = self._alloc(n_chunks)
             with numba.parallel_chunksize(1):
                 _photon_chunks(self.arrays, self.smp, n_paths, int(index), self.max_depth, self.store_mask,
-                               self.caustic_only, pos, power, wi, flag, self.cap, count, rays_c, over_c, trunc_c)
+                               self.caustic_only, (self.origin[0], self.origin[1], self.origin[2]), pos, power, wi,
+                               flag, self.cap, count, rays_c, over_c, trunc_c)
             if not over_c.any():
                 break
             self.cap *= 2          # a chunk stored more photons than its slice holds: re-run, larger
         P, F, W, G = compact(pos, power, wi, flag, self.cap, count)
-        return Photons(P, F, W, G, n_paths, int(rays_c.sum()), int(trunc_c.sum()))
+        return Photons(P, F, W, G, n_paths, int(rays_c.sum()), int(trunc_c.sum()), self.origin)
