@@ -45,6 +45,23 @@ def caustic_box(cam, size):
     return slice(int(fy) - h, int(fy) + h), slice(int(fx) - h, int(fx) + h)
 
 
+def _image_row(axes, panels, ref, cs, ev, box):
+    """Images on the top row (with their relMSE), the caustic crop ``cs`` below each."""
+    import matplotlib.pyplot as plt
+
+    from raylab.bench.metrics import relmse
+    from raylab.image import tonemap_srgb
+    for j, (t, img) in enumerate(panels):
+        e = f"\nrelMSE {relmse(img, ref):.4f}" if ref is not None and img is not ref else ""
+        axes[0, j].imshow(tonemap_srgb(img))
+        if box:
+            axes[0, j].add_patch(plt.Rectangle((cs[1].start - 0.5, cs[0].start - 0.5), cs[1].stop - cs[1].start,
+                                               cs[0].stop - cs[0].start, fill=False, color="tab:red", lw=1))
+        axes[0, j].set_title(t + e, fontsize=9)
+        axes[1, j].imshow(tonemap_srgb(img[cs], ev), interpolation="nearest")
+        axes[1, j].set_title(f"the caustic ({'red box, ' if box else ''}{ev:+.1f} EV)", fontsize=8)
+
+
 def main(argv=None):
     args, out, plt = lecture_args("Lecture §15: progressive photon mapping", argv, default_out=ROOT / "figures")
 
@@ -87,14 +104,7 @@ def main(argv=None):
     for ax in axes.ravel():
         ax.axis("off")
     panels = [(f"Image {n}", seq[n].image) for n in steps] + ([("Mitsuba 3 reference", ref)] if ref is not None else [])
-    for j, (t, img) in enumerate(panels):
-        e = f"\nrelMSE {relmse(img, ref):.4f}" if ref is not None and img is not ref else ""
-        axes[0, j].imshow(tonemap_srgb(img))
-        axes[0, j].add_patch(plt.Rectangle((cs[1].start - 0.5, cs[0].start - 0.5), cs[1].stop - cs[1].start,
-                                           cs[0].stop - cs[0].start, fill=False, color="tab:red", lw=1))
-        axes[0, j].set_title(t + e, fontsize=9)
-        axes[1, j].imshow(tonemap_srgb(img[cs], ev), interpolation="nearest")
-        axes[1, j].set_title(f"the caustic (red box, {ev:+.1f} EV)", fontsize=8)
+    _image_row(axes, panels, ref, cs, ev, box=True)
     fig.suptitle(f"SPPM, {photons} photons per iteration: the radius shrinks, the caustic sharpens and the noise "
                  f"fades", fontsize=10)
     fig.tight_layout()
@@ -193,12 +203,7 @@ def main(argv=None):
         ax.axis("off")
     panels = [(label, runs[n].image) for n, label in methods] + ([("Mitsuba 3 reference", ref)] if ref is not None
                                                                   else [])
-    for j, (t, img) in enumerate(panels):
-        e = f"\nrelMSE {relmse(img, ref):.4f}" if ref is not None and img is not ref else ""
-        axes[0, j].imshow(tonemap_srgb(img))
-        axes[0, j].set_title(t + e, fontsize=9)
-        axes[1, j].imshow(tonemap_srgb(img[cs], ev), interpolation="nearest")
-        axes[1, j].set_title(f"the caustic ({ev:+.1f} EV)", fontsize=8)
+    _image_row(axes, panels, ref, cs, ev, box=False)
     fig.suptitle(f"Equal time ({budget:g} s each): PT + PPM keeps the path tracer's image and takes the caustic from "
                  f"the photons", fontsize=10)
     fig.tight_layout()
