@@ -67,7 +67,7 @@ from raylab.materials.bsdf import bsdf_eval, bsdf_pdf, bsdf_sample, mat_has_nond
 from raylab.sampling.mis import power_heuristic
 from raylab.sampling.sampler import sample_1d, sample_2d
 from raylab.sampling.warp import sample_uniform_hemisphere, uniform_hemisphere_pdf
-from raylab.scene.arrays import LOBE_DELTA
+from raylab.scene.arrays import LOBE_DELTA, MAT_DIFFUSE
 
 STRATEGY_UNIFORM = 0   # Algorithm 2: uniform hemisphere, implicit light hits only
 STRATEGY_COSINE = 1    # Algorithm 3: BSDF (cosine) importance sampling, implicit hits only
@@ -151,13 +151,14 @@ REC_NS = 6
 REC_WO = 9
 REC_BETA = 12
 REC_MAT = 15
-REC_COLS = 16
+REC_DIST = 16
+REC_COLS = 17
 _NO_RECORDS = np.zeros((0, REC_COLS))
 """The record buffer of the path tracers that record nothing (a constant: never written)."""
 
 
 @njit(inline="always")
-def record_vertex(rec, i, p, ng, ns, wo, beta, m):
+def record_vertex(rec, i, p, ng, ns, wo, beta, m, dist):
     for a in range(3):
         rec[i, REC_P + a] = p[a]
         rec[i, REC_NG + a] = ng[a]
@@ -165,10 +166,11 @@ def record_vertex(rec, i, p, ng, ns, wo, beta, m):
         rec[i, REC_WO + a] = wo[a]
         rec[i, REC_BETA + a] = beta[a]
     rec[i, REC_MAT] = m
+    rec[i, REC_DIST] = dist
 
 
 @njit(inline="always")
-def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee, cut_caustics, rec):
+def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee, cut_caustics, rec, stop_diffuse):
     """Body of ``trace_path`` (inlined into the specialised entry points).
 
     ``cut_caustics`` (``pt-ppm``, lecture §15 "PT + PPM for caustics"): every vertex with a
@@ -177,7 +179,16 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee, 
     from a recorded vertex through a non-delta bounce there and then one or more delta bounces
     — a caustic at that vertex, vertex → specular⁺ → light — is dropped: the caustic photons
     gathered at the recorded vertices supply exactly those paths. ``chain_cut`` is True while
-    the path since its last recorded vertex is such a chain. Returns (r, g, b, rays, records).
+    the path since its last recorded vertex is such a chain.
+
+    ``stop_diffuse`` (the irradiance cache, lecture §16: "PT for specular and glossy"): the
+    first vertex with a purely Lambertian material is recorded into ``rec[0]`` (``REC_DIST``:
+    the path's length from ``o``, for the cache's pixel footprint) and the path ends after the
+    BSDF ray that leaves it has added what it hit of the emitters (the MIS half of direct
+    light): the cache supplies the rest of the light arriving there, everything that arrives
+    after at least one more bounce.
+
+    Returns (r, g, b, rays, records).
     """
     if max_depth == 0:
         return (0.0, 0.0, 0.0, 0, 0)  # Mitsuba: no segment, no light
@@ -198,6 +209,8 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee, 
     n_rec = 0                 # vertices recorded (cut_caustics)
     left_recorded = False     # the last lobe sampled was a non-delta one at a recorded vertex
     chain_cut = False         # the path since then is that lobe and delta lobes only
+    stop_next = False         # stop_diffuse: the last vertex was the recorded diffuse one
+    plen = 0.0                # path length from o (stop_diffuse)
     while True:
         prim, t, b1, b2 = intersect(scene, o, d, 0.0, np.inf)
         rays += 1
@@ -245,6 +258,10 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee, 
                 r += beta[0] * Le[0] * w
                 g += beta[1] * Le[1] * w
                 b += beta[2] * Le[2] * w
+        if stop_diffuse:
+            if stop_next:
+                break
+            plen += t
 
         # ---- stop at max_depth segments ----
         if max_depth >= 0 and depth + 1 >= max_depth:
@@ -253,9 +270,13 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee, 
         m = scene.prim_mat[prim]
         recorded = False
         if cut_caustics and n_rec < rec.shape[0] and mat_has_nondelta(scene, m):
-            record_vertex(rec, n_rec, p, ng, ns, wo, beta, m)
+            record_vertex(rec, n_rec, p, ng, ns, wo, beta, m, 0.0)
             n_rec += 1
             recorded = True
+        elif stop_diffuse and scene.mat_type[m] == MAT_DIFFUSE:
+            record_vertex(rec, 0, p, ng, ns, wo, beta, m, plen)
+            n_rec = 1
+            stop_next = True
 
         # ---- next-event estimation: a shadow ray to a sampled light point [Alg. 4] ----
         if do_nee and not mat_is_delta(scene, m):
@@ -347,14 +368,14 @@ def trace_path(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, n
     each sampled BSDF weight f·cos/pdf, and the emitted terms are added with the current
     ``beta`` (Lecture §8, Alg. 2–3; §10, Alg. 4; §11).
     """
-    L = _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee, False, _NO_RECORDS)
+    L = _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee, False, _NO_RECORDS, False)
     return (L[0], L[1], L[2], L[3])
 
 
 @njit(_nrt=False)
 def trace_path_mis(scene, smp, stream, index, o, d, max_depth, rr_depth, nee):
     """``trace_path`` with the strategy fixed to ``STRATEGY_MIS`` at compile time."""
-    L = _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, STRATEGY_MIS, nee, False, _NO_RECORDS)
+    L = _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, STRATEGY_MIS, nee, False, _NO_RECORDS, False)
     return (L[0], L[1], L[2], L[3])
 
 
@@ -363,7 +384,15 @@ def trace_path_cut_caustics(scene, smp, stream, index, o, d, max_depth, rr_depth
     """``pt-mis`` without the caustic paths at its diffuse and glossy vertices, which it records
     into ``rec`` (``_trace``'s ``cut_caustics``): the path-traced half of ``pt-ppm``.
     Returns (r, g, b, rays, records)."""
-    return _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, STRATEGY_MIS, nee, True, rec)
+    return _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, STRATEGY_MIS, nee, True, rec, False)
+
+
+@njit(_nrt=False)
+def trace_path_to_diffuse(scene, smp, stream, index, o, d, max_depth, rr_depth, nee, rec):
+    """``pt-mis`` up to the first Lambertian vertex, recorded into ``rec[0]``, and the direct
+    light there (``_trace``'s ``stop_diffuse``): the path-traced half of the irradiance-cache
+    methods. Returns (r, g, b, rays, records), records 1 if a vertex was recorded."""
+    return _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, STRATEGY_MIS, nee, False, rec, True)
 
 
 @njit(_nrt=False)

@@ -46,6 +46,7 @@ from raylab.geometry.primitives import surface_at
 from raylab.integrators import registry
 from raylab.integrators._photoncommon import direct_mis, visible_point
 from raylab.integrators.common import check_opts, resolve_depths, scene_features
+from raylab.lights.sample import emitted, env_radiance
 from raylab.materials.bsdf import bsdf_sample, mat_has_nondelta
 from raylab.photons.gather import FILTERS, build_map, estimate_knn
 from raylab.photons.trace import FLAG_CAUSTIC, FLAG_INDIRECT, FLAGS_ALL, PhotonTracer
@@ -76,6 +77,63 @@ class PMParams(NamedTuple):
 
 
 @njit(_nrt=False)
+def photon_radiance_along(scene, gmap, smp, stream, index, dim, p, n, wi, beta, max_depth, k, max_d2, filt,
+                          count_emission, heap_d2, heap_idx):
+    """β times the radiance arriving at ``p`` from direction ``wi``, read in the global photon map
+    (full k-NN estimate, every photon) at the first diffuse or glossy surface along the ray,
+    through up to ``FG_CHAIN`` delta bounces sampled with dimensions ``dim``, ``dim + 3``, ...
+
+    ``count_emission``: add what the ray reaches of the emitters after one or more delta
+    bounces (a caustic at ``p``); the first surface's own emission is never added (it is direct
+    light at ``p``). Returns ((r, g, b), t of the first segment (inf if it escaped), rays).
+    """
+    r = 0.0
+    g = 0.0
+    b = 0.0
+    t_first = np.inf
+    rays = 0
+    for bounce in range(FG_CHAIN):
+        o = offset_ray_origin(p, n, wi)
+        prim, t, b1, b2 = intersect(scene, o, wi, 0.0, np.inf)
+        rays += 1
+        if bounce == 0:
+            t_first = t if prim >= 0 else np.inf
+        if prim < 0:
+            if count_emission and bounce > 0 and scene.env_em >= 0:
+                Le = env_radiance(scene, wi)
+                r += beta[0] * Le[0]
+                g += beta[1] * Le[1]
+                b += beta[2] * Le[2]
+            break
+        y, ngy, nsy, uv = surface_at(scene, prim, o, wi, t, b1, b2)
+        woy = neg(wi)
+        if count_emission and bounce > 0 and scene.prim_light[prim] >= 0:
+            Le = emitted(scene, scene.prim_light[prim], y, ngy, woy)
+            r += beta[0] * Le[0]
+            g += beta[1] * Le[1]
+            b += beta[2] * Le[2]
+        my = scene.prim_mat[prim]
+        if mat_has_nondelta(scene, my):
+            L, r2 = estimate_knn(scene, gmap, my, y, ngy, nsy, woy, k, max_d2, FLAGS_ALL, filt, heap_d2, heap_idx)
+            r += beta[0] * L[0]
+            g += beta[1] * L[1]
+            b += beta[2] * L[2]
+            break
+        if max_depth >= 0 and bounce + 2 >= max_depth:
+            break
+        u_lobe = sample_1d(smp, stream, index, dim)
+        u1, u2 = sample_2d(smp, stream, index, dim + 1)
+        ok, wi, weight, pdf_w, is_delta, eta = bsdf_sample(scene, my, woy, ngy, nsy, u_lobe, u1, u2, 0)
+        if not ok:
+            break
+        beta = hadamard(beta, weight)
+        p = y
+        n = ngy
+        dim += 3
+    return (r, g, b), t_first, rays
+
+
+@njit(_nrt=False)
 def final_gather(scene, gmap, prm, smp, pixel, index, x, ng, ns, wo, m, heap_d2, heap_idx):
     """Indirect light at the visible point by ``fg_rays`` BSDF rays read in the global map."""
     r = 0.0
@@ -89,35 +147,11 @@ def final_gather(scene, gmap, prm, smp, pixel, index, x, ng, ns, wo, m, heap_d2,
         ok, wi, weight, pdf_w, is_delta, eta = bsdf_sample(scene, m, wo, ng, ns, u_lobe, u1, u2, 0)
         if not ok or is_delta:
             continue              # a mixed material's delta lobe: not gathered (module _photoncommon)
-        beta = weight
-        p = x
-        n = ng
-        for bounce in range(FG_CHAIN):
-            o = offset_ray_origin(p, n, wi)
-            prim, t, b1, b2 = intersect(scene, o, wi, 0.0, np.inf)
-            if prim < 0:
-                break
-            y, ngy, nsy, uv = surface_at(scene, prim, o, wi, t, b1, b2)
-            woy = neg(wi)
-            my = scene.prim_mat[prim]
-            if mat_has_nondelta(scene, my):
-                L, r2 = estimate_knn(scene, gmap, my, y, ngy, nsy, woy, prm.k, prm.max_d2, FLAGS_ALL, prm.filt,
-                                     heap_d2, heap_idx)
-                r += beta[0] * L[0] * inv
-                g += beta[1] * L[1] * inv
-                b += beta[2] * L[2] * inv
-                break
-            if prm.max_depth >= 0 and bounce + 2 >= prm.max_depth:
-                break
-            dim += 3
-            u_lobe = sample_1d(smp, pixel, index, dim)
-            u1, u2 = sample_2d(smp, pixel, index, dim + 1)
-            ok, wi, weight, pdf_w, is_delta, eta = bsdf_sample(scene, my, woy, ngy, nsy, u_lobe, u1, u2, 0)
-            if not ok:
-                break
-            beta = hadamard(beta, weight)
-            p = y
-            n = ngy
+        L, t, rays = photon_radiance_along(scene, gmap, smp, pixel, index, dim + 3, x, ng, wi, weight, prm.max_depth,
+                                           prm.k, prm.max_d2, prm.filt, False, heap_d2, heap_idx)
+        r += L[0] * inv
+        g += L[1] * inv
+        b += L[2] * inv
     return (r, g, b)
 
 

@@ -12,7 +12,9 @@ Streams
 * ``LIGHT_STREAM0 + k``: light path ``k`` of an iteration of a method whose light paths belong
   to no pixel (light tracing), with ``index`` = the iteration;
 * ``PHOTON_STREAM0 + k``: photon path ``k`` of a photon pass (photon maps, PPM), with ``index``
-  = the pass, so a method that traces both light paths and photons never reuses numbers.
+  = the pass, so a method that traces both light paths and photons never reuses numbers;
+* ``IRRADIANCE_STREAM0 + pixel``: the hemisphere rays of the irradiance record computed for a
+  pixel's visible point, with ``index`` = iteration·``MAX_RECORD_RAYS`` + the ray.
 
 Dimensions of one sample
 ------------------------
@@ -32,3 +34,5 @@ EMISSION_DIMS = 5
 LIGHT_DIMS_PER_BOUNCE = 4
 LIGHT_STREAM0 = 1 << 40
 PHOTON_STREAM0 = 1 << 41
+IRRADIANCE_STREAM0 = 1 << 42
+MAX_RECORD_RAYS = 1 << 16
