@@ -44,6 +44,7 @@ FRONT_TOL = 0.05
 MAX_DEPTH = 20
 """Octree levels below the root."""
 _W_MAX = 1e12   # weight of a query exactly at a record (the formula's 1/0)
+_BELOW_ONE = 1.0 - 2.0 ** -53
 
 
 class CacheArrays(NamedTuple):
@@ -118,11 +119,13 @@ def interpolate(c, p, n, a, gradients):
     acc = (0.0, 0.0, 0.0)
     wsum = 0.0
     tested = 0
-    q0 = (p[0] - c.lo[0]) / c.size
-    q1 = (p[1] - c.lo[1]) / c.size
-    q2 = (p[2] - c.lo[2]) / c.size
-    if c.counts[1] == 0 or not (0.0 <= q0 < 1.0 and 0.0 <= q1 < 1.0 and 0.0 <= q2 < 1.0):
+    if c.counts[1] == 0:
         return False, acc, 0.0, 0
+    # a point outside the root cube descends through the boundary cells nearest to it: a record
+    # whose sphere reaches the point is linked there (its cell range is clamped the same way)
+    q0 = min(max((p[0] - c.lo[0]) / c.size, 0.0), _BELOW_ONE)
+    q1 = min(max((p[1] - c.lo[1]) / c.size, 0.0), _BELOW_ONE)
+    q2 = min(max((p[2] - c.lo[2]) / c.size, 0.0), _BELOW_ONE)
     node = 0
     for level in range(MAX_DEPTH + 1):
         e = c.head[node]

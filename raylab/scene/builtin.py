@@ -176,6 +176,15 @@ def cornell_spheres():
     return s
 
 
+def cornell_glossy():
+    s = _cornell_base("cornell-glossy")
+    s.add_sphere((-0.4, -0.6, -0.3), 0.4, mp.roughconductor(0.15, (0.9, 0.9, 0.9)), name="glossy sphere")
+    _cornell_short_box(s)
+    _cornell_light(s)
+    _cornell_camera(s)
+    return s
+
+
 # ---- shared/scenes/caustic.xml and veach_mis.xml ----------------------------------------------
 
 def caustic():
@@ -290,6 +299,8 @@ BUILTINS = {
     "cornell-point": (cornell_point, "the Cornell box lit by a point light of the area light's power", ()),
     "cornell-glass": (cornell_glass, "empty Cornell box with a glass sphere (caustic on the floor)", ()),
     "cornell-mirror": (cornell_mirror, "Cornell box with a mirror sphere and the short box", ()),
+    "cornell-glossy": (cornell_glossy, "Cornell box with a GGX sphere (alpha 0.15) and the short box: glossy "
+                       "reflections of diffuse walls (the irradiance cache's glossy test)", ()),
     "cornell-spheres": (cornell_spheres, "Cornell box with a mirror and a glass sphere (Jensen's photon-map box)", ()),
     "spheres": (spheres, "Whitted's scene: glass, mirror, Phong, diffuse spheres on a checkered floor, point light",
                 ()),
