@@ -252,6 +252,7 @@ SUBCOMMANDS = [
     bench_cli.add_parser,
     bench_cli.add_accel_parser,
     bench_cli.add_knn_parser,
+    bench_cli.add_ic_parser,
 ]
 """``add_parser(subparsers)`` functions of the subcommands, in ``--help`` order."""
 

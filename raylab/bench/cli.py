@@ -77,6 +77,22 @@ def run_knn(args):
     return _run_main(knn_main, args.args)
 
 
+def add_ic_parser(subparsers):
+    """Register ``bench-ic``: irradiance-cache lookups (octree against brute force) and the time
+    each method needs to reach a relMSE; options of ``raylab.bench.irradiance.main``, passed through."""
+    p = subparsers.add_parser("bench-ic", add_help=False, prefix_chars="\0",
+                              help="irradiance cache: octree lookups/s and time to a relMSE against pt-mis "
+                                   "(--help for options)")
+    p.add_argument("args", nargs="*")
+    p.set_defaults(func=run_ic)
+    return p
+
+
+def run_ic(args):
+    from raylab.bench.irradiance import main as ic_main
+    return _run_main(ic_main, args.args)
+
+
 def run(args):
     from raylab.bench.plots import efficiency_table, write_outputs
     from raylab.bench.suite import run_bench

@@ -25,6 +25,11 @@ SUITES = {
     # Lecture §14–15: the photon methods against path tracing and BDPT at equal time (≈ 3 min).
     "photons": dict(scenes=["cornell", "caustic"], integrators=["pt-mis", "bdpt", "pm", "ppm", "sppm", "pt-ppm"],
                     spp=None, times=[1.0, 4.0], seeds=[0, 1], scale=1),
+    # Lecture §16: the irradiance-cache methods against path tracing and SPPM at equal time, 20 s
+    # the budget (≈ 6 min; cornell-glossy needs --make-reference the first time).
+    "irradiance": dict(scenes=["cornell", "cornell-glossy", "caustic"],
+                       integrators=["pt-mis", "sppm", "ic", "ic-fg", "pm-fg-ic-ppm"], spp=None, times=[1.0, 4.0, 20.0],
+                       seeds=[0], scale=1),
     # The full figures: finer budgets, several seeds, full resolution.
     "full": dict(scenes=["cornell", "veach-mis", "caustic"], integrators=None, spp=None,
                  times=[1.0, 2.0, 4.0, 8.0, 16.0], seeds=[0, 1, 2], scale=1),

@@ -52,7 +52,9 @@ Each record's radius R (harmonic mean distance of its rays) is limited by the gr
 R ≤ E/‖∇ₜE‖ per channel (Křivánek et al. 2006: the distance over which the first-order change
 reaches E), and its sphere of influence aR is clamped to [``min_px``, ``max_px``] pixels at x
 (Tabellion & Lamorlette 2004; the pixel footprint is the camera path's length times a pixel's
-angular size, exact for points seen directly). ``gradients=False`` interpolates with the plain
+angular size, exact for points seen directly); a record stretched to the lower bound has its
+translational gradient scaled down by the stretch, so it does not extrapolate a steep gradient
+farther than it holds (measured: without that, gradients raised the error at 32² on ``cbox``). ``gradients=False`` interpolates with the plain
 Ward weights, from the same records.
 
 Bias and error. The cache makes every method here biased: records interpolate, and a record's
@@ -256,7 +258,15 @@ def _record_at(scene, smp, prm, gmap, iteration, pixel, X, NG, NS, WO, FOOT, L, 
             R = min(R, E[ch] / g)
     # Tabellion & Lamorlette: the sphere of influence a·R between min_px and max_px pixels
     foot = FOOT[pixel]
-    R = min(max(R, prm.min_px * foot / prm.a), prm.max_px * foot / prm.a)
+    r_lo = prm.min_px * foot / prm.a
+    if R < r_lo:
+        # a record stretched beyond its own radius extrapolates its gradient farther than it
+        # holds: scale it down by the stretch (Křivánek et al. 2006; Mitsuba 0.6's irrcache)
+        k = R / r_lo
+        for ch in range(3):
+            for ax in range(3):
+                gt[ch, ax] *= k
+    R = min(max(R, r_lo), prm.max_px * foot / prm.a)
     if not (R > 0.0 and R < np.inf):
         R = prm.min_px * foot / prm.a if foot > 0.0 else 1e-6
     return x, n, E, R, rays

@@ -1,0 +1,143 @@
+"""Lecture §16, "Кэш освещённости" (irradiance cache) and the lecture's combined method.
+
+Indirect diffuse light changes slowly across a surface, so Ward's irradiance cache computes it
+at a few points and interpolates (Algorithm 5 of the slide: use the records valid at p, else
+sample the hemisphere, compute E and its gradients, store a record). The slides' claims, each
+shown on the Cornell box or the caustic scene against Mitsuba 3's references:
+
+1. **Record placement**: the records ``ic`` made, as dots over the image: sparse on open walls,
+   dense in the corners and along the boxes' edges, where the harmonic mean distance R of the
+   record's rays is small (Ward's weight wᵢ = 1/(‖p − pᵢ‖/Rᵢ + √(1 − n·nᵢ)) falls off faster).
+2. **The accuracy a**: a = 0.4, 0.2, 0.1 — fewer records and blotches at large a; the error
+   falls as a shrinks (and as the rays per record grow).
+3. **Gradients** (Ward & Heckbert 1992): the same records interpolated with and without the
+   rotational and translational gradients; the error with them is lower.
+4. **Final gathering** (``ic-fg``): records whose rays read a global photon map at their first
+   hit instead of tracing a path each — the same cache at a fraction of the rays.
+5. **"(PT + PM + FG + IC) + PPM for caustics"** (``pm-fg-ic-ppm``) against path tracing
+   (``pt-mis``) at equal time on the caustic scene.
+
+Run: ``python lectures/16_irradiance_cache.py [--fast] [--out DIR] [--seed S]`` (about 2 minutes
+on 2 cores once the Numba cache is warm; ``--fast`` about 30 s). Writes
+``16_records.png``, ``16_accuracy.png`` and ``16_equal_time.png``.
+"""
+import pathlib
+
+import numpy as np
+
+from raylab.lecture import lecture_args
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def main(argv=None):
+    args, out, plt = lecture_args("Lecture §16: irradiance cache, final gathering, the combined method", argv,
+                                  default_out=ROOT / "figures")
+
+    from raylab.bench.metrics import relmse
+    from raylab.bench.references import find_shared_reference
+    from raylab.camera import project
+    from raylab.image import tonemap_srgb
+    from raylab.render import render
+    from raylab.scene import load
+
+    fast = args.fast
+    size = 64 if fast else 128
+    spp = 16 if fast else 64
+
+    def reference(name):
+        ref = find_shared_reference(name)
+        return None if ref is None else ref.at_resolution(size, size).image
+
+    def err(img, ref):
+        return f"relMSE {relmse(img, ref):.2e}" if ref is not None else ""
+
+    cbox = load("cornell", width=size, height=size)
+    ref = reference("cornell")
+
+    # ---- 1. record placement ----
+    r1 = render(cbox, integrator="ic", spp=spp, seed=args.seed, progress=False)
+    rec = r1.extras["cache"]
+    pts = np.array([project(cbox.camera, tuple(p))[1:] for p in rec["p"]])
+    R = rec["R"]
+    print(f"§16 claim 1: ic on the Cornell box {size}x{size}, {spp} iterations: {r1.extras['records']} records "
+          f"({r1.extras['candidates']} candidates computed, {r1.extras['record_rays'] / 1e6:.1f} M rays for them); "
+          f"R from {R.min():.3f} to {R.max():.3f} (median {np.median(R):.3f}) — {err(r1.image, ref)}")
+    fig, axes = plt.subplots(1, 2, figsize=(10, 5))
+    axes[0].imshow(tonemap_srgb(r1.image))
+    axes[0].set_title(f"ic, a = 0.15, {spp} iterations\n{err(r1.image, ref)}", fontsize=9)
+    axes[1].imshow(tonemap_srgb(r1.image) * 0.35)
+    sc = axes[1].scatter(pts[:, 0] - 0.5, pts[:, 1] - 0.5, c=np.log10(R), s=4, cmap="plasma")
+    fig.colorbar(sc, ax=axes[1], fraction=0.046, label="log10 R (harmonic mean distance)")
+    axes[1].set_title(f"{len(R)} records: dense in corners and along edges (small R)", fontsize=9)
+    for ax in axes:
+        ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(out / "16_records.png", dpi=100)
+    plt.close(fig)
+
+    # ---- 2. accuracy a, 3. gradients, 4. final gathering ----
+    rows = []
+    for a in (0.4, 0.2, 0.1):
+        for grad in (True, False):
+            r = render(cbox, integrator="ic", spp=spp, seed=args.seed, progress=False, a=a, gradients=grad)
+            rows.append((f"ic a={a} {'with' if grad else 'without'} gradients", a, grad, r))
+    r_fg = render(cbox, integrator="ic-fg", spp=spp, seed=args.seed, progress=False, a=0.2,
+                  photons=50_000 if fast else 200_000)
+    rows.append(("ic-fg a=0.2 (final gathering)", 0.2, True, r_fg))
+    print("§16 claims 2-4: the accuracy a, gradients and final gathering (same records with and without gradients)")
+    for label, a, grad, r in rows:
+        print(f"  {label:34s} {r.extras['records']:5d} records, {r.extras['record_rays'] / 1e6:6.2f} M rays for "
+              f"them, {r.elapsed:5.1f} s; {err(r.image, ref)}")
+    if ref is not None:
+        e = {(a, g): relmse(r.image, ref) for _, a, g, r in rows[:-1]}
+        print("  relMSE without / with gradients: " + ", ".join(f"a={a}: {e[a, False] / e[a, True]:.2f}"
+                                                               for a in (0.4, 0.2, 0.1)))
+        print(f"  ic-fg / ic (a = 0.2): relMSE {relmse(r_fg.image, ref) / e[0.2, True]:.2f}, rays for the records "
+              f"{r_fg.extras['record_rays'] / rows[2][3].extras['record_rays']:.2f}")
+    fig, axes = plt.subplots(2, 4, figsize=(13, 6.8))
+    shown = [rows[0], rows[1], rows[4], rows[6]]
+    for j, (label, a, grad, r) in enumerate(shown):
+        axes[0, j].imshow(tonemap_srgb(r.image))
+        axes[0, j].set_title(f"{label}\n{r.extras['records']} records, {err(r.image, ref)}", fontsize=8)
+        if ref is not None:
+            d = np.abs(r.image - ref).mean(axis=2) / (ref.mean(axis=2) + 0.05)
+            im = axes[1, j].imshow(d, cmap="magma", vmin=0.0, vmax=0.3)
+            fig.colorbar(im, ax=axes[1, j], fraction=0.046, label="|error| / (ref + 0.05)")
+            axes[1, j].set_title("error map: blotches, not noise", fontsize=8)
+    for ax in axes.ravel():
+        ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(out / "16_accuracy.png", dpi=100)
+    plt.close(fig)
+
+    # ---- 5. the combined method against path tracing at equal time ----
+    budget = 3.0 if fast else 20.0
+    caustic = load("caustic", width=size, height=size)
+    cref = None if find_shared_reference("caustic") is None else \
+        find_shared_reference("caustic").at_resolution(size, size).image
+    print(f"§16 claim 5: equal time on the caustic scene {size}x{size}, {budget:g} s per method")
+    runs = {}
+    for name, label in (("pt-mis", "path tracing (PT + MIS)"), ("pm-fg-ic-ppm", "(PT + PM + FG + IC) + PPM")):
+        runs[name] = render(caustic, integrator=name, time=budget, seed=args.seed, progress=False)
+        print(f"  {label:28s} {runs[name].spp.min():5d} spp/iterations, {err(runs[name].image, cref)}")
+    if cref is not None:
+        ratio = relmse(runs["pt-mis"].image, cref) / relmse(runs["pm-fg-ic-ppm"].image, cref)
+        print(f"  relMSE pt-mis / pm-fg-ic-ppm at equal time: {ratio:.2f}")
+    fig, axes = plt.subplots(1, 3, figsize=(12, 4.3))
+    panels = [("path tracing", runs["pt-mis"].image), ("(PT + PM + FG + IC) + PPM", runs["pm-fg-ic-ppm"].image)]
+    if cref is not None:
+        panels.append(("Mitsuba 3 reference", cref))
+    for ax, (t, img) in zip(axes, panels):
+        ax.imshow(tonemap_srgb(img))
+        ax.set_title(t + (f"\n{err(img, cref)}" if cref is not None and img is not cref else ""), fontsize=9)
+    for ax in axes:
+        ax.axis("off")
+    fig.suptitle(f"equal time, {budget:g} s each", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out / "16_equal_time.png", dpi=100)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    main()
