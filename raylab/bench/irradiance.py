@@ -42,7 +42,7 @@ def _lookups(c, q, qn, a, brute):
     return found, tested, s
 
 
-def bench_lookup(scene="cornell", size=128, a=0.15, queries=100_000, reps=3, seed=0):
+def bench_lookup(scene="cornell", size=128, a=0.3, queries=100_000, reps=3, seed=0):
     """Octree against brute-force lookups on a real cache (module docstring); one thread."""
     from raylab.render import prepare_scene, render
     frozen = prepare_scene(scene)

@@ -18,9 +18,10 @@ every iteration finds the visible points of its samples (one per pixel), then
 1. queries the cache at every point (parallel);
 2. takes the points still not covered on a coarse pixel grid (every 16th pixel in x and y),
    computes a candidate record at each in parallel, and inserts them serially in pixel order,
-   each only if the ones before it have not covered it already; repeats with grids of 8, 4, 2
-   and 1 pixel, so the records are spread before they are dense (a pixel order of 1 from the
-   start would compute many redundant candidates side by side);
+   each only if the ones before it have not covered it already; repeats on finer grids
+   (:func:`round_masks`), so the records are spread before they are dense (a pixel order of 1
+   from the start would compute many redundant candidates side by side), and stops as soon as
+   every point is covered;
 3. shades every pixel from the cache, which now covers all of them.
 
 Rounds rather than a coarse-to-fine pre-pass, because the points that need records are only
@@ -37,9 +38,12 @@ stratified cosine-distributed rays and estimates the radiance along each:
     by a ``pt-mis`` path from the surface it hits (that surface's own emission left out: it is
     direct light at x). The cache holds everything indirect, caustics included.
 ``ic-fg``
-    by **final gathering** into a global photon map (lecture §14; the k-NN radiance estimate at
-    the first diffuse or glossy surface the ray reaches, through mirrors and glass, plus the
-    emitters it sees through them: caustics at x), traced once with ``photons`` paths.
+    by **final gathering** into a global photon map (lecture §14; the radiance at the first
+    diffuse or glossy surface the ray reaches, through mirrors and glass, plus the emitters it
+    sees through them: caustics at x), traced once with ``photons`` paths. On a Lambertian
+    surface the radiance is ρ/π·E from the nearest of the irradiance values precomputed at every
+    4th photon (Christensen 1999, :mod:`raylab.photons.irradiance`), elsewhere the k-NN estimate
+    with the BSDF.
 ``pm-fg-ic-ppm``
     the lecture's highest-rated "(PT + PM + FG + IC) + PPM for caustics": as ``ic-fg`` but the
     gather rays leave caustics out, and each iteration traces a caustic photon pass whose
@@ -65,12 +69,16 @@ true image as a → 0 and rays → ∞ (measured in ``tests/integrators/test_irr
 not as iterations grow. ``max_depth`` counts segments as if x were seen directly (records trace
 ``max_depth`` − 1 segments from x); the default −1 (unlimited) has no such approximation.
 
-Options: ``a`` (accuracy, default 0.15), ``rays`` (per record, default 256: M × N strata with
-N ≈ πM), ``gradients`` (default True), ``min_px`` / ``max_px`` (sphere of influence in pixels,
-1.5 / 20), and for the photon methods ``photons`` (global photon paths, default 200 000),
-``k`` (photons per estimate, 64), ``radius`` (largest k-NN radius relative to the scene's
-bounding-sphere radius, 0.05); ``pm-fg-ic-ppm`` adds ``caustic_photons`` (per iteration,
-default W·H), ``alpha`` (2/3) and ``initial_radius`` (0.005).
+Options: ``a`` (accuracy, default 0.3: ``ic-fg`` on ``cbox`` at 256² after 8 iterations has
+relMSE 2.68e-3 with 1 293 records against 2.65e-3 with 4 238 at a = 0.15 — the path-traced
+direct light's noise dominates, and the coarser cache is built 2–3× sooner), ``rays`` (per record, default 256:
+M × N strata with N ≈ πM), ``gradients`` (default True), ``min_px`` / ``max_px`` (sphere of
+influence in pixels, 1.5 / 20), and for the photon methods ``photons`` (global photon paths,
+default 100 000: 200 000 and 1 000 000 gave the same error on ``cbox``, the gather rays average
+the photon noise away), ``k`` (photons per estimate, 50), ``radius`` (largest k-NN radius
+relative to the scene's bounding-sphere radius, 0.05); ``pm-fg-ic-ppm`` adds
+``caustic_photons`` (per iteration, default W·H), ``alpha`` (2/3) and ``initial_radius``
+(0.005).
 
 References
 ----------
@@ -107,6 +115,7 @@ from raylab.irradiance.cache import IrradianceCache, interpolate
 from raylab.irradiance.hemisphere import cell_direction, record_from_samples, strata
 from raylab.lights.sample import emitted
 from raylab.photons.gather import FILTER_BOX, build_map, gather_radius
+from raylab.photons.irradiance import build_irradiance_map
 from raylab.photons.kdtree import STACK
 from raylab.photons.trace import FLAG_CAUSTIC, Photons, PhotonTracer
 from raylab.sampling.sampler import sample_2d
@@ -117,8 +126,28 @@ KIND_IC_FG = 1
 KIND_COMBINED = 2
 STRIDES = (16, 8, 4, 2, 1)
 """Pixel grids of the insertion rounds, coarse to fine (module docstring)."""
+
+
+def round_masks(width, height):
+    """The pixels of each insertion round, in order: every 16th pixel in x and y, then for each
+    finer stride s = 8, 4, 2, 1 the three classes of the s-grid's pixels not on the 2s-grid,
+    ((x/s) mod 2, (y/s) mod 2) = (1, 0), (0, 1), (1, 1), one round each. Candidates of one round
+    are at least 2s pixels apart, so they rarely cover each other: on ``cbox`` 256² (a = 0.3)
+    one round per stride computed 1 855 candidates for 999 records, the classes 1 286 for 998."""
+    n = width * height
+    xs = np.arange(n) % width
+    ys = np.arange(n) // width
+    masks = [((xs % STRIDES[0]) == 0) & ((ys % STRIDES[0]) == 0)]
+    for s in STRIDES[1:]:
+        on = ((xs % s) == 0) & ((ys % s) == 0)
+        for cx, cy in ((1, 0), (0, 1), (1, 1)):
+            masks.append(on & ((xs // s) % 2 == cx) & ((ys // s) % 2 == cy))
+    return masks
 PIXEL_CHUNK = 64
 GATHER_CAP0 = 1024
+IRRADIANCE_EVERY = 4
+"""Every 4th global photon carries a precomputed irradiance for the gather rays (Christensen
+1999's choice)."""
 
 
 class ICParams(NamedTuple):
@@ -190,7 +219,7 @@ def _query_pass(cache, prm, ok, X, NG, NS, WO, covered, E, tested):
 
 
 @njit(_nrt=False)
-def _ray_radiance(scene, smp, prm, gmap, stream, index, x, n, w, heap_d2, heap_idx):
+def _ray_radiance(scene, smp, prm, gmap, imap, stream, index, x, n, w, heap_d2, heap_idx):
     """Radiance arriving at ``x`` along ``w`` that is not direct light at ``x``, and the
     distance to the first hit (module docstring: by path tracing, or by final gathering)."""
     if prm.kind == KIND_IC:
@@ -209,13 +238,13 @@ def _ray_radiance(scene, smp, prm, gmap, stream, index, x, n, w, heap_d2, heap_i
         L = trace_path_mis(scene, smp, stream, index, o, w, depth, prm.rr_depth, prm.nee)
         return (max(L[0] - Le[0], 0.0), max(L[1] - Le[1], 0.0), max(L[2] - Le[2], 0.0)), t, L[3] + 1
     depth = prm.max_depth - 1 if prm.max_depth >= 0 else -1
-    L, t, rays = photon_radiance_along(scene, gmap, smp, stream, index, 4, x, n, w, (1.0, 1.0, 1.0), depth, prm.k,
-                                       prm.max_d2, FILTER_BOX, prm.kind == KIND_IC_FG, heap_d2, heap_idx)
+    L, t, rays = photon_radiance_along(scene, gmap, imap, True, smp, stream, index, 4, x, n, w, (1.0, 1.0, 1.0),
+                                       depth, prm.k, prm.max_d2, FILTER_BOX, prm.kind == KIND_IC_FG, heap_d2, heap_idx)
     return L, t, rays
 
 
-@njit
-def _record_at(scene, smp, prm, gmap, iteration, pixel, X, NG, NS, WO, FOOT, L, D, st, ct, ph, gr, gt, heap_d2,
+@njit(_nrt=False)
+def _record_at(scene, smp, prm, gmap, imap, iteration, pixel, X, NG, NS, WO, FOOT, L, D, st, ct, ph, gr, gt, heap_d2,
                heap_idx):
     """A new record at ``pixel``'s visible point: (x, n, E, R, rays); the gradients go to
     ``gr``, ``gt``. ``L``, ``D``, ``st``, ``ct``, ``ph`` are the thread's sample scratch."""
@@ -244,7 +273,7 @@ def _record_at(scene, smp, prm, gmap, iteration, pixel, X, NG, NS, WO, FOOT, L, 
                 L[i, 2] = 0.0
                 D[i] = np.inf
                 continue
-            Li, dist, r = _ray_radiance(scene, smp, prm, gmap, stream, index, x, n, w, heap_d2, heap_idx)
+            Li, dist, r = _ray_radiance(scene, smp, prm, gmap, imap, stream, index, x, n, w, heap_d2, heap_idx)
             L[i, 0] = Li[0]
             L[i, 1] = Li[1]
             L[i, 2] = Li[2]
@@ -273,12 +302,12 @@ def _record_at(scene, smp, prm, gmap, iteration, pixel, X, NG, NS, WO, FOOT, L, 
 
 
 @pjit
-def _records_pass(scene, smp, prm, gmap, iteration, cand, X, NG, NS, WO, FOOT, cp, cn, cE, cR, cgr, cgt, Ls, Ds, ST,
+def _records_pass(scene, smp, prm, gmap, imap, iteration, cand, X, NG, NS, WO, FOOT, cp, cn, cE, cR, cgr, cgt, Ls, Ds, ST,
                   CT, PH, heap_d2, heap_idx, rays_c):
     """A candidate record at the visible point of each pixel in ``cand`` (parallel)."""
     for c in prange(cand.shape[0]):
         tid = numba.get_thread_id()
-        x, n, E, R, rays = _record_at(scene, smp, prm, gmap, iteration, cand[c], X, NG, NS, WO, FOOT, Ls[tid], Ds[tid],
+        x, n, E, R, rays = _record_at(scene, smp, prm, gmap, imap, iteration, cand[c], X, NG, NS, WO, FOOT, Ls[tid], Ds[tid],
                                       ST[tid], CT[tid], PH[tid], cgr[c], cgt[c], heap_d2[tid], heap_idx[tid])
         set3(cp, c, 0, x)
         set3(cn, c, 0, n)
@@ -362,14 +391,13 @@ class ICState:
         self.stack = np.zeros((nthreads, STACK), np.int64)
         a = ctx.arrays
         self.cache = IrradianceCache(a.bounds_lo, a.bounds_hi, prm.a)
-        xs = np.arange(n) % ctx.film.width
-        ys = np.arange(n) // ctx.film.width
-        self.grids = [((xs % s) == 0) & ((ys % s) == 0) for s in STRIDES]
+        self.grids = round_masks(ctx.film.width, ctx.film.height)
         self.gmap = None
+        self.imap = None
         self.caustic_tracer = None
         self.has_delta = scene_features(a)["has_delta_bsdfs"]
         if prm.kind != KIND_IC:
-            self.global_tracer = PhotonTracer(a, ctx.smp, prm.max_depth)
+            self.global_tracer = PhotonTracer(a, ctx.smp, prm.max_depth, store_normals=True)
         if prm.kind == KIND_COMBINED and self.has_delta:
             self.caustic_tracer = PhotonTracer(a, ctx.smp, prm.max_depth, FLAG_CAUSTIC, caustic_only=True)
         self.iterations = 0
@@ -390,23 +418,27 @@ class ICMethod:
         if prm.kind != KIND_IC and st.gmap is None:
             ph = st.global_tracer.trace(n_photons, 0)        # one global map for the whole render
             st.gmap = build_map(ph)
+            st.imap = build_irradiance_map(ph, st.gmap, IRRADIANCE_EVERY, prm.k, prm.max_d2)
             st.photons_stored = ph.pos.shape[0]
             rays += ph.rays
         gmap = st.gmap if st.gmap is not None else _empty_map()
+        imap = st.imap if st.imap is not None else gmap
         with numba.parallel_chunksize(PIXEL_CHUNK):     # pixels differ in cost: threads take chunks
             _camera_pass(ctx.arrays, ctx.cam, ctx.smp, prm, i, st.LP, st.ok, st.X, st.NG, st.NS, st.WO, st.MAT,
                          st.BETA, st.FOOT, st.rays_px, st.rec)
         rays += int(st.rays_px.sum())
         st.covered[:] = 0
         st.tested[:] = 0
-        for grid in st.grids:
+        for grid in st.grids + [None]:
             _query_pass(st.cache.arrays, prm, st.ok, st.X, st.NG, st.NS, st.WO, st.covered, st.E, st.tested)
-            cand = np.flatnonzero(grid & (st.ok != 0) & (st.covered == 0))
+            missing = (st.ok != 0) & (st.covered == 0)
+            if not missing.any():
+                break
+            if grid is None:
+                raise RuntimeError("irradiance cache: a visible point is not covered after the last round")
+            cand = np.flatnonzero(grid & missing)
             if cand.size:
-                rays += self._add_records(ctx, st, i, cand, gmap)
-        _query_pass(st.cache.arrays, prm, st.ok, st.X, st.NG, st.NS, st.WO, st.covered, st.E, st.tested)
-        if np.any((st.ok != 0) & (st.covered == 0)):
-            raise RuntimeError("irradiance cache: a visible point is not covered after the last round")
+                rays += self._add_records(ctx, st, i, cand, gmap, imap)
         st.CA[:] = 0.0
         if st.caustic_tracer is not None:
             pc = st.caustic_tracer.trace(n_caustic, 1 + i)
@@ -425,7 +457,7 @@ class ICMethod:
         st.iterations += 1
         return rays
 
-    def _add_records(self, ctx, st, i, cand, gmap):
+    def _add_records(self, ctx, st, i, cand, gmap, imap):
         prm = ctx.params
         m = cand.size
         cp, cn, cE = (np.zeros((m, 3)) for _ in range(3))
@@ -434,7 +466,7 @@ class ICMethod:
         cgt = np.zeros((m, 3, 3))
         rays_c = np.zeros(m, np.int64)
         with numba.parallel_chunksize(1):
-            _records_pass(ctx.arrays, ctx.smp, prm, gmap, i, cand, st.X, st.NG, st.NS, st.WO, st.FOOT, cp, cn, cE, cR,
+            _records_pass(ctx.arrays, ctx.smp, prm, gmap, imap, i, cand, st.X, st.NG, st.NS, st.WO, st.FOOT, cp, cn, cE, cR,
                           cgr, cgt, st.Ls, st.Ds, st.ST, st.CT, st.PH, st.heap_d2, st.heap_idx, rays_c)
         st.cache.insert(cp, cn, cE, cR, cgr, cgt)
         st.candidates += m
@@ -451,13 +483,14 @@ class ICMethod:
                      st.WO[one], st.MAT[one], st.BETA[one], st.FOOT[one], st.rays_px[one], st.rec)
         _query_pass(st.cache.arrays, prm, st.ok[one], st.X[one], st.NG[one], st.NS[one], st.WO[one],
                     st.covered[one], st.E[one], st.tested[one])
-        self._add_records(ctx, st, 0, np.zeros(0, np.int64), empty_map)
+        self._add_records(ctx, st, 0, np.zeros(0, np.int64), empty_map, empty_map)
         _caustic_pass(ctx.arrays, empty_map, 1.0, st.ok[one], st.X[one], st.NG[one], st.NS[one], st.WO[one],
                       st.MAT[one], st.BETA[one], st.CA[one], st.need[one], st.out_idx, st.stack)
         _shade(ctx.arrays, st.ok[one], st.MAT[one], st.BETA[one], st.LP[one], st.E[one], st.CA[one],
                ctx.film.frame[one], ctx.film.frame_bad[one])
         if prm.kind != KIND_IC:
-            build_map(st.global_tracer.trace(1, 0))
+            ph = st.global_tracer.trace(1, 0)
+            build_irradiance_map(ph, build_map(ph), IRRADIANCE_EVERY, prm.k, prm.max_d2)
         st.__init__(ctx)
 
     def iterate(self, ctx, st, i):
@@ -480,7 +513,7 @@ def _make(kind, name):
     def make_params(frozen, opts):
         check_opts(opts, allowed, name)
         max_depth, rr_depth = resolve_depths(frozen, opts, name)
-        a = positive_float(opts, "a", 0.15, name)
+        a = positive_float(opts, "a", 0.3, name)
         if not a < 1.0:
             raise ValueError(f"{name}: a must lie in (0, 1), got {a!r} (Ward's accuracy: smaller is finer)")
         M, N = strata(positive_int(opts, "rays", 256, name, lo=3, hi=MAX_RECORD_RAYS))
@@ -502,8 +535,8 @@ def _make(kind, name):
         n_px = int(cam.width) * int(cam.height)
         nee = int(scene_features(frozen)["has_lights_for_nee"])
         return ICParams(kind, max_depth, rr_depth, nee, a, M, N, int(bool(gradients)), min_px, max_px, pix_angle,
-                        positive_int(opts, "k", 64, name), radius * radius, alpha, r0 * r0,
-                        positive_int(opts, "photons", 200_000, name), positive_int(opts, "caustic_photons", n_px, name))
+                        positive_int(opts, "k", 50, name), radius * radius, alpha, r0 * r0,
+                        positive_int(opts, "photons", 100_000, name), positive_int(opts, "caustic_photons", n_px, name))
     return make_params
 
 

@@ -40,7 +40,7 @@ from numba import prange
 
 from raylab._jit import njit, pjit
 from raylab.accel.bvh import intersect
-from raylab.core.vec import hadamard, neg
+from raylab.core.vec import dot, hadamard, neg
 from raylab.geometry.offset import offset_ray_origin
 from raylab.geometry.primitives import surface_at
 from raylab.integrators import registry
@@ -48,7 +48,9 @@ from raylab.integrators._photoncommon import direct_mis, visible_point
 from raylab.integrators.common import check_opts, resolve_depths, scene_features
 from raylab.lights.sample import emitted, env_radiance
 from raylab.materials.bsdf import bsdf_sample, mat_has_nondelta
+from raylab.scene.arrays import MAT_DIFFUSE
 from raylab.photons.gather import FILTERS, build_map, estimate_knn
+from raylab.photons.irradiance import lookup_irradiance
 from raylab.photons.trace import FLAG_CAUSTIC, FLAG_INDIRECT, FLAGS_ALL, PhotonTracer
 from raylab.sampling.sampler import sample_1d, sample_2d
 
@@ -77,15 +79,17 @@ class PMParams(NamedTuple):
 
 
 @njit(_nrt=False)
-def photon_radiance_along(scene, gmap, smp, stream, index, dim, p, n, wi, beta, max_depth, k, max_d2, filt,
-                          count_emission, heap_d2, heap_idx):
+def photon_radiance_along(scene, gmap, imap, use_imap, smp, stream, index, dim, p, n, wi, beta, max_depth, k, max_d2,
+                          filt, count_emission, heap_d2, heap_idx):
     """β times the radiance arriving at ``p`` from direction ``wi``, read in the global photon map
     (full k-NN estimate, every photon) at the first diffuse or glossy surface along the ray,
     through up to ``FG_CHAIN`` delta bounces sampled with dimensions ``dim``, ``dim + 3``, ...
 
     ``count_emission``: add what the ray reaches of the emitters after one or more delta
     bounces (a caustic at ``p``); the first surface's own emission is never added (it is direct
-    light at ``p``). Returns ((r, g, b), t of the first segment (inf if it escaped), rays).
+    light at ``p``). ``use_imap``: on a Lambertian surface read ρ/π·E from the precomputed
+    irradiance points ``imap`` (:mod:`raylab.photons.irradiance`) instead. Returns ((r, g, b),
+    t of the first segment (inf if it escaped), rays).
     """
     r = 0.0
     g = 0.0
@@ -114,7 +118,16 @@ def photon_radiance_along(scene, gmap, smp, stream, index, dim, p, n, wi, beta, 
             b += beta[2] * Le[2]
         my = scene.prim_mat[prim]
         if mat_has_nondelta(scene, my):
-            L, r2 = estimate_knn(scene, gmap, my, y, ngy, nsy, woy, k, max_d2, FLAGS_ALL, filt, heap_d2, heap_idx)
+            found = False
+            if use_imap and scene.mat_type[my] == MAT_DIFFUSE:
+                side = 1.0 if dot(ngy, woy) >= 0.0 else -1.0
+                found, E = lookup_irradiance(imap, y, (side * ngy[0], side * ngy[1], side * ngy[2]), max_d2, heap_d2,
+                                             heap_idx)
+                rho = scene.mat_param[my]
+                L = (rho[0] * E[0] / math.pi, rho[1] * E[1] / math.pi, rho[2] * E[2] / math.pi)
+            if not found:
+                L, r2 = estimate_knn(scene, gmap, my, y, ngy, nsy, woy, k, max_d2, FLAGS_ALL, filt, heap_d2,
+                                     heap_idx)
             r += beta[0] * L[0]
             g += beta[1] * L[1]
             b += beta[2] * L[2]
@@ -147,8 +160,8 @@ def final_gather(scene, gmap, prm, smp, pixel, index, x, ng, ns, wo, m, heap_d2,
         ok, wi, weight, pdf_w, is_delta, eta = bsdf_sample(scene, m, wo, ng, ns, u_lobe, u1, u2, 0)
         if not ok or is_delta:
             continue              # a mixed material's delta lobe: not gathered (module _photoncommon)
-        L, t, rays = photon_radiance_along(scene, gmap, smp, pixel, index, dim + 3, x, ng, wi, weight, prm.max_depth,
-                                           prm.k, prm.max_d2, prm.filt, False, heap_d2, heap_idx)
+        L, t, rays = photon_radiance_along(scene, gmap, gmap, False, smp, pixel, index, dim + 3, x, ng, wi, weight,
+                                           prm.max_depth, prm.k, prm.max_d2, prm.filt, False, heap_d2, heap_idx)
         r += L[0] * inv
         g += L[1] * inv
         b += L[2] * inv

@@ -63,7 +63,7 @@ def cell_direction(j, k, M, N, u1, u2):
     return (sin_t * math.cos(phi), sin_t * math.sin(phi), cos_t), sin_t, cos_t, phi
 
 
-@njit
+@njit(_nrt=False)
 def record_from_samples(L, dist, sin_t, cos_t, phi, M, N, s, t, n, grad_r, grad_t):
     """E, R and the gradients of one record from its M·N cell samples (module docstring).
 
@@ -90,8 +90,14 @@ def record_from_samples(L, dist, sin_t, cos_t, phi, M, N, s, t, n, grad_r, grad_
     e1 = 0.0
     e2 = 0.0
     inv_sum = 0.0
-    gr = np.zeros((3, 3))      # local frame
-    gt = np.zeros((3, 3))
+    # the sums in the local frame, (x, y) in columns 0 and 1 of the outputs (no allocation: the
+    # kernel runs without the Numba runtime, see raylab._jit), turned to world space at the end
+    gr = grad_r
+    gt = grad_t
+    for c in range(3):
+        for a in range(3):
+            gr[c, a] = 0.0
+            gt[c, a] = 0.0
     dphi = 2.0 * math.pi / N
     for j in range(M):
         sin_m = math.sqrt(j / M)                    # sin θⱼ₋
@@ -139,9 +145,12 @@ def record_from_samples(L, dist, sin_t, cos_t, phi, M, N, s, t, n, grad_r, grad_
                     gt[c, 1] += vy * dl
     scale = math.pi / (M * N)
     for c in range(3):
-        for a in range(3):
-            # local (x, y, z) -> world: x·s + y·t (+ z·n, always 0 here)
-            grad_r[c, a] = scale * (gr[c, 0] * s[a] + gr[c, 1] * t[a])
-            grad_t[c, a] = gt[c, 0] * s[a] + gt[c, 1] * t[a]
+        rx = gr[c, 0] * scale
+        ry = gr[c, 1] * scale
+        tx = gt[c, 0]
+        ty = gt[c, 1]
+        for a in range(3):       # local (x, y, 0) -> world x·s + y·t
+            grad_r[c, a] = rx * s[a] + ry * t[a]
+            grad_t[c, a] = tx * s[a] + ty * t[a]
     R = (M * N) / inv_sum if inv_sum > 0.0 else np.inf
     return (e0 * scale, e1 * scale, e2 * scale), R

@@ -69,7 +69,9 @@ class Photons(NamedTuple):
     together — a box of size 1e-3 at 1e5 lies within 2 float32 ulps), power (N, 3) float32 (β of the path at the hit: divide by ``n_emitted``
     for ΔΦ), wi (N, 3) float32 (unit direction back towards where the photon came from),
     flag (N,) int8, n_emitted (int: photon paths traced), rays (int), truncated (int: paths cut
-    by the bounce limit).
+    by the bounce limit), nrm (N, 3) float32: the surface's geometric normal on the side the
+    photon arrived from, or an empty array when the tracer was not asked for normals
+    (``PhotonTracer(store_normals=True)``: Christensen's precomputed irradiance needs them).
     """
     pos: np.ndarray
     power: np.ndarray
@@ -79,6 +81,7 @@ class Photons(NamedTuple):
     rays: int
     truncated: int
     origin: np.ndarray
+    nrm: np.ndarray = np.zeros((0, 3), np.float32)
 
 
 @njit(inline="always")
@@ -101,15 +104,15 @@ def photon_roulette(beta, w, u):
 
 
 @njit(_nrt=False)
-def trace_photon(scene, smp, path, index, max_depth, store_mask, caustic_only, origin, pos, power, wi, flag, base, k,
-                 cap):
+def trace_photon(scene, smp, path, index, max_depth, store_mask, caustic_only, origin, pos, power, wi, flag, nrm,
+                 base, k, cap):
     """Trace photon path ``path`` of pass ``index`` and store its photons from slot base + k on.
 
     ``store_mask`` selects the flags that are kept (``FLAG_*`` bits); ``caustic_only`` stops a
     path at its first non-specular bounce, after which it can never carry a caustic photon
     (nothing computed that the caustic map does not need). Returns (k, rays, overflow, truncated): the
     new count, rays traced, 1 if the slice was full (the photon was dropped), 1 if the bounce
-    limit cut the path.
+    limit cut the path. ``nrm`` receives the normals when it has rows (else it is not written).
     """
     stream = PHOTON_STREAM0 + path
     dim = LIGHT_DIM0
@@ -148,6 +151,10 @@ def trace_photon(scene, smp, path, index, max_depth, store_mask, caustic_only, o
                         power[j, a] = beta[a]
                         wi[j, a] = wo[a]
                     flag[j] = f
+                    if nrm.shape[0] > 0:
+                        side = 1.0 if dot(ng, wo) >= 0.0 else -1.0
+                        for a in range(3):
+                            nrm[j, a] = side * ng[a]
                     k += 1
                 else:
                     overflow = 1
@@ -169,7 +176,7 @@ def trace_photon(scene, smp, path, index, max_depth, store_mask, caustic_only, o
 
 @pjit
 def _photon_chunks(scene, smp, n_paths, index, max_depth, store_mask, caustic_only, origin, pos, power, wi, flag,
-                   cap, count, rays_c, over_c, trunc_c):
+                   nrm, cap, count, rays_c, over_c, trunc_c):
     for c in prange(count.shape[0]):
         k = 0
         rays = 0
@@ -178,7 +185,7 @@ def _photon_chunks(scene, smp, n_paths, index, max_depth, store_mask, caustic_on
         base = c * cap
         for j in range(c * CHUNK_PHOTONS, min(n_paths, (c + 1) * CHUNK_PHOTONS)):
             k, r, o, t = trace_photon(scene, smp, j, index, max_depth, store_mask, caustic_only, origin, pos,
-                                      power, wi, flag, base, k, cap)
+                                      power, wi, flag, nrm, base, k, cap)
             rays += r
             over |= o
             trunc += t
@@ -189,7 +196,7 @@ def _photon_chunks(scene, smp, n_paths, index, max_depth, store_mask, caustic_on
 
 
 @njit
-def compact(pos, power, wi, flag, cap, count):
+def compact(pos, power, wi, flag, nrm, cap, count):
     """Concatenate the chunks' slices in chunk order: the deterministic photon list."""
     total = 0
     for c in range(count.shape[0]):
@@ -198,6 +205,7 @@ def compact(pos, power, wi, flag, cap, count):
     F = np.empty((total, 3), dtype=np.float32)
     W = np.empty((total, 3), dtype=np.float32)
     G = np.empty(total, dtype=np.int8)
+    N = np.empty((total if nrm.shape[0] > 0 else 0, 3), dtype=np.float32)
     j = 0
     for c in range(count.shape[0]):
         for i in range(c * cap, c * cap + count[c]):
@@ -205,8 +213,10 @@ def compact(pos, power, wi, flag, cap, count):
             F[j] = power[i]
             W[j] = wi[i]
             G[j] = flag[i]
+            if nrm.shape[0] > 0:
+                N[j] = nrm[i]
             j += 1
-    return P, F, W, G
+    return P, F, W, G, N
 
 
 class PhotonTracer:
@@ -225,14 +235,18 @@ class PhotonTracer:
         Stop every path at its first diffuse or glossy bounce (a caustic-map pass).
     per_path : int
         Initial buffer slots per photon path (doubled on overflow).
+    store_normals : bool
+        Also store each photon's surface normal (``Photons.nrm``, 12 more bytes per photon).
     """
 
-    def __init__(self, arrays, smp, max_depth, store_mask=FLAGS_ALL, caustic_only=False, per_path=4):
+    def __init__(self, arrays, smp, max_depth, store_mask=FLAGS_ALL, caustic_only=False, per_path=4,
+                 store_normals=False):
         self.arrays = arrays
         self.smp = smp
         self.max_depth = int(max_depth)
         self.store_mask = int(store_mask)
         self.caustic_only = bool(caustic_only)
+        self.store_normals = bool(store_normals)
         self.cap = CHUNK_PHOTONS * (1 if caustic_only else per_path)
         self._buf = None
         lo = np.asarray(arrays.bounds_lo, np.float64)
@@ -244,7 +258,8 @@ class PhotonTracer:
         if self._buf is None or self._buf[0].shape[0] < n_chunks * self.cap:
             size = n_chunks * self.cap
             self._buf = (np.empty((size, 3), np.float32), np.empty((size, 3), np.float32),
-                         np.empty((size, 3), np.float32), np.empty(size, np.int8))
+                         np.empty((size, 3), np.float32), np.empty(size, np.int8),
+                         np.empty((size if self.store_normals else 0, 3), np.float32))
         return self._buf
 
     def trace(self, n_paths, index):
@@ -256,13 +271,13 @@ class PhotonTracer:
         over_c = np.zeros(n_chunks, np.int64)
         trunc_c = np.zeros(n_chunks, np.int64)
         while True:
-            pos, power, wi, flag = self._alloc(n_chunks)
+            pos, power, wi, flag, nrm = self._alloc(n_chunks)
             with numba.parallel_chunksize(1):
                 _photon_chunks(self.arrays, self.smp, n_paths, int(index), self.max_depth, self.store_mask,
                                self.caustic_only, (self.origin[0], self.origin[1], self.origin[2]), pos, power, wi,
-                               flag, self.cap, count, rays_c, over_c, trunc_c)
+                               flag, nrm, self.cap, count, rays_c, over_c, trunc_c)
             if not over_c.any():
                 break
             self.cap *= 2          # a chunk stored more photons than its slice holds: re-run, larger
-        P, F, W, G = compact(pos, power, wi, flag, self.cap, count)
-        return Photons(P, F, W, G, n_paths, int(rays_c.sum()), int(trunc_c.sum()), self.origin)
+        P, F, W, G, N = compact(pos, power, wi, flag, nrm, self.cap, count)
+        return Photons(P, F, W, G, n_paths, int(rays_c.sum()), int(trunc_c.sum()), self.origin, N)
