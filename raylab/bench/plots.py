@@ -98,12 +98,14 @@ def _best_window(score, wh, ww):
 
 
 def efficiency_table(result):
-    """Markdown table: per scene, integrator and budget, time, spp, relMSE, χ² and 1/(relMSE·t)."""
+    """Markdown table: per scene, integrator and budget, time, spp, relMSE, χ² and 1/(relMSE·t)
+    (and the irradiance cache's records after the integrator's name)."""
     lines = ["| scene | integrator | budget | time [s] | spp | Msamples/s | Mrays/s | relMSE | mean σ/μ | MSE/σ² | efficiency 1/(relMSE·t) |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in sorted(result.table(), key=lambda r: (r["scene"], r["integrator"], r["budget_kind"], r["budget"])):
         spread = f" ± {r['relmse_std']:.1e}" if r["seeds"] > 1 else ""
-        lines.append(f"| {pathlib.Path(r['scene']).stem} | {r['integrator']} | {r['budget_kind']}={r['budget']:g} "
+        records = f" ({r['records']:.0f} records)" if "records" in r else ""
+        lines.append(f"| {pathlib.Path(r['scene']).stem} | {r['integrator']}{records} | {r['budget_kind']}={r['budget']:g} "
                      f"| {r['time']:.3f} | {r['spp']:.1f} | {r['samples_per_s'] / 1e6:.2f} | {r['rays_per_s'] / 1e6:.2f} | {r['relmse']:.3e}{spread} "
                      f"| {r['mean_rel_se']:.3f} | {r['mse_over_var']:.2f} | {r['efficiency']:.1f} |")
     for p in result.peers:

@@ -58,6 +58,8 @@ class BenchResult:
                 row[key] = float(np.mean(vals))
                 row[key + "_std"] = float(np.std(vals, ddof=1)) if len(vals) > 1 else 0.0
             row["efficiency"] = metrics.efficiency(row["relmse"], row["time"])
+            if all("records" in p for p in ps):
+                row["records"] = float(np.mean([p["records"] for p in ps]))
             rows.append(row)
         return rows
 
@@ -150,6 +152,8 @@ def _point(scene, integ, kind, budget, seed, res, ref, compile_time):
              rays=int(res.rays), rays_per_s=float(res.rays) / max(float(res.elapsed), 1e-12),
              bad_samples=int(res.bad_samples), mean_rel_se=metrics.mean_rel_se(img, se),
              rmse=math.nan, relmse=math.nan, mse_over_var=math.nan, expected_relmse=math.nan, ref_floor=math.nan)
+    if res.extras and "records" in res.extras:          # the irradiance cache's size
+        p["records"] = int(res.extras["records"])
     if ref is not None:
         p.update(rmse=metrics.rmse(img, ref.image), relmse=metrics.relmse(img, ref.image),
                  mse_over_var=metrics.mse_over_variance(img, se, ref.image, ref.stderr), ref_floor=ref.floor)
