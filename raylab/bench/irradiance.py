@@ -122,13 +122,13 @@ def main(argv=None):
     """Command line of ``raylab bench-ic``; prints both tables and returns the result dict."""
     import json
 
-    from raylab._argtypes import OneLineParser, nonneg_int, positive_int
+    from raylab._argtypes import OneLineParser, nonneg_int, positive_float, positive_int
     ap = OneLineParser(prog="raylab bench-ic", description="irradiance cache: octree lookups against brute force, "
                                                            "and the time each method needs to reach a relMSE")
     ap.add_argument("--scene", default="cornell")
     ap.add_argument("--size", type=positive_int, default=256, help="image size of the time-to-error renders")
     ap.add_argument("--queries", type=positive_int, default=100_000)
-    ap.add_argument("--target", type=float, default=1e-2, help="relMSE to reach (default 1e-2)")
+    ap.add_argument("--target", type=positive_float, default=1e-2, help="relMSE to reach (default 1e-2)")
     ap.add_argument("--integrator", action="append", help="repeatable (default: pt-mis, ic, ic-fg)")
     ap.add_argument("--seed", type=nonneg_int, default=0)
     ap.add_argument("--no-lookup", action="store_true", help="skip the lookup benchmark")

@@ -15,7 +15,7 @@ Every pixel sample here is split at the first Lambertian vertex x of its camera 
 The cache is filled by the lecture's Algorithm 5 (lazy evaluation), made deterministic:
 every iteration finds the visible points of its samples (one per pixel), then
 
-1. queries the cache at every point (parallel);
+1. queries the cache at every point (parallel, with the camera pass that finds it);
 2. takes the points still not covered on a coarse pixel grid (every 16th pixel in x and y),
    computes a candidate record at each in parallel, and inserts them serially in pixel order,
    each only if the ones before it have not covered it already; repeats on finer grids
@@ -176,17 +176,18 @@ class ICParams(NamedTuple):
 
 @njit(inline="always")
 def _facing_normal(ng, ns, wo):
-    """The shading normal on the side of ``wo`` (the hemisphere a record integrates over)."""
+    """The shading normal turned to the side of ``wo`` (the hemisphere a record integrates
+    over); the geometric one where the shading normal points through the surface."""
     s = 1.0 if dot(wo, ng) >= 0.0 else -1.0
-    n = (s * ns[0], s * ns[1], s * ns[2])
-    if dot(n, wo) < 0.0 and dot(ns, ng) < 0.0:
-        n = neg(n)
-    return n
+    n = ns if dot(ns, ng) > 0.0 else ng
+    return (s * n[0], s * n[1], s * n[2])
 
 
 @pjit
-def _camera_pass(scene, cam, smp, prm, index, LP, ok, X, NG, NS, WO, MAT, BETA, FOOT, rays_px, rec):
-    """Every pixel's sample ``index``: the path-traced part (``LP``) and its Lambertian vertex."""
+def _camera_pass(scene, cam, smp, prm, cache, index, LP, ok, X, NG, NS, WO, MAT, BETA, FOOT, covered, E, tested,
+                 rays_px, rec):
+    """Every pixel's sample ``index``: the path-traced part (``LP``), its Lambertian vertex, and
+    the cache's irradiance there where the cache already covers it."""
     for pixel in prange(ok.shape[0]):
         rb = rec[numba.get_thread_id()]
         o, d = camera_sample(cam, smp, pixel, index)
@@ -194,22 +195,32 @@ def _camera_pass(scene, cam, smp, prm, index, LP, ok, X, NG, NS, WO, MAT, BETA, 
         set3(LP, pixel, 0, (L[0], L[1], L[2]))
         rays_px[pixel] = L[3]
         ok[pixel] = 1 if L[4] > 0 else 0
+        covered[pixel] = 0
+        tested[pixel] = 0
         if L[4] > 0:
-            set3(X, pixel, 0, get3(rb, 0, REC_P))
-            set3(NG, pixel, 0, get3(rb, 0, REC_NG))
-            set3(NS, pixel, 0, get3(rb, 0, REC_NS))
-            set3(WO, pixel, 0, get3(rb, 0, REC_WO))
+            x = get3(rb, 0, REC_P)
+            ng = get3(rb, 0, REC_NG)
+            ns = get3(rb, 0, REC_NS)
+            wo = get3(rb, 0, REC_WO)
+            set3(X, pixel, 0, x)
+            set3(NG, pixel, 0, ng)
+            set3(NS, pixel, 0, ns)
+            set3(WO, pixel, 0, wo)
             MAT[pixel] = int(rb[0, REC_MAT])
             set3(BETA, pixel, 0, get3(rb, 0, REC_BETA))
             FOOT[pixel] = rb[0, REC_DIST] * prm.pix_angle
+            found, e, ws, t = interpolate(cache, x, _facing_normal(ng, ns, wo), prm.a, prm.gradients)
+            tested[pixel] = t
+            if found:
+                covered[pixel] = 1
+                set3(E, pixel, 0, e)
 
 
 @pjit
-def _query_pass(cache, prm, ok, X, NG, NS, WO, covered, E, tested):
-    """Interpolate the cache at every visible point not yet covered."""
-    for pixel in prange(ok.shape[0]):
-        if ok[pixel] == 0 or covered[pixel] != 0:
-            continue
+def _query_pass(cache, prm, idx, X, NG, NS, WO, covered, E, tested):
+    """Interpolate the cache at the visible points of the pixels ``idx``."""
+    for q in prange(idx.shape[0]):
+        pixel = idx[q]
         n = _facing_normal(get3(NG, pixel, 0), get3(NS, pixel, 0), get3(WO, pixel, 0))
         found, e, ws, t = interpolate(cache, get3(X, pixel, 0), n, prm.a, prm.gradients)
         tested[pixel] += t
@@ -424,13 +435,10 @@ class ICMethod:
         gmap = st.gmap if st.gmap is not None else _empty_map()
         imap = st.imap if st.imap is not None else gmap
         with numba.parallel_chunksize(PIXEL_CHUNK):     # pixels differ in cost: threads take chunks
-            _camera_pass(ctx.arrays, ctx.cam, ctx.smp, prm, i, st.LP, st.ok, st.X, st.NG, st.NS, st.WO, st.MAT,
-                         st.BETA, st.FOOT, st.rays_px, st.rec)
+            _camera_pass(ctx.arrays, ctx.cam, ctx.smp, prm, st.cache.arrays, i, st.LP, st.ok, st.X, st.NG, st.NS,
+                         st.WO, st.MAT, st.BETA, st.FOOT, st.covered, st.E, st.tested, st.rays_px, st.rec)
         rays += int(st.rays_px.sum())
-        st.covered[:] = 0
-        st.tested[:] = 0
         for grid in st.grids + [None]:
-            _query_pass(st.cache.arrays, prm, st.ok, st.X, st.NG, st.NS, st.WO, st.covered, st.E, st.tested)
             missing = (st.ok != 0) & (st.covered == 0)
             if not missing.any():
                 break
@@ -439,6 +447,8 @@ class ICMethod:
             cand = np.flatnonzero(grid & missing)
             if cand.size:
                 rays += self._add_records(ctx, st, i, cand, gmap, imap)
+                _query_pass(st.cache.arrays, prm, np.flatnonzero(missing), st.X, st.NG, st.NS, st.WO, st.covered,
+                            st.E, st.tested)
         st.CA[:] = 0.0
         if st.caustic_tracer is not None:
             pc = st.caustic_tracer.trace(n_caustic, 1 + i)
@@ -479,10 +489,11 @@ class ICMethod:
         prm = ctx.params
         one = slice(0, 1)
         empty_map = _empty_map()
-        _camera_pass(ctx.arrays, ctx.cam, ctx.smp, prm, 0, st.LP[one], st.ok[one], st.X[one], st.NG[one], st.NS[one],
-                     st.WO[one], st.MAT[one], st.BETA[one], st.FOOT[one], st.rays_px[one], st.rec)
-        _query_pass(st.cache.arrays, prm, st.ok[one], st.X[one], st.NG[one], st.NS[one], st.WO[one],
-                    st.covered[one], st.E[one], st.tested[one])
+        _camera_pass(ctx.arrays, ctx.cam, ctx.smp, prm, st.cache.arrays, 0, st.LP[one], st.ok[one], st.X[one],
+                     st.NG[one], st.NS[one], st.WO[one], st.MAT[one], st.BETA[one], st.FOOT[one], st.covered[one],
+                     st.E[one], st.tested[one], st.rays_px[one], st.rec)
+        _query_pass(st.cache.arrays, prm, np.zeros(0, np.int64), st.X, st.NG, st.NS, st.WO, st.covered, st.E,
+                    st.tested)
         self._add_records(ctx, st, 0, np.zeros(0, np.int64), empty_map, empty_map)
         _caustic_pass(ctx.arrays, empty_map, 1.0, st.ok[one], st.X[one], st.NG[one], st.NS[one], st.WO[one],
                       st.MAT[one], st.BETA[one], st.CA[one], st.need[one], st.out_idx, st.stack)

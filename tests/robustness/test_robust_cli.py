@@ -114,6 +114,10 @@ BENCH_ARGS = [
     ("bench-knn", "--seed", ["-1"]),
     ("bench-knn", "--scene", ["bogus"]),
     ("bench-knn", "--photon-pass", ["-5"]),
+    ("bench-ic", "--size", ["0", "x"]),
+    ("bench-ic", "--queries", ["0"]),
+    ("bench-ic", "--target", ["0", "-1", "nan"]),
+    ("bench-ic", "--seed", ["-1"]),
     ("bench", "--spp", ["0", "abc"]),
     ("bench", "--time", ["-1", "nan"]),
     ("bench", "--seeds", ["0"]),
@@ -131,7 +135,7 @@ def test_bad_benchmark_argument(command, arg, value, outdir):
     assert line.startswith(f"raylab {command}: error:") and "usage:" not in line
 
 
-@pytest.mark.parametrize("command", ["bench-accel", "bench-knn"])
+@pytest.mark.parametrize("command", ["bench-accel", "bench-knn", "bench-ic"])
 def test_benchmark_unknown_option_is_one_line(command, outdir):
     assert_cli_fails([command, "--bogus"], outdir, status=2, expect="unrecognized arguments: --bogus")
 
