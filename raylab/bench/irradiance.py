@@ -7,8 +7,8 @@ What it measures, in one run:
   the scene built, queried at the records' own points moved within their spheres of influence
   (where a renderer queries), one thread: queries per second and records tested per query;
 * **time to error**: for each integrator, the render time at which relMSE against the reference
-  first reaches ``--target`` (default 1e-2), found by doubling the time budget from 0.25 s and
-  interpolating log-log between the two budgets around the target; the ratio to ``pt-mis``'s
+  first reaches ``--target`` (default 1e-2), found by raising the time budget by √2 from 0.25 s
+  and interpolating log-log between the two budgets around the target; the ratio to ``pt-mis``'s
   time is the issue's "reaches relMSE 1e-2 k× sooner". Compile time excluded (a warm-up render
   first), the cache's construction included (it happens inside the render).
 
@@ -105,7 +105,7 @@ def time_to_error(scene, integrators, target=1e-2, size=256, seed=0, t0=0.25, t_
             log(f"  {integ}: {res.elapsed:.2f} s -> relMSE {e:.3e}")
             if e <= target:
                 break
-            t *= 2.0
+            t *= math.sqrt(2.0)
         reached = math.inf
         if budgets and budgets[-1][1] <= target:
             if len(budgets) == 1:

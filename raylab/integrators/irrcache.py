@@ -74,8 +74,9 @@ relMSE 2.68e-3 with 1 293 records against 2.65e-3 with 4 238 at a = 0.15 — the
 direct light's noise dominates, and the coarser cache is built 2–3× sooner), ``rays`` (per record, default 256:
 M × N strata with N ≈ πM), ``gradients`` (default True), ``min_px`` / ``max_px`` (sphere of
 influence in pixels, 1.5 / 20), and for the photon methods ``photons`` (global photon paths,
-default 100 000: 200 000 and 1 000 000 gave the same error on ``cbox``, the gather rays average
-the photon noise away), ``k`` (photons per estimate, 50), ``radius`` (largest k-NN radius
+default 50 000: 50 000, 100 000, 200 000 and 1 000 000 gave the same error on ``cbox`` after 8
+iterations, 2.72e-3 to 2.65e-3 — the gather rays average the photon noise away — and the map is
+built before the first image), ``k`` (photons per estimate, 50), ``radius`` (largest k-NN radius
 relative to the scene's bounding-sphere radius, 0.05); ``pm-fg-ic-ppm`` adds
 ``caustic_photons`` (per iteration, default W·H), ``alpha`` (2/3) and ``initial_radius``
 (0.005).
@@ -547,7 +548,7 @@ def _make(kind, name):
         nee = int(scene_features(frozen)["has_lights_for_nee"])
         return ICParams(kind, max_depth, rr_depth, nee, a, M, N, int(bool(gradients)), min_px, max_px, pix_angle,
                         positive_int(opts, "k", 50, name), radius * radius, alpha, r0 * r0,
-                        positive_int(opts, "photons", 100_000, name), positive_int(opts, "caustic_photons", n_px, name))
+                        positive_int(opts, "photons", 50_000, name), positive_int(opts, "caustic_photons", n_px, name))
     return make_params
 
 
