@@ -2,7 +2,7 @@
 
 Importing this package imports every integrator module, and each module registers its
 integrators: ``aov`` (normals, albedo, depth, ao), ``path`` (pt-uniform, pt-cosine, pt-nee,
-pt-mis), ``whitted``, ``bdpt`` (bdpt, pt-lt), ``light`` (lt), ``photon`` (pm), ``ppm`` (ppm, sppm, pt-ppm). A new method adds its module to the list below.
+pt-mis), ``whitted``, ``bdpt`` (bdpt, pt-lt), ``light`` (lt), ``photon`` (pm), ``ppm`` (ppm, sppm, pt-ppm), ``mlt`` (pssmlt), ``erpt``. A new method adds its module to the list below.
 """
 from raylab.integrators import registry  # noqa: F401  (first: the modules register into it)
 from raylab.integrators import aov  # noqa: F401
@@ -12,3 +12,5 @@ from raylab.integrators import bdpt  # noqa: F401
 from raylab.integrators import light  # noqa: F401
 from raylab.integrators import photon  # noqa: F401
 from raylab.integrators import ppm  # noqa: F401
+from raylab.integrators import mlt  # noqa: F401
+from raylab.integrators import erpt  # noqa: F401

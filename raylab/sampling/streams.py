@@ -12,7 +12,11 @@ Streams
 * ``LIGHT_STREAM0 + k``: light path ``k`` of an iteration of a method whose light paths belong
   to no pixel (light tracing), with ``index`` = the iteration;
 * ``PHOTON_STREAM0 + k``: photon path ``k`` of a photon pass (photon maps, PPM), with ``index``
-  = the pass, so a method that traces both light paths and photons never reuses numbers.
+  = the pass, so a method that traces both light paths and photons never reuses numbers;
+* ``MLT_STREAM0 + k``: the independent paths of Metropolis methods (``pssmlt``'s bootstrap,
+  ``erpt``'s path-tracing samples), under a seed of each iteration's own
+  (``raylab.integrators._mltcommon``); their chains read the rows of a primary-sample-space
+  vector instead (``make_pss_sampler``).
 
 Dimensions of one sample
 ------------------------
@@ -32,3 +36,4 @@ EMISSION_DIMS = 5
 LIGHT_DIMS_PER_BOUNCE = 4
 LIGHT_STREAM0 = 1 << 40
 PHOTON_STREAM0 = 1 << 41
+MLT_STREAM0 = 1 << 42

@@ -175,6 +175,9 @@ def test_white_furnace_sphere(integrator):
     """A Lambertian sphere (a = 0.5) under a constant sky L = 1: the sphere's pixels are a·L, the
     sky's exactly L (unless the method cannot see the environment directly: light tracing)."""
     from tests.integrators.test_furnace import _sphere_masks
+    if getattr(registry.get(integrator).method, "metropolis", False):
+        pytest.skip("Metropolis methods: pixels count chain visits (exact only in expectation) and are "
+                    "correlated; tested with independent renders in test_mlt.py::test04_white_furnace_sphere")
     fr = load("furnace-env", albedo=0.5, radiance=1.0, width=24, height=24)
     on, sky = _sphere_masks(fr)
     res = render(fr, integrator=integrator, spp=128, seed=3, progress=False)

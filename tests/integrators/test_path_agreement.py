@@ -40,6 +40,10 @@ SLOW_TO_FIND_THE_LIGHT = {"pt-cosine": (8, 16384), "pt-uniform": (8, 32768)}
 def _budget(name):
     if name in SLOW_TO_FIND_THE_LIGHT:
         return SLOW_TO_FIND_THE_LIGHT[name]
+    if getattr(registry.get(name).method, "metropolis", False):
+        # a chain's splats correlate neighbouring pixels, so per-pixel errors do not add up to a
+        # block's: render at the block grid itself, one pixel per block (tests/integrators/test_mlt.py)
+        return (BLOCKS, 1024)
     return (32, 256) if registry.get(name).kind == "iterative" else (32, 64)
 
 
