@@ -87,7 +87,9 @@ def run(args):
         scenes=args.scene or suite["scenes"], integrators=args.integrator or suite["integrators"],
         spp=spp, times=times, seeds=list(range(args.seeds)) if args.seeds else suite["seeds"],
         scale=args.scale or suite["scale"], reference=args.reference, reference_se=args.reference_se,
-        make_ref=args.make_reference, ref_spp=args.reference_spp, sampler=args.sampler, threads=args.threads,
+        make_ref=args.make_reference or suite.get("make_ref", False),
+        ref_spp=args.reference_spp, ref_time=None if args.reference_spp else suite.get("ref_time"),
+        ref_integrator=suite.get("ref_integrator", "pt-mis"), sampler=args.sampler, threads=args.threads,
         mitsuba=args.mitsuba, progress=False, log=(lambda *a: None) if args.quiet else print)
     paths = write_outputs(result, pathlib.Path(args.out), prefix=args.prefix)
     print(efficiency_table(result))

@@ -25,6 +25,12 @@ SUITES = {
     # Lecture §14–15: the photon methods against path tracing and BDPT at equal time (≈ 3 min).
     "photons": dict(scenes=["cornell", "caustic"], integrators=["pt-mis", "bdpt", "pm", "ppm", "sppm", "pt-ppm"],
                     spp=None, times=[1.0, 4.0], seeds=[0, 1], scale=1),
+    # Lecture §13: Metropolis light transport and ERPT against path tracing and BDPT at equal time, on the
+    # Mitsuba scenes and on the room lit through a slit (``gap``), whose reference is a long BDPT render
+    # made once by benchmarks/make_gap_reference.py (``ref_*``; cached) (≈ 6 min).
+    "mlt": dict(scenes=["cornell", "veach-mis", "caustic", "gap"], integrators=["pt-mis", "bdpt", "pssmlt", "erpt"],
+                spp=None, times=[2.0, 8.0], seeds=[0, 1], scale=4, make_ref=True, ref_integrator="bdpt",
+                ref_time=900.0),
     # The full figures: finer budgets, several seeds, full resolution.
     "full": dict(scenes=["cornell", "veach-mis", "caustic"], integrators=None, spp=None,
                  times=[1.0, 2.0, 4.0, 8.0, 16.0], seeds=[0, 1, 2], scale=1),
@@ -65,15 +71,16 @@ def default_unbiased_integrators(kind=None):
 
 
 def resolve_reference(scene, frozen, width, height, reference=None, reference_se=None,
-                      make_ref=False, ref_spp=None, ref_time=None, progress=True):
-    """The reference for ``scene`` at the benchmark resolution, or None when there is none."""
+                      make_ref=False, ref_spp=None, ref_time=None, progress=True, ref_integrator="pt-mis"):
+    """The reference for ``scene`` at the benchmark resolution, or None when there is none
+    (``make_ref``: a long ``ref_integrator`` render at the scene's resolution, cached)."""
     if reference is not None:
         ref = load_reference_file(reference, reference_se)
     else:
         ref = find_shared_reference(scene)
         if ref is None and make_ref:
             ref = make_reference(scene, width=frozen.settings["width"], height=frozen.settings["height"],
-                                 spp=ref_spp, time=ref_time, progress=progress)
+                                 integrator=ref_integrator, spp=ref_spp, time=ref_time, progress=progress)
     if ref is None:
         return None
     return ref.at_resolution(width, height)
@@ -81,7 +88,8 @@ def resolve_reference(scene, frozen, width, height, reference=None, reference_se
 
 def run_bench(scenes, integrators=None, spp=None, times=None, seeds=(0,), scale=1, width=None, height=None,
               reference=None, reference_se=None, make_ref=False, ref_spp=None, ref_time=None,
-              sampler="independent", threads=None, mitsuba=False, progress=False, log=print, **render_opts):
+              sampler="independent", threads=None, mitsuba=False, progress=False, log=print, ref_integrator="pt-mis",
+              **render_opts):
     """Benchmark every integrator on every scene at every budget.
 
     Parameters
@@ -93,7 +101,8 @@ def run_bench(scenes, integrators=None, spp=None, times=None, seeds=(0,), scale=
     scale : render at (W/scale, H/scale) of the scene's film, compared with the reference's
         scale×scale block mean (exact for the box filter).
     reference, reference_se : an image file (and its standard error) to use instead of the
-        automatic ``shared/refs`` lookup; ``make_ref`` renders and caches one when none is found.
+        automatic ``shared/refs`` lookup; ``make_ref`` renders and caches one when none is found
+        (with ``ref_integrator``).
     mitsuba : also run Mitsuba 3's ``path`` integrator (when installed) at the same spp.
     **render_opts : passed to every ``raylab.render`` call (e.g. ``max_depth``).
     """
@@ -110,7 +119,8 @@ def run_bench(scenes, integrators=None, spp=None, times=None, seeds=(0,), scale=
         frozen = load(str(scene))
         w = width or frozen.settings["width"] // scale
         h = height or frozen.settings["height"] // scale
-        ref = resolve_reference(scene, frozen, w, h, reference, reference_se, make_ref, ref_spp, ref_time, progress)
+        ref = resolve_reference(scene, frozen, w, h, reference, reference_se, make_ref, ref_spp, ref_time, progress,
+                                ref_integrator)
         result.references[str(scene)] = ref
         if ref is None:
             log(f"[bench] {scene}: no reference (give --reference or --make-reference); errors are NaN")
@@ -128,8 +138,10 @@ def run_bench(scenes, integrators=None, spp=None, times=None, seeds=(0,), scale=
                     result.points.append(p)
                     if seed == seeds[0]:
                         result.images[(str(scene), integ, f"{kind}={budget:g}")] = np.asarray(res.image)
+                    acc = "".join(f" {k}={v:.3f}" for k, v in p.items() if k.startswith("acceptance"))
                     log(f"[bench] {scene:>10} {integ:>10} {kind}={budget:<6g} seed={seed} "
-                        f"t={p['time']:.3f}s spp={p['spp']:.1f} relMSE={p['relmse']:.3e} mse/var={p['mse_over_var']:.2f}")
+                        f"t={p['time']:.3f}s spp={p['spp']:.1f} relMSE={p['relmse']:.3e} mse/var={p['mse_over_var']:.2f}"
+                        f"{acc}")
         if mitsuba:
             result.peers.extend(run_mitsuba_peer(scene, w, h, [b for k, b in budgets if k == "spp"], seeds, ref, log))
     return result
@@ -145,6 +157,9 @@ def _point(scene, integ, kind, budget, seed, res, ref, compile_time):
              rays=int(res.rays), rays_per_s=float(res.rays) / max(float(res.elapsed), 1e-12),
              bad_samples=int(res.bad_samples), mean_rel_se=metrics.mean_rel_se(img, se),
              rmse=math.nan, relmse=math.nan, mse_over_var=math.nan, expected_relmse=math.nan, ref_floor=math.nan)
+    for k, v in (getattr(res, "extras", None) or {}).items():
+        if k.startswith("acceptance"):        # Metropolis methods: acceptance rates per mutation kind
+            p[k] = float(v)
     if ref is not None:
         p.update(rmse=metrics.rmse(img, ref.image), relmse=metrics.relmse(img, ref.image),
                  mse_over_var=metrics.mse_over_variance(img, se, ref.image, ref.stderr), ref_floor=ref.floor)

@@ -14,7 +14,8 @@ move, which is symmetric, so the acceptance min(1, f(ȳ)/f(x̄)) is still exact;
 does not explore deep bounces locally. The current state is never re-evaluated (its f, L and
 pixel are kept), so its tail need not be stored. Mutations are eager
 (``raylab.sampling.pss``: every stored column is perturbed, not only those the last path read):
-O(n_cols) per proposal.
+O(n_cols) per proposal; only the even columns (the camera dimensions, all that ``pt-mis``
+reads) are mutated.
 
 Random numbers: everything an iteration draws is a function of a seed of its own,
 ``iteration_seed(seed, i[, batch])``: the bootstrap paths (stream ``MLT_STREAM0 + j``, index 0),
@@ -47,9 +48,8 @@ from raylab.sampling.streams import CAMERA_DIM0, DIMS_PER_BOUNCE, LIGHT_DIM0, ML
 
 TAG_COIN = np.uint64(0x3C6EF372FE94F82B)     # acceptance coins and step kinds: a hash domain of their own
 TAG_ITER = np.uint64(0xA54FF53A5F1D36F1)
-LENS_COLS = 4
-"""Columns 0–3 hold dimensions 0–1 (the film position) and light dimensions 0–1 (unused by
-``pt-mis``): what ERPT's lens perturbation moves."""
+LENS_DIMS = 2
+"""Dimensions 0–1 (columns 0 and 2), the film position: what ERPT's lens perturbation moves."""
 
 MUT_KELEMEN = 0   # large step with probability p_large, else the small step of every column
 MUT_ERPT = 1      # the lens perturbation (film position) with probability p_lens, else the rest
@@ -185,8 +185,10 @@ def chain_steps(scene, cam, smp, prm, c, n_rows, t0, t1, u, cur, fx, Lx, px, sta
     for t in range(t0, t1):
         cr = cur[c]
         pr = cr + n_rows if cr < n_rows else cr - n_rows
-        xcur = u[cr]
-        xprop = u[pr]
+        # pt-mis reads camera dimensions only, the even columns (pss_column): the odd ones are
+        # never read, so they are not mutated (half the cost of an eager mutation)
+        xcur = u[cr][::2]
+        xprop = u[pr][::2]
         # ---- MUTATE: the proposal ȳ into the other row ----
         kind = 1
         if uniform01(s_coin, c, t, 0) < p_choice:
@@ -197,7 +199,7 @@ def chain_steps(scene, cam, smp, prm, c, n_rows, t0, t1, u, cur, fx, Lx, px, sta
             else:
                 small_step(xcur, xprop, s_mut, c, t, prm.s1, prm.s2)
         else:
-            nc = min(LENS_COLS, xcur.shape[0])
+            nc = min(LENS_DIMS, xcur.shape[0])
             if kind == 0:                    # lens: move the film position, keep the rest
                 small_step(xcur[:nc], xprop[:nc], s_mut, c, t, prm.s1, prm.s2)
                 for j in range(nc, xcur.shape[0]):

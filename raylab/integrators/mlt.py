@@ -25,8 +25,8 @@ Options (``render(..., option=value)``, ``--opt key=value``):
 
 ``mutations``   mutations per pixel per iteration (default 4)
 ``chains``      chains per iteration (default min(1000, mutations·W·H / 100): at least 100 steps each)
-``bootstrap``   bootstrap paths per iteration (default 100 000, at most the iteration's mutations,
-                so the bootstrap never costs more than the chains)
+``bootstrap``   bootstrap paths per iteration (default 100 000, at most a quarter of the iteration's
+                mutations, so the bootstrap costs at most 20 % of the work)
 ``large_step``  probability of a large step (0.3); ``s1``, ``s2``: Kelemen's 1/1024, 1/64
 ``pss_bounces`` bounces whose dimensions the chain state holds (6); deeper ones get fresh
                 numbers at every proposal (an independence move: still exact)
@@ -138,7 +138,7 @@ def make_mlt_params(frozen, opts):
     m = _opt_int(opts, "mutations", 4, 1, name) * npix
     chains = _opt_int(opts, "chains", min(1000, max(1, m // 100)), 1, name)
     chains = min(chains, m)
-    n_boot = _opt_int(opts, "bootstrap", min(100_000, m), 1, name)
+    n_boot = _opt_int(opts, "bootstrap", min(100_000, max(1, m // 4)), 1, name)
     p_large = _opt_float(opts, "large_step", 0.3, 0.0, 1.0, name)
     expected = _opt_bool(opts, "expected_values", True, name)
     n_steps = -(-m // chains)

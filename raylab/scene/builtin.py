@@ -19,6 +19,8 @@ The others serve the lectures (§3 Whitted, §6 acceleration, §7–§8 path tra
 * ``cornell-spheres`` — mirror and glass spheres (Jensen's photon-mapping box);
 * ``spheres`` — Whitted's scene: glass, mirror, Phong and diffuse spheres on a checkered floor,
   a point light and a sky;
+* ``gap`` — a room lit only through a narrow slit in its wall to a lit room (a door ajar, after
+  Veach's scene): where Metropolis sampling wins (lecture §13);
 * ``teapot-in-stadium`` — a dense mesh (icosphere, 81,920 triangles by default) on a 200 × 200
   ground ringed by far stands: most of the bounding box is empty (the uniform grid's worst
   case, Lecture §6).
@@ -222,6 +224,42 @@ def veach_mis():
     return s
 
 
+# ---- a room lit through a gap (lecture §13) ----------------------------------------------------
+
+GAP_WIDTH = 0.04
+"""Width of the slit in the wall between the two rooms of ``gap`` (the rooms are 2 units wide)."""
+
+
+def gap():
+    """Two rooms, side by side: the camera's room x ∈ [−1, 1] and, behind the wall x = 1, a lit
+    room x ∈ [1, 3] with a small area light on its ceiling. The wall has a vertical slit of width
+    ``GAP_WIDTH`` (a door ajar, after Veach's scene, thesis fig. 11.6): nearly all the light of the
+    camera's room comes through it after a bounce in the lit room, so a path tracer must find
+    the slit by chance at its first bounce and a light path must pass it too, while a
+    Metropolis chain that found it explores its neighbourhood. The camera stands by the slit's
+    wall and looks away from it: everything it sees is lit through the slit."""
+    s = Scene("gap", source="gap")
+    _mitsuba_settings(s, 256, 256, 64)
+    white = mp.twosided(mp.diffuse((0.7, 0.7, 0.7)))
+    for cx, name in ((0.0, "room"), (2.0, "lit room")):
+        s.add_rectangle(_tf(_rot((1, 0, 0), -90), T.translate((cx, -1, 0))), white, name=f"{name} floor")
+        s.add_rectangle(_tf(_rot((1, 0, 0), 90), T.translate((cx, 1, 0))), white, name=f"{name} ceiling")
+        s.add_rectangle(_tf(T.translate((cx, 0, -1))), white, name=f"{name} back")
+        s.add_rectangle(_tf(T.translate((cx, 0, 1))), white, name=f"{name} front")
+    s.add_rectangle(_tf(_rot((0, 1, 0), 90), T.translate((-1, 0, 0))), mp.twosided(mp.diffuse((0.7, 0.45, 0.3))),
+                    name="room left wall")
+    s.add_rectangle(_tf(_rot((0, 1, 0), 90), T.translate((3, 0, 0))), white, name="lit room far wall")
+    # the wall between the rooms, x = 1, cut by the slit z ∈ [zg − w/2, zg + w/2]
+    zg, w = 0.3, GAP_WIDTH
+    for z0, z1, name in ((-1.0, zg - w / 2, "wall left of the slit"), (zg + w / 2, 1.0, "wall right of the slit")):
+        s.add_rectangle(_tf(T.scale((0.5 * (z1 - z0), 1, 1)), _rot((0, 1, 0), -90), T.translate((1, 0, 0.5 * (z0 + z1)))),
+                        white, name=name)
+    s.add_rectangle(_tf(T.scale((0.25, 0.25, 1)), _rot((1, 0, 0), 90), T.translate((2.4, 0.99, -0.4))),
+                    mp.diffuse((0, 0, 0)), emission=(1600.0, 1520.0, 1360.0), name="light")
+    s.look_at((0.9, 0.2, -0.6), (-1.0, -0.35, 0.35), (0, 1, 0), fov=75, fov_axis="x")
+    return s
+
+
 # ---- analytic and lecture scenes --------------------------------------------------------------
 
 def furnace(albedo=0.5, emission=0.5):
@@ -291,6 +329,7 @@ BUILTINS = {
     "cornell-glass": (cornell_glass, "empty Cornell box with a glass sphere (caustic on the floor)", ()),
     "cornell-mirror": (cornell_mirror, "Cornell box with a mirror sphere and the short box", ()),
     "cornell-spheres": (cornell_spheres, "Cornell box with a mirror and a glass sphere (Jensen's photon-map box)", ()),
+    "gap": (gap, "a room lit only through a narrow slit in the wall to a lit room (door ajar; Lecture §13)", ()),
     "spheres": (spheres, "Whitted's scene: glass, mirror, Phong, diffuse spheres on a checkered floor, point light",
                 ()),
     "teapot-in-stadium": (teapot_in_stadium, "a dense icosphere mesh on a huge ground ringed by far stands "
