@@ -96,11 +96,12 @@ def _cache_dir():
 
 
 def make_reference(scene, width=None, height=None, integrator="pt-mis", spp=None, time=None, seed=1_000_003,
-                   cache=True, progress=True):
+                   cache=True, progress=True, cached_only=False):
     """Render (or load from the cache) a long raylab render to serve as a reference.
 
     The key covers the scene file's contents, resolution, integrator, budget and seed, so a changed
     scene is never compared with a stale reference. The render's own standard error is stored.
+    ``cached_only``: return None instead of rendering when the cache does not hold it.
     """
     from raylab.render import render
     from raylab.scene import load
@@ -113,6 +114,8 @@ def make_reference(scene, width=None, height=None, integrator="pt-mis", spp=None
     if cache and path.is_file():
         z = np.load(path, allow_pickle=False)
         return Reference(z["image"], z["stderr"], float(z["spp"]), f"{path} (cached raylab {integrator})")
+    if cached_only:
+        return None
     frozen = load(str(scene))
     res = render(frozen, integrator=integrator, spp=spp, time=time, seed=seed, width=width, height=height,
                  progress=progress)
