@@ -27,7 +27,7 @@ SUITES = {
                     spp=None, times=[1.0, 4.0], seeds=[0, 1], scale=1),
     # Lecture §13: Metropolis light transport and ERPT against path tracing and BDPT at equal time, on the
     # Mitsuba scenes and on the room lit through a slit (``gap``), whose reference is a long BDPT render
-    # made once by benchmarks/make_gap_reference.py (``ref_*``; cached) (≈ 6 min).
+    # made once by benchmarks/make_gap_reference.py (``ref_*``; cached; 15 min) (≈ 9 min on 2 cores).
     "mlt": dict(scenes=["cornell", "veach-mis", "caustic", "gap"], integrators=["pt-mis", "bdpt", "pssmlt", "erpt"],
                 spp=None, times=[2.0, 8.0], seeds=[0, 1], scale=4, make_ref=True, ref_integrator="bdpt",
                 ref_time=900.0),

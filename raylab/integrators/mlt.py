@@ -38,7 +38,12 @@ narrow gap, a caustic seen in a mirror) explores its neighbourhood with small st
 paths are found once and reused; the price is correlated noise (blotches at short runs), a
 brightness that depends on b̂ (the whole image's mean is b̂ per iteration), and cost where paths
 are easy. Unbiased in expectation (above) except that non-finite samples are dropped (counted).
-Not yet: ``pssmlt`` over ``bdpt``. ``lectures/13_mlt_erpt.py`` shows it.
+Measured (``raylab bench --suite mlt``, 64², 8 s, 2 shared cores): relMSE 0.46 against pt-mis's
+0.18 on ``gap`` (0.27 with ``chains=20, mutations=32``: longer chains help) and 20–30× worse
+than pt-mis on cbox, where a fifth of f is the light seen directly; the chains make 35–85 %
+small-step and 3–50 % large-step acceptances, and a mutation costs about 1.5× a pt-mis sample
+(the eager mutation and the splats). Its errors are honest (MSE/σ² = 0.95–1.05 on every scene).
+Not yet: ``pssmlt`` over ``bdpt``; lazy mutation. ``lectures/13_mlt_erpt.py`` shows it.
 
 References
 ----------
