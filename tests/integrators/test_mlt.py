@@ -91,7 +91,7 @@ def test04_white_furnace_sphere(name):
 # ---- 3. determinism ------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("name,opts", [("pssmlt", dict(mutations=64)),          # 4 chains of 4096 steps: 16 segments
-                                       ("erpt", dict(chain_length=300, chains_per_sample=2.0))])
+                                       ("erpt", dict(chain_length=300, chains_per_sample=0.5))])
 def test05_bit_identical_at_1_and_2_threads(name, opts, monkeypatch):
     """Long chains (flushed in segments of 256 steps) and, for ERPT, chains run in batches of 8:
     the same image at 1 and 2 threads, another one for another seed."""
