@@ -15,6 +15,10 @@ Streams
   = the pass, so a method that traces both light paths and photons never reuses numbers;
 * ``IRRADIANCE_STREAM0 + pixel``: the hemisphere rays of the irradiance record computed for a
   pixel's visible point, with ``index`` = iteration·``MAX_RECORD_RAYS`` + the ray.
+* ``MLT_STREAM0 + k``: the independent paths of Metropolis methods (``pssmlt``'s bootstrap,
+  ``erpt``'s path-tracing samples), under a seed of each iteration's own
+  (``raylab.integrators._mltcommon``); their chains read the rows of a primary-sample-space
+  vector instead (``make_pss_sampler``).
 
 Dimensions of one sample
 ------------------------
@@ -36,3 +40,4 @@ LIGHT_STREAM0 = 1 << 40
 PHOTON_STREAM0 = 1 << 41
 IRRADIANCE_STREAM0 = 1 << 42
 MAX_RECORD_RAYS = 1 << 16
+MLT_STREAM0 = 1 << 43
