@@ -17,8 +17,8 @@ shown on the Cornell box or the caustic scene against Mitsuba 3's references:
 5. **"(PT + PM + FG + IC) + PPM for caustics"** (``pm-fg-ic-ppm``) against path tracing
    (``pt-mis``) at equal time on the caustic scene.
 
-Run: ``python lectures/16_irradiance_cache.py [--fast] [--out DIR] [--seed S]`` (about 2 minutes
-on 2 cores once the Numba cache is warm; ``--fast`` about 30 s). Writes
+Run: ``python lectures/16_irradiance_cache.py [--fast] [--out DIR] [--seed S]`` (about 3 minutes
+on 2 cores once the Numba cache is warm, 10 with other jobs running; ``--fast`` about 30 s). Writes
 ``16_records.png``, ``16_accuracy.png`` and ``16_equal_time.png``.
 """
 import pathlib
@@ -56,7 +56,7 @@ def main(argv=None):
     ref = reference("cornell")
 
     # ---- 1. record placement ----
-    r1 = render(cbox, integrator="ic", spp=spp, seed=args.seed, progress=False)
+    r1 = render(cbox, integrator="ic", spp=spp, seed=args.seed, progress=False, a=0.15)
     rec = r1.extras["cache"]
     pts = np.array([project(cbox.camera, tuple(p))[1:] for p in rec["p"]])
     R = rec["R"]
