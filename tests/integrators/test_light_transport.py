@@ -32,7 +32,9 @@ ITERATIVE = registry.names(unbiased=True, kind="iterative")
 ALPHA = 1e-6
 # light tracing spreads one light path per pixel over the whole sphere, of which the camera sees
 # a part: 16 per pixel bring its standard error to the others' (about 0.5 %)
-OPTS = {"lt": {"light_paths": 16 * 144}}
+# ERPT's chains spread a pixel's energy over its neighbours: two path-tracing samples per pixel
+# per iteration keep its standard error below the 1 % the furnaces require (1.01 % with one)
+OPTS = {"lt": {"light_paths": 16 * 144}, "erpt": {"samples": 2}}
 
 
 # ---- 1. the MIS weight ------------------------------------------------------------------------
