@@ -200,6 +200,18 @@ def accumulate(acc_sum, acc_sq, acc_bad, pixel, L):
         acc_bad[pixel] += 1
 
 
+@njit(inline="always")
+def set_frame_pixel(frame, frame_bad, pixel, r, g, b):
+    """Write one iteration's estimate of ``pixel`` into ``frame``, or count it in ``frame_bad``
+    when a channel is NaN or infinite (then the frame keeps 0 there: never a silent NaN)."""
+    if math.isfinite(r) and math.isfinite(g) and math.isfinite(b):
+        frame[pixel, 0] = r
+        frame[pixel, 1] = g
+        frame[pixel, 2] = b
+    else:
+        frame_bad[pixel] += 1
+
+
 @pjit
 def _commit_frame(frame, frame_bad, acc_sum, acc_sq, acc_bad, counts):
     for p in prange(frame.shape[0]):

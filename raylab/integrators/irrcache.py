@@ -109,16 +109,18 @@ from raylab.geometry.primitives import surface_at
 from raylab.integrators import registry
 from raylab.integrators._pathcommon import (REC_BETA, REC_COLS, REC_DIST, REC_MAT, REC_NG, REC_NS, REC_P, REC_WO,
                                             trace_path_mis, trace_path_to_diffuse)
+from raylab.film import set_frame_pixel
 from raylab.integrators.common import camera_sample, check_opts, resolve_depths, scene_features
+from raylab.integrators.ppm import PPMMethod
 from raylab.integrators.photon import photon_radiance_along, positive_float, positive_int, scene_radius
 from raylab.integrators.subpath import get3, set3
 from raylab.irradiance.cache import IrradianceCache, interpolate
 from raylab.irradiance.hemisphere import cell_direction, record_from_samples, strata
 from raylab.lights.sample import emitted
-from raylab.photons.gather import FILTER_BOX, build_map, gather_radius
+from raylab.photons.gather import FILTER_BOX, build_map, empty_map, gather_radius
 from raylab.photons.irradiance import build_irradiance_map
 from raylab.photons.kdtree import STACK
-from raylab.photons.trace import FLAG_CAUSTIC, Photons, PhotonTracer
+from raylab.photons.trace import FLAG_CAUSTIC, PhotonTracer
 from raylab.sampling.sampler import sample_2d
 from raylab.sampling.streams import IRRADIANCE_STREAM0, MAX_RECORD_RAYS
 
@@ -363,18 +365,7 @@ def _shade(scene, ok, MAT, BETA, LP, E, CA, frame, frame_bad):
             r += BETA[p, 0] * rho[0] / math.pi * E[p, 0]
             g += BETA[p, 1] * rho[1] / math.pi * E[p, 1]
             b += BETA[p, 2] * rho[2] / math.pi * E[p, 2]
-        if math.isfinite(r) and math.isfinite(g) and math.isfinite(b):
-            frame[p, 0] = r
-            frame[p, 1] = g
-            frame[p, 2] = b
-        else:
-            frame_bad[p] += 1
-
-
-def _empty_map():
-    """A photon map without photons (the record kernel's map argument for ``ic``)."""
-    z = np.zeros((0, 3), np.float32)
-    return build_map(Photons(z, z, z, np.zeros(0, np.int8), 1, 0, 0, np.zeros(3)))
+        set_frame_pixel(frame, frame_bad, p, r, g, b)
 
 
 class ICState:
@@ -433,7 +424,7 @@ class ICMethod:
             st.imap = build_irradiance_map(ph, st.gmap, IRRADIANCE_EVERY, prm.k, prm.max_d2)
             st.photons_stored = ph.pos.shape[0]
             rays += ph.rays
-        gmap = st.gmap if st.gmap is not None else _empty_map()
+        gmap = st.gmap if st.gmap is not None else empty_map()
         imap = st.imap if st.imap is not None else gmap
         with numba.parallel_chunksize(PIXEL_CHUNK):     # pixels differ in cost: threads take chunks
             _camera_pass(ctx.arrays, ctx.cam, ctx.smp, prm, st.cache.arrays, i, st.LP, st.ok, st.X, st.NG, st.NS,
@@ -456,14 +447,9 @@ class ICMethod:
             rays += pc.rays
             cmap = build_map(pc, FLAG_CAUSTIC)
             r2 = prm.r2_0 * float(np.prod([(j + 1 + prm.alpha) / (j + 2) for j in range(st.iterations)]))
-            while True:
-                with numba.parallel_chunksize(PIXEL_CHUNK):
-                    _caustic_pass(ctx.arrays, cmap, r2, st.ok, st.X, st.NG, st.NS, st.WO, st.MAT, st.BETA, st.CA,
-                                  st.need, st.out_idx, st.stack)
-                need = int(st.need.max())
-                if need <= st.out_idx.shape[1]:
-                    break
-                st.out_idx = np.zeros((st.out_idx.shape[0], max(need, 2 * st.out_idx.shape[1])), np.int64)
+            with numba.parallel_chunksize(PIXEL_CHUNK):
+                PPMMethod._with_room(st, lambda: _caustic_pass(ctx.arrays, cmap, r2, st.ok, st.X, st.NG, st.NS, st.WO,
+                                                               st.MAT, st.BETA, st.CA, st.need, st.out_idx, st.stack))
         _shade(ctx.arrays, st.ok, st.MAT, st.BETA, st.LP, st.E, st.CA, ctx.film.frame, ctx.film.frame_bad)
         st.iterations += 1
         return rays
@@ -489,14 +475,14 @@ class ICMethod:
         """Every kernel once on one pixel and no candidate (the compile probe)."""
         prm = ctx.params
         one = slice(0, 1)
-        empty_map = _empty_map()
+        nothing = empty_map()
         _camera_pass(ctx.arrays, ctx.cam, ctx.smp, prm, st.cache.arrays, 0, st.LP[one], st.ok[one], st.X[one],
                      st.NG[one], st.NS[one], st.WO[one], st.MAT[one], st.BETA[one], st.FOOT[one], st.covered[one],
                      st.E[one], st.tested[one], st.rays_px[one], st.rec)
         _query_pass(st.cache.arrays, prm, np.zeros(0, np.int64), st.X, st.NG, st.NS, st.WO, st.covered, st.E,
                     st.tested)
-        self._add_records(ctx, st, 0, np.zeros(0, np.int64), empty_map, empty_map)
-        _caustic_pass(ctx.arrays, empty_map, 1.0, st.ok[one], st.X[one], st.NG[one], st.NS[one], st.WO[one],
+        self._add_records(ctx, st, 0, np.zeros(0, np.int64), nothing, nothing)
+        _caustic_pass(ctx.arrays, nothing, 1.0, st.ok[one], st.X[one], st.NG[one], st.NS[one], st.WO[one],
                       st.MAT[one], st.BETA[one], st.CA[one], st.need[one], st.out_idx, st.stack)
         _shade(ctx.arrays, st.ok[one], st.MAT[one], st.BETA[one], st.LP[one], st.E[one], st.CA[one],
                ctx.film.frame[one], ctx.film.frame_bad[one])

@@ -41,6 +41,7 @@ from numba import prange
 from raylab._jit import njit, pjit
 from raylab.accel.bvh import intersect
 from raylab.core.vec import dot, hadamard, neg
+from raylab.film import set_frame_pixel
 from raylab.geometry.offset import offset_ray_origin
 from raylab.geometry.primitives import surface_at
 from raylab.integrators import registry
@@ -197,12 +198,7 @@ def _pm_pass(scene, cam, smp, prm, gmap, cmap, index, frame, frame_bad, rays_px,
     for pixel in prange(frame.shape[0]):
         tid = numba.get_thread_id()
         r, g, b, rays = pm_sample(scene, cam, smp, prm, gmap, cmap, pixel, index, heap_d2[tid], heap_idx[tid])
-        if math.isfinite(r) and math.isfinite(g) and math.isfinite(b):
-            frame[pixel, 0] = r
-            frame[pixel, 1] = g
-            frame[pixel, 2] = b
-        else:
-            frame_bad[pixel] += 1
+        set_frame_pixel(frame, frame_bad, pixel, r, g, b)
         rays_px[pixel] = rays
 
 

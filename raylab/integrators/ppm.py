@@ -77,9 +77,9 @@ from raylab.integrators._photoncommon import direct_mis, visible_point
 from raylab.integrators.common import camera_sample, check_opts, resolve_depths, scene_features
 from raylab.integrators.photon import positive_float, positive_int, scene_radius
 from raylab.integrators.subpath import get3, set3
-from raylab.photons.gather import build_map, gather_radius
+from raylab.photons.gather import build_map, empty_map, gather_radius
 from raylab.photons.kdtree import STACK
-from raylab.photons.trace import FLAG_CAUSTIC, FLAGS_NOT_DIRECT, Photons, PhotonTracer
+from raylab.photons.trace import FLAG_CAUSTIC, FLAGS_NOT_DIRECT, PhotonTracer
 
 KIND_PPM = 0
 KIND_SPPM = 1
@@ -275,8 +275,7 @@ class PPMState:
             self.tracer = PhotonTracer(ctx.arrays, ctx.smp, prm.max_depth, FLAG_CAUSTIC, caustic_only=True) \
                 if has_delta else None
             self.mask = FLAG_CAUSTIC
-            self.empty_map = build_map(Photons(*(np.zeros((0, 3), np.float32),) * 3, np.zeros(0, np.int8), 1, 0, 0,
-                                                    np.zeros(3)))
+            self.empty_map = empty_map()
         else:
             self.tracer = PhotonTracer(ctx.arrays, ctx.smp, prm.max_depth, FLAGS_NOT_DIRECT)
             self.mask = FLAGS_NOT_DIRECT

@@ -65,6 +65,13 @@ def build_map(photons, flags=None):
                      1.0 / max(int(photons.n_emitted), 1), *(float(v) for v in photons.origin))
 
 
+def empty_map():
+    """A map without photons, for a kernel that takes a map it will not read."""
+    from raylab.photons.trace import Photons
+    z = np.zeros((0, 3), np.float32)
+    return build_map(Photons(z, z, z, np.zeros(0, np.int8), 1, 0, 0, np.zeros(3)))
+
+
 @njit(inline="always")
 def photon_f(scene, m, wo, ng, ns, pm, j):
     """f(ω_j, ω_o)·|ω_j·n_s|/|ω_j·n_g| of photon ``j`` at the gather point (module docstring)."""
