@@ -11,22 +11,37 @@ uses Veach's expected values: the proposal is splatted with weight a and the cur
     I_p ≈ b · W·H / M · Σ_splats w · L/f        (M mutations; W·H because a pixel is 1/(W·H) of
                                                    the film's primary sample space).
 
-What one iteration is (``spp`` counts them): an **independent run** — a bootstrap of
-``bootstrap`` independent paths gives b̂ = mean f, ``chains`` chain starts are drawn from them
-with probability ∝ f, and the chains make ``mutations``·W·H mutations in all. Because b̂ and the
-starts come from the same bootstrap, E[b̂·h(x̄_t)/f(x̄_t)] = ∫h for every step t of a chain
-(the resampled start has the "density" f·b̂/∫f in expectation, which the chain keeps): the start-up
-bias is removed exactly, not burnt in, and each iteration is an unbiased estimate of the image.
-The iterations are independent, so the driver's batch means over iterations (the spread of the
-iteration images, ``raylab.film``) are the honest standard error — the per-pixel sample variance
-inside a run would not be, its splats are correlated.
+What one iteration is (``spp`` counts them): ``mutations``·W·H more mutations of **persistent
+chains**. The chains are split into ``groups`` (G) independent groups; each group is bootstrapped
+once, in the first iteration — ``bootstrap`` independent paths of its own give b̂_g = mean f and
+its ``chains``/G chain starts, drawn from them with probability ∝ f — and from then on its chains
+only continue: each keeps its state vector, f and current contribution (L, pixel) from one
+iteration to the next, and iteration i makes steps i·n .. (i+1)·n − 1 of every chain (the step
+index, and so iteration i, enters the counters of its random numbers). Because b̂_g and the
+starts come from the same bootstrap, E[b̂_g·h(x̄_t)/f(x̄_t)] = ∫h for every step t of a chain
+(the resampled start has the "density" f·b̂/∫f in expectation, which the chain keeps): the
+start-up bias is removed exactly, not burnt in, at any chain length. Group g splats into an image
+of its own, normalised by its own b̂_g and its own mutation count; the image is the mean of the G
+group images and its standard error their spread, σ = std_g / √G (returned by ``finish``: the
+groups share nothing, while successive iterations of a chain are correlated, so the driver's
+batch means over iterations would underestimate it). Each iteration still writes its part (the
+mean over groups of b̂_g × its splats) into the film frame for the progress display; the mean of
+those frames is the image, but their spread is not its error (a ``rel_error`` budget stops early).
+
+Why these defaults: G = 8 groups give an error estimate with 7 degrees of freedom at the cost of
+8 bootstraps (10 000 paths each, drawn once: b̂'s relative error on ``gap`` is 0.09 per group,
+0.1 % of the image's relMSE at 8 s); 1000 chains in all (125 a group) are enough starts to cover
+the film yet make a few thousand steps each in seconds (fewer chains were no better on ``gap``,
+4000 were worse: too few steps each to explore); 16 mutations per pixel per iteration keep the
+per-iteration overhead (one parallel launch over the chains, the per-group splat sums) small.
 
 Options (``render(..., option=value)``, ``--opt key=value``):
 
-``mutations``   mutations per pixel per iteration (default 4)
-``chains``      chains per iteration (default min(1000, mutations·W·H / 100): at least 100 steps each)
-``bootstrap``   bootstrap paths per iteration (default 100 000, at most a quarter of the iteration's
-                mutations, so the bootstrap costs at most 20 % of the work)
+``mutations``   mutations per pixel per iteration (default 16)
+``chains``      persistent chains in all (default min(1000, mutations·W·H), a multiple of ``groups``;
+                at least ``groups``)
+``groups``      independent groups of chains, each with its own bootstrap and image (default 8, >= 2)
+``bootstrap``   bootstrap paths per group, drawn once (default min(32 768, mutations·W·H))
 ``large_step``  probability of a large step (0.3); ``s1``, ``s2``: Kelemen's 1/1024, 1/64
 ``pss_bounces`` bounces whose dimensions the chain state holds (6); deeper ones get fresh
                 numbers at every proposal (an independence move: still exact)
@@ -36,7 +51,7 @@ Options (``render(..., option=value)``, ``--opt key=value``):
 Where it wins and where it does not: a chain that found a hard-to-sample path (light through a
 narrow gap, a caustic seen in a mirror) explores its neighbourhood with small steps, so such
 paths are found once and reused; the price is correlated noise (blotches at short runs), a
-brightness that depends on b̂ (the whole image's mean is b̂ per iteration), and cost where paths
+brightness that depends on b̂ (each group image's mean is its b̂_g), and cost where paths
 are easy. Unbiased in expectation (above) except that non-finite samples are dropped (counted).
 Measured (``raylab bench --suite mlt``, 64², 8 s, 2 shared cores): relMSE 0.46 against pt-mis's
 0.18 on ``gap`` (0.27 with ``chains=20, mutations=32``: longer chains help) and 20–30× worse
@@ -70,6 +85,14 @@ from raylab.sampling.streams import MLT_STREAM0
 
 SEGMENT_STEPS = 256
 """Steps a chain makes between two flushes of its splat records to the frame."""
+DEFAULT_GROUPS = 8
+"""Independent groups of chains (module docstring: the standard error has G − 1 degrees of freedom)."""
+DEFAULT_CHAINS = 1000
+"""Chains in all (at most the mutations of one iteration), split evenly over the groups."""
+DEFAULT_BOOTSTRAP = 32_768
+"""Bootstrap paths per group (at most the mutations of one iteration), drawn once."""
+DEFAULT_MUTATIONS = 16
+"""Mutations per pixel per iteration."""
 
 
 class MLTParams(NamedTuple):
@@ -83,8 +106,9 @@ class MLTParams(NamedTuple):
     n_cols: int
     n_chains: int
     n_steps: int          # mutations per chain per iteration
-    n_boot: int
+    n_boot: int           # bootstrap paths per group
     expected: int
+    n_groups: int         # independent groups of chains (their spread is the standard error)
 
 
 def _opt_int(opts, key, default, lo, name):
@@ -137,17 +161,21 @@ def make_mlt_params(frozen, opts):
     or unknown option."""
     name = "pssmlt"
     check_opts(opts, ("mutations", "chains", "bootstrap", "large_step", "s1", "s2", "pss_bounces",
-                      "expected_values"), name)
+                      "expected_values", "groups"), name)
     max_depth, rr_depth, nee, s1, s2, n_cols = path_options(frozen, opts, name)
     npix = int(frozen.camera.width) * int(frozen.camera.height)
-    m = _opt_int(opts, "mutations", 4, 1, name) * npix
-    chains = _opt_int(opts, "chains", min(1000, max(1, m // 100)), 1, name)
-    chains = min(chains, m)
-    n_boot = _opt_int(opts, "bootstrap", min(100_000, max(1, m // 4)), 1, name)
+    m = _opt_int(opts, "mutations", DEFAULT_MUTATIONS, 1, name) * npix
+    groups = _opt_int(opts, "groups", DEFAULT_GROUPS, 2, name)
+    chains = _opt_int(opts, "chains", groups * max(1, min(DEFAULT_CHAINS, m) // groups), 1, name)
+    if chains < groups:
+        raise ValueError(f"{name}: chains must be at least groups ({groups}), got {chains!r}")
+    per_group = chains // groups
+    n_boot = _opt_int(opts, "bootstrap", min(DEFAULT_BOOTSTRAP, max(1, m)), 1, name)
     p_large = _opt_float(opts, "large_step", 0.3, 0.0, 1.0, name)
     expected = _opt_bool(opts, "expected_values", True, name)
-    n_steps = -(-m // chains)
-    return MLTParams(max_depth, rr_depth, nee, s1, s2, p_large, n_cols, chains, n_steps, n_boot, int(expected))
+    n_steps = -(-m // (per_group * groups))
+    return MLTParams(max_depth, rr_depth, nee, s1, s2, p_large, n_cols, per_group * groups, n_steps, n_boot,
+                     int(expected), groups)
 
 
 class ChainState:
@@ -170,8 +198,9 @@ class ChainState:
     def sampler(self, seed):
         return make_pss_sampler(self.u, seed)
 
-    def run(self, ctx, smp, n, t0, t1, scale, mode, p_choice, expected):
-        """Steps t0 .. t1-1 of chains 0 .. n-1, their splats added to the frame in chain order."""
+    def run(self, ctx, smp, n, t0, t1, scale, mode, p_choice, expected, sink=None):
+        """Steps t0 .. t1-1 of chains 0 .. n-1, their splats added to the frame in chain order
+        (or handed to ``sink(self, n)`` after every segment)."""
         done = t0
         while done < t1:
             t_end = min(t1, done + self.cap // (2 if expected else 1))
@@ -179,20 +208,32 @@ class ChainState:
                 run_chains(ctx.arrays, ctx.cam, smp, ctx.params, n, done, t_end, self.u, self.cur, self.fx, self.Lx,
                            self.px, self.stats, self.rec_pix, self.rec_rgb, self.cap, self.count, scale, mode,
                            p_choice, expected)
-            add_splat_records(ctx.film.frame, ctx.film.frame_bad, self.rec_pix, self.rec_rgb, self.base[:n],
-                              self.count[:n])
+            if sink is None:
+                add_splat_records(ctx.film.frame, ctx.film.frame_bad, self.rec_pix, self.rec_rgb, self.base[:n],
+                                  self.count[:n])
+            else:
+                sink(self, n)
             done = t_end
 
 
 class MLTState:
+    """The persistent chains of ``G`` groups (rows ``g·C/G ..`` of ``chains``), each group's b̂
+    and its splats summed over the iterations (without b̂: ``acc[g]``)."""
+
     def __init__(self, ctx):
         prm = ctx.params
         steps = min(prm.n_steps, SEGMENT_STEPS)
         self.chains = ChainState(prm.n_chains, prm.n_cols, steps, 2 if prm.expected else 1)
-        self.fb = np.zeros(prm.n_boot)
-        self.rays_b = np.zeros(prm.n_boot, dtype=np.int64)
-        self.b = []                   # b̂ of every iteration
-        self.boot_bad = 0
+        G = prm.n_groups
+        n = ctx.film.n_pixels
+        self.fb = np.zeros(G * prm.n_boot)
+        self.rays_b = np.zeros(G * prm.n_boot, dtype=np.int64)
+        self.b = np.zeros(G)              # b̂ of every group
+        self.acc = np.zeros((G, n, 3))    # Σ over iterations of the group's splats (scale without b̂)
+        self.it = np.zeros((G, n, 3))     # this iteration's splats of each group
+        self.it_bad = np.zeros((G, n), dtype=np.int64)
+        self.started = False
+        self.iterations = 0
 
 
 class PSSMLTMethod:
@@ -204,55 +245,101 @@ class PSSMLTMethod:
     def init_state(self, ctx):
         return MLTState(ctx)
 
-    def _iterate(self, ctx, st, i, n_boot, n_chains, n_steps, force=False):
+    def _start(self, ctx, st, n_boot, per_group, force=False):
+        """The bootstrap of every group (group g: paths g·n_boot .. of one bootstrap, i.e. streams of
+        their own) and its chains' starts resampled ∝ f from it. Returns the rays traced."""
         prm = ctx.params
         ch = st.chains
-        seed_i = iteration_seed(ctx.seed, i)
-        smp = ch.sampler(seed_i)
-        rays = 0
-        # ---- the bootstrap: b̂ = mean f of independent paths ----
-        fb = st.fb[:n_boot]
-        bootstrap_paths(ctx.arrays, ctx.cam, smp, prm, n_boot, st.fb, st.rays_b)
-        rays += int(st.rays_b[:n_boot].sum())
-        if force and not np.sum(fb) > 0.0:
-            fb[:] = 1.0           # the compile probe: run every kernel once, whatever the path found
-        b = float(np.sum(fb)) / n_boot
-        st.b.append(b)
-        if not b > 0.0:
-            return rays           # no light found: this iteration's estimate is the black image
-        # ---- INITIALPATH: chain starts resampled ∝ f from the bootstrap ----
-        pick = resample(fb, n_chains, seed_i)
-        ch.stats[:n_chains, ST_RAYS] = 0.0
-        start_chains(ctx.arrays, ctx.cam, smp, prm, n_chains, MLT_STREAM0 + pick, 0,
-                     np.full(n_chains, -1, dtype=np.int64), ch.u, ch.cur, ch.fx, ch.Lx, ch.px, ch.stats)
-        # ---- the chains ----
-        scale = b * ctx.film.n_pixels / (n_chains * n_steps)
-        ch.run(ctx, smp, n_chains, 0, n_steps, scale, MUT_KELEMEN, prm.p_large, prm.expected)
-        rays += int(ch.stats[:n_chains, ST_RAYS].sum())
-        return rays
+        G = prm.n_groups
+        seed = iteration_seed(ctx.seed, 0)
+        smp = ch.sampler(seed)
+        nb = G * n_boot
+        bootstrap_paths(ctx.arrays, ctx.cam, smp, prm, nb, st.fb, st.rays_b)
+        rays = int(st.rays_b[:nb].sum())
+        src = np.zeros(G * per_group, dtype=np.int64)
+        for g in range(G):
+            fb = st.fb[g * n_boot:(g + 1) * n_boot]
+            if force and not np.sum(fb) > 0.0:
+                fb[:] = 1.0           # the compile probe: run every kernel once, whatever the path found
+            st.b[g] = float(np.sum(fb)) / n_boot
+            if st.b[g] > 0.0:
+                pick = resample(fb, per_group, iteration_seed(ctx.seed, 0, g + 1))
+            else:                     # no light found: the group's image is black (b̂ = 0), its chains idle
+                pick = np.zeros(per_group, dtype=np.int64)
+            src[g * per_group:(g + 1) * per_group] = MLT_STREAM0 + g * n_boot + pick
+        n = G * per_group
+        ch.stats[:n, ST_RAYS] = 0.0
+        start_chains(ctx.arrays, ctx.cam, smp, prm, n, src, 0, np.full(n, -1, dtype=np.int64), ch.u, ch.cur,
+                     ch.fx, ch.Lx, ch.px, ch.stats)
+        st.started = True
+        return rays + int(ch.stats[:n, ST_RAYS].sum())
+
+    def _steps(self, ctx, st, i, per_group, n_steps):
+        """Steps i·n_steps .. (i+1)·n_steps − 1 of every chain (the iteration index enters the
+        counters), their splats summed per group; the film frame gets the mean over the groups of
+        b̂_g times them (an estimate of the image, correlated with the other iterations')."""
+        prm = ctx.params
+        ch = st.chains
+        G = prm.n_groups
+        n = G * per_group
+        st.it[:] = 0.0
+        st.it_bad[:] = 0
+
+        def sink(chs, n_run):
+            for g in range(G):
+                sl = slice(g * per_group, (g + 1) * per_group)
+                add_splat_records(st.it[g], st.it_bad[g], chs.rec_pix, chs.rec_rgb, chs.base[sl], chs.count[sl])
+
+        ch.stats[:n, ST_RAYS] = 0.0
+        scale = ctx.film.n_pixels / (per_group * n_steps)
+        smp = ch.sampler(iteration_seed(ctx.seed, 0))
+        ch.run(ctx, smp, n, i * n_steps, (i + 1) * n_steps, scale, MUT_KELEMEN, prm.p_large, prm.expected, sink)
+        st.acc += st.it
+        frame = ctx.film.frame
+        for g in range(G):
+            frame += (st.b[g] / G) * st.it[g]
+        ctx.film.frame_bad += st.it_bad.sum(0)
+        st.iterations += 1
+        return int(ch.stats[:n, ST_RAYS].sum())
 
     def warmup(self, ctx, st):
-        self._iterate(ctx, st, 0, 1, 1, 1, force=True)
-        st.b = []
+        self._start(ctx, st, 1, 1, force=True)
+        self._steps(ctx, st, 0, 1, 1)
+        st.started = False
+        st.iterations = 0
+        st.acc[:] = 0.0
+        st.b[:] = 0.0
         st.chains.stats[:] = 0.0
 
     def iterate(self, ctx, st, i):
         prm = ctx.params
-        return self._iterate(ctx, st, i, prm.n_boot, prm.n_chains, prm.n_steps)
+        per_group = prm.n_chains // prm.n_groups
+        rays = 0 if st.started else self._start(ctx, st, prm.n_boot, per_group)
+        return rays + self._steps(ctx, st, i, per_group, prm.n_steps)
+
+    def group_images(self, ctx, st):
+        """(G, H, W, 3): every group's image, b̂_g · W·H / M_g · Σ splats (M_g its mutations)."""
+        h, w = ctx.film.height, ctx.film.width
+        return (st.b[:, None, None] * st.acc / max(st.iterations, 1)).reshape(-1, h, w, 3)
 
     def finish(self, ctx, st):
-        return None               # independent iterations: the driver's batch means
+        if st.iterations == 0:
+            return None
+        imgs = self.group_images(ctx, st)
+        G = imgs.shape[0]
+        return imgs.mean(0), imgs.std(0, ddof=1) / math.sqrt(G)   # independent groups: honest errors
 
     def extras(self, ctx, st):
         s = st.chains.stats.sum(0)
         prm = ctx.params
         return {
-            "b": np.array(st.b),
+            "b": st.b.copy(),
             "acceptance_large": s[ST_A_LARGE] / s[ST_N_LARGE] if s[ST_N_LARGE] else math.nan,
             "acceptance_small": s[ST_A_SMALL] / s[ST_N_SMALL] if s[ST_N_SMALL] else math.nan,
             "large_steps": int(s[ST_N_LARGE]), "small_steps": int(s[ST_N_SMALL]),
-            "bad_paths": int(s[ST_BAD]),
-            "chains": prm.n_chains, "mutations_per_chain": prm.n_steps, "bootstrap": prm.n_boot,
+            "bad_paths": int(s[ST_BAD]), "groups": prm.n_groups,
+            "chains": prm.n_chains, "mutations_per_chain": prm.n_steps * st.iterations,
+            "mutations_per_chain_per_iteration": prm.n_steps, "bootstrap": prm.n_boot,
             "state_columns": prm.n_cols,
         }
 
@@ -262,5 +349,5 @@ registry.register(registry.Integrator(
     description="primary-sample-space Metropolis light transport over pt-mis: bootstrap, large and small "
                 "steps, expected values (Lecture §13; Kelemen et al. 2002)",
     kind="iterative", method=PSSMLTMethod(),
-    spp_means="iterations: independent runs of `mutations` (4) mutations per pixel over `chains` chains "
-              "after a bootstrap of `bootstrap` paths"))
+    spp_means="iterations: `mutations` (16) more mutations per pixel of the persistent chains (`chains`, in "
+              "`groups` independent groups, each bootstrapped once from `bootstrap` paths)"))

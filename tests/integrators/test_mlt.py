@@ -4,19 +4,21 @@ The furnaces of ``test_light_transport.py`` and the cbox comparison of ``test_pa
 are generated for these methods too (they are registered as unbiased and iterative); this file
 adds what is particular to Metropolis sampling.
 
-Standard errors: an iteration of either method is an independent run (its own bootstrap or pilot,
-its own chains), so the spread of the iteration images is an honest standard error per pixel
-(batch means over independent runs). Inside a run a chain's splats land on neighbouring pixels,
-so the errors of the pixels of a block cannot be added as if independent: the comparisons with
+Standard errors: an iteration of ``erpt`` is an independent run (its own pilot, its own chains), so
+the spread of the iteration images is an honest standard error per pixel (batch means over
+independent runs). ``pssmlt``'s chains persist across iterations, so its error is the spread of
+its independent groups of chains (``groups``, each with its own bootstrap): the Mitsuba comparison
+runs it with 64 groups, so that its z has 63 degrees of freedom. Inside a run a chain's splats
+land on neighbouring pixels, so the errors of the pixels of a block cannot be added as if independent: the comparisons with
 the references render at the block grid itself — one pixel of the render is one block of the
 reference (exact for the box filter, shared/refs/README.md) — so that a pixel's own error is the
 block's. The white furnace's sphere mean, which pools many correlated pixels, gets its error
 from independent renders.
 
 Thresholds as in ``test_path_agreement.py``: |z| <= 5.5 per block and channel and for the global
-z, mean z² in [0.4, 2.2]; z uses the render's standard error from 128 iterations (a t
-distribution with 127 degrees of freedom, whose tail at 5.5 is 3e-7 per value, ≈ 1e-4 per
-comparison of 288 values).
+z, mean z² in [0.4, 2.2]; z uses the render's standard error from 128 iterations (ERPT) or 64
+groups (pssmlt): a t distribution with 127 (63) degrees of freedom, whose tail at 5.5 is 3e-7
+(8e-7) per value, ≈ 1e-4 (2e-4) per comparison of 288 values.
 """
 import math
 import warnings
@@ -33,7 +35,8 @@ METHODS = ["pssmlt", "erpt"]
 Z_MAX = 5.5
 MEAN_Z2 = (0.4, 2.2)
 # options that give both methods a comparable amount of work per iteration on a tiny film
-REF_OPTS = {"pssmlt": dict(mutations=64), "erpt": dict(samples=16, chains_per_sample=1.0, chain_length=8)}
+REF_OPTS = {"pssmlt": dict(mutations=64, groups=64, bootstrap=8192),
+            "erpt": dict(samples=16, chains_per_sample=1.0, chain_length=8)}
 
 
 # ---- 1. options ---------------------------------------------------------------------------------
@@ -41,6 +44,7 @@ REF_OPTS = {"pssmlt": dict(mutations=64), "erpt": dict(samples=16, chains_per_sa
 @pytest.mark.parametrize("name,opts", [
     ("pssmlt", dict(large_step=1.5)), ("pssmlt", dict(mutations=0)), ("pssmlt", dict(s1=0.1, s2=0.05)),
     ("pssmlt", dict(chains="many")), ("pssmlt", dict(expected_values=1)), ("pssmlt", dict(chain_length=3)),
+    ("pssmlt", dict(groups=1)), ("pssmlt", dict(groups=8, chains=4)),
     ("erpt", dict(chain_length=0)), ("erpt", dict(lens=2.0)), ("erpt", dict(large_step=0.3)),
     ("erpt", dict(chains_per_sample=0.0))])
 def test01_bad_options_are_clear_errors(name, opts):
@@ -90,7 +94,8 @@ def test04_white_furnace_sphere(name):
 
 # ---- 3. determinism ------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("name,opts", [("pssmlt", dict(mutations=64)),          # 4 chains of 4096 steps: 16 segments
+# pssmlt: 2 groups of 4 chains, 2048 steps each per iteration (8 segments), continued in iteration 2
+@pytest.mark.parametrize("name,opts", [("pssmlt", dict(mutations=64, chains=8, groups=2)),
                                        ("erpt", dict(chain_length=300, chains_per_sample=0.5))])
 def test05_bit_identical_at_1_and_2_threads(name, opts, monkeypatch):
     """Long chains (flushed in segments of 256 steps) and, for ERPT, chains run in batches of 8:
@@ -104,6 +109,8 @@ def test05_bit_identical_at_1_and_2_threads(name, opts, monkeypatch):
     c = render(fr, integrator=name, spp=2, seed=5, threads=2, progress=False, **opts)
     assert not np.array_equal(a.image, c.image)
     assert repr(a.extras) == repr(b.extras)
+    if name == "pssmlt":       # the chains persisted: two iterations' steps each
+        assert a.extras["mutations_per_chain"] == 2 * a.extras["mutations_per_chain_per_iteration"] == 4096
 
 
 # ---- 4. Mitsuba references -----------------------------------------------------------------------
