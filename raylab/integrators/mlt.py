@@ -26,22 +26,29 @@ group images and its standard error their spread, σ = std_g / √G (returned by
 groups share nothing, while successive iterations of a chain are correlated, so the driver's
 batch means over iterations would underestimate it). Each iteration still writes its part (the
 mean over groups of b̂_g × its splats) into the film frame for the progress display; the mean of
-those frames is the image, but their spread is not its error (a ``rel_error`` budget stops early).
+those frames is the image, but their spread is not its error (a ``rel_error`` budget stops early);
+``finish`` replaces the film's batch means by the G group means (``RenderResult.batch_means``).
 
-Why these defaults: G = 8 groups give an error estimate with 7 degrees of freedom at the cost of
-8 bootstraps (10 000 paths each, drawn once: b̂'s relative error on ``gap`` is 0.09 per group,
-0.1 % of the image's relMSE at 8 s); 1000 chains in all (125 a group) are enough starts to cover
-the film yet make a few thousand steps each in seconds (fewer chains were no better on ``gap``,
-4000 were worse: too few steps each to explore); 16 mutations per pixel per iteration keep the
-per-iteration overhead (one parallel launch over the chains, the per-group splat sums) small.
+Why these defaults: G = 32 groups give an error estimate with 31 degrees of freedom (with 8, a
+z of 5.5 in one of 200 pixels is a 1-in-6 event and the error of the error is 25 %) at the cost
+of one bootstrap of 262 144 paths in all, 8 192 a group, drawn once. The bootstrap is the one
+error that iterations do not reduce: b̂_g scales group g's whole image, so the image keeps a
+relative error of about sd(f)/(mean f · sqrt(G · bootstrap)) however long it runs, and with too
+few paths a heavy-tailed f makes b̂ and the error estimate unreliable (``veach_mis`` with 1 024
+paths a group: the groups agree with each other but not with Mitsuba, mean z² 22; with 8 192,
+1.1). On ``gap`` b̂'s relative error is 0.13 a group, 0.02 for the image: 0.2 % of its relMSE at
+8 s; raise ``bootstrap`` for long renders. 1000 chains in all (992: 31 a group) are enough
+starts to cover the film yet make a thousand steps and more each in seconds (240 chains did as
+well on ``gap``, 4000 worse: too few steps each); 16 mutations per pixel per iteration keep the
+per-iteration overhead small (at 4, 1000 chains made a third fewer mutations in the same time).
 
 Options (``render(..., option=value)``, ``--opt key=value``):
 
 ``mutations``   mutations per pixel per iteration (default 16)
 ``chains``      persistent chains in all (default min(1000, mutations·W·H), a multiple of ``groups``;
                 at least ``groups``)
-``groups``      independent groups of chains, each with its own bootstrap and image (default 8, >= 2)
-``bootstrap``   bootstrap paths per group, drawn once (default min(32 768, mutations·W·H))
+``groups``      independent groups of chains, each with its own bootstrap and image (default 32, >= 2)
+``bootstrap``   bootstrap paths per group, drawn once (default 262 144 / groups: 8 192)
 ``large_step``  probability of a large step (0.3); ``s1``, ``s2``: Kelemen's 1/1024, 1/64
 ``pss_bounces`` bounces whose dimensions the chain state holds (6); deeper ones get fresh
                 numbers at every proposal (an independence move: still exact)
@@ -53,11 +60,16 @@ narrow gap, a caustic seen in a mirror) explores its neighbourhood with small st
 paths are found once and reused; the price is correlated noise (blotches at short runs), a
 brightness that depends on b̂ (each group image's mean is its b̂_g), and cost where paths
 are easy. Unbiased in expectation (above) except that non-finite samples are dropped (counted).
-Measured (``raylab bench --suite mlt``, 64², 8 s, 2 shared cores): relMSE 0.46 against pt-mis's
-0.18 on ``gap`` (0.27 with ``chains=20, mutations=32``: longer chains help) and 20–30× worse
-than pt-mis on cbox, where a fifth of f is the light seen directly; the chains make 35–85 %
-small-step and 3–50 % large-step acceptances, and a mutation costs about 1.5× a pt-mis sample
-(the eager mutation and the splats). Its errors are honest (MSE/σ² = 0.95–1.05 on every scene).
+Measured (equal-time renders of ``gap`` at 64² as the ``mlt`` suite does, 8 s, seeds 0 and 1,
+2 shared, loaded AMD EPYC cores, one run): relMSE 0.21 / 0.26 against pt-mis's 0.18 / 0.18 and
+bdpt's 0.10 / 0.096 — 0.76× pt-mis's efficiency 1/(relMSE·t), bdpt 1.8×. The independent runs it
+made before (≈ 100 mutations a chain, a bootstrap per iteration) gave 0.43 in the same conditions:
+persistent chains double the efficiency, but the target of 3× pt-mis is not met. The error falls
+like 1/mutations whatever the chain count (240 to 1000), so on ``gap`` a mutation is worth about
+a pt-mis sample while costing more: the chains make 36 % small-step and 3 % large-step
+acceptances (35–85 % and 3–50 % over the scenes), and a mutation costs about 1.5× a pt-mis
+sample (the eager mutation and the splats). Its errors are honest: MSE/σ² 0.96–1.11 on cbox
+(4 renders of 4 s at 64², mean 1.02; relMSE 8e-3) and 0.94–1.04 on ``gap``.
 Not yet: ``pssmlt`` over ``bdpt``; lazy mutation. ``lectures/13_mlt_erpt.py`` shows it.
 
 References
@@ -85,12 +97,12 @@ from raylab.sampling.streams import MLT_STREAM0
 
 SEGMENT_STEPS = 256
 """Steps a chain makes between two flushes of its splat records to the frame."""
-DEFAULT_GROUPS = 8
+DEFAULT_GROUPS = 32
 """Independent groups of chains (module docstring: the standard error has G − 1 degrees of freedom)."""
 DEFAULT_CHAINS = 1000
 """Chains in all (at most the mutations of one iteration), split evenly over the groups."""
-DEFAULT_BOOTSTRAP = 32_768
-"""Bootstrap paths per group (at most the mutations of one iteration), drawn once."""
+DEFAULT_BOOTSTRAP = 262_144
+"""Bootstrap paths in all, drawn once and split evenly over the groups."""
 DEFAULT_MUTATIONS = 16
 """Mutations per pixel per iteration."""
 
@@ -170,7 +182,7 @@ def make_mlt_params(frozen, opts):
     if chains < groups:
         raise ValueError(f"{name}: chains must be at least groups ({groups}), got {chains!r}")
     per_group = chains // groups
-    n_boot = _opt_int(opts, "bootstrap", min(DEFAULT_BOOTSTRAP, max(1, m)), 1, name)
+    n_boot = _opt_int(opts, "bootstrap", max(1, DEFAULT_BOOTSTRAP // groups), 1, name)
     p_large = _opt_float(opts, "large_step", 0.3, 0.0, 1.0, name)
     expected = _opt_bool(opts, "expected_values", True, name)
     n_steps = -(-m // (per_group * groups))
@@ -327,6 +339,9 @@ class PSSMLTMethod:
             return None
         imgs = self.group_images(ctx, st)
         G = imgs.shape[0]
+        # the batch means reported (RenderResult.batch_means) are the groups' image means: independent
+        # batches, whose spread is the error of the image mean (the iterations' frames are correlated)
+        ctx.film.frame_means = list(imgs.reshape(G, -1, 3).mean(1))
         return imgs.mean(0), imgs.std(0, ddof=1) / math.sqrt(G)   # independent groups: honest errors
 
     def extras(self, ctx, st):

@@ -9,8 +9,8 @@ the spread of the iteration images is an honest standard error per pixel (batch 
 independent runs). ``pssmlt``'s chains persist across iterations, so its error is the spread of
 its independent groups of chains (``groups``, each with its own bootstrap): the Mitsuba comparison
 runs it with 64 groups, so that its z has 63 degrees of freedom. Inside a run a chain's splats
-land on neighbouring pixels, so the errors of the pixels of a block cannot be added as if independent: the comparisons with
-the references render at the block grid itself — one pixel of the render is one block of the
+land on neighbouring pixels, so the errors of the pixels of a block cannot be added as if
+independent: the comparisons with the references render at the block grid itself — one pixel of the render is one block of the
 reference (exact for the box filter, shared/refs/README.md) — so that a pixel's own error is the
 block's. The white furnace's sphere mean, which pools many correlated pixels, gets its error
 from independent renders.
