@@ -123,6 +123,31 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
 
 # ---- render ----
 
+def _render_on_dask(args, opts):
+    """``raylab render --dask ADDRESS``: the render split into tasks (raylab.cluster)."""
+    from raylab import cluster
+    from raylab.image import write_image
+    if args.time or args.rel_error or args.adaptive:
+        raise CLIError("--dask splits a render into sample ranges: give --spp N, not --time, --rel-error or "
+                       "--adaptive")
+    kw = {k: v for k, v in dict(width=args.width, height=args.height, max_depth=args.max_depth,
+                                rr_depth=args.rr_depth, threads=args.threads).items() if v is not None}
+    with _one_line_warnings():
+        try:
+            res = cluster.render(args.scene, integrator=args.integrator, spp=args.spp, seed=args.seed,
+                                 dask=args.dask, tasks=args.dask_tasks, sampler=args.sampler, **kw, **opts)
+        except (OSError, TimeoutError) as e:
+            raise CLIError(f"--dask {args.dask}: cannot reach the scheduler ({e})") from None
+    write_image(args.output, res.image)
+    if args.stderr_out:
+        write_image(args.stderr_out, res.stderr)
+    if not args.quiet:
+        how = "sample ranges" if res.mode == "samples" else "independent runs"
+        print(f"wrote {args.output}: {args.integrator}, {res.samples:,} samples in {res.tasks} tasks ({how}) on "
+              f"{args.dask}, {res.wall:.2f} s wall")
+    return 0
+
+
 def add_render_parser(subparsers):
     p = subparsers.add_parser("render", help="render a scene to an image",
                               description="Render SCENE (a built-in name or a Mitsuba XML file) progressively "
@@ -150,6 +175,9 @@ def add_render_parser(subparsers):
     p.add_argument("--stderr-out", metavar="FILE", help="also write the standard-error image")
     p.add_argument("--opt", type=_option, action="append", default=[], metavar="KEY=VALUE",
                    help="integrator option, e.g. --opt distance=0.5 for ao (repeatable)")
+    p.add_argument("--dask", metavar="ADDRESS", help="split the samples into tasks on this Dask scheduler "
+                   "(needs the 'distributed' package; give --spp; raylab.cluster says how methods split)")
+    p.add_argument("--dask-tasks", type=_positive_int, metavar="N", help="tasks for --dask (default: 2 per worker thread)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar or summary")
     p.set_defaults(func=cmd_render)
     return p
@@ -165,6 +193,10 @@ def cmd_render(args):
                            "expected two different files (the standard-error image would replace the render)")
         _check_writable(args.stderr_out, "stderr image")
     opts = dict(args.opt)
+    if args.dask:
+        return _render_on_dask(args, opts)
+    elif args.dask_tasks:
+        raise CLIError("--dask-tasks needs --dask ADDRESS")
     with _one_line_warnings():
         result = render(args.scene, integrator=args.integrator, spp=args.spp, time=args.time,
                         rel_error=args.rel_error, seed=args.seed, threads=args.threads, width=args.width,

@@ -132,6 +132,7 @@ class RenderContext(NamedTuple):
     frozen : FrozenScene (after the overrides)   arrays : its SceneArrays   cam : Camera
     smp : Sampler   params : the integrator's parameters   film : raylab.film.Film
     seed : int   integrator : str (the registered name)
+    first_sample : int (the first sample / iteration number of this render: ``render(first_sample=)``)
     """
     frozen: object
     arrays: object
@@ -141,6 +142,7 @@ class RenderContext(NamedTuple):
     film: object
     seed: int
     integrator: str
+    first_sample: int = 0
 
 
 # ---------------------------------------------------------------------------------------------
@@ -283,7 +285,7 @@ def check_clip_planes(frozen):
 def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed=0, threads=None,
            width=None, height=None, max_depth=None, rr_depth=None, sampler="independent", adaptive=False,
            progress=True, *, tile=16, chunk=None, pass_seconds=PASS_SECONDS, min_spp=MIN_SPP_FOR_ERROR,
-           **opts):
+           first_sample=0, sampler_spp=None, keep_film=False, **opts):
     """Render ``scene`` with ``integrator`` progressively until a stopping rule is met.
 
     Parameters
@@ -326,6 +328,15 @@ def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed
         Target duration of a pass.
     min_spp : int
         Samples per pixel before the relative-error rule applies.
+    first_sample : int
+        Number the samples of every pixel from here (an iterative method: its iterations), so a
+        render of ``spp`` samples from ``first_sample`` is one range of a longer render, as
+        :mod:`raylab.cluster` splits one across machines.
+    sampler_spp : int, optional
+        The sample count the sampler is built for (a stratified sampler's strata): the whole
+        render's, when this one is a range of it.
+    keep_film : bool
+        Put the film (per-pixel sums, sums of squares and counts) in ``extras["film"]``.
     **opts
         Options of the integrator (e.g. ``distance`` for ``ao``); unknown ones are an error.
 
@@ -374,12 +385,13 @@ def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed
         spp = _check_int("scene spp", frozen.settings.get("spp") or DEFAULT_SPP, 1)
 
     from raylab.sampling.sampler import make_sampler
-    smp = make_sampler(sampler, seed=seed, spp=spp if spp is not None else 1)
+    first_sample = _check_int("first_sample", first_sample, 0, allow_none=False)
+    smp = make_sampler(sampler, seed=seed, spp=sampler_spp or (spp if spp is not None else 1))
     user_opts = dict(opts)
     full_opts = dict(user_opts, max_depth=max_depth, rr_depth=rr_depth, features=scene_features(frozen))
     params = integ.make_params(frozen, full_opts)
     film = Film(int(cam.width), int(cam.height))
-    ctx = RenderContext(frozen, frozen.arrays, cam, smp, params, film, seed, integrator)
+    ctx = RenderContext(frozen, frozen.arrays, cam, smp, params, film, seed, integrator, first_sample)
 
     setup_time = _time.perf_counter() - t_setup
     prev_threads = numba.get_num_threads()
@@ -419,6 +431,8 @@ def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed
         extras = integ.method.extras(ctx, state)
     if finished is not None:
         image, stderr = finished
+    if keep_film:
+        extras = dict(extras, film=film)
     rel = mean_relative_error(image, stderr) if int(spp_img.min()) >= 2 else math.nan
     msg = bad_sample_message(bad)
     if msg is not None:
@@ -451,8 +465,8 @@ def _run_pixel_passes(integ, ctx, sched, bar, progress, tile, adaptive):
 
     def run(pix, n):
         nonlocal passes
-        render_pass(ctx.arrays, ctx.cam, ctx.smp, ctx.params, pix, counts[pix], int(n), film.acc_sum, film.acc_sq,
-                    film.acc_bad, film.acc_rays)
+        render_pass(ctx.arrays, ctx.cam, ctx.smp, ctx.params, pix, counts[pix] + ctx.first_sample, int(n),
+                    film.acc_sum, film.acc_sq, film.acc_bad, film.acc_rays)
         counts[pix] += n
         passes += 1
 
@@ -538,7 +552,7 @@ def _run_iterations(integ, ctx, sched, bar, progress, tile, adaptive):
             size = sched.next_size(elapsed, i, probe=1)
             tp = _time.perf_counter()
             for _ in range(size):
-                film.rays += int(method.iterate(ctx, state, i))
+                film.rays += int(method.iterate(ctx, state, i + ctx.first_sample))
                 film.commit()
                 i += 1
             sched.record(size, _time.perf_counter() - tp)

@@ -31,6 +31,8 @@ def add_parser(subparsers):
                    "or $RAYLAB_MITSUBA_VARIANT")
     p.add_argument("--out", default="figures", help="output folder for CSV/JSON/tables/plots (default figures/)")
     p.add_argument("--prefix", default="bench", help="file name prefix of the outputs")
+    p.add_argument("--dask", metavar="ADDRESS", help="run every (scene, integrator, budget, seed) as a task on this Dask "
+                   "scheduler (needs 'distributed'); references are made locally first")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=run)
     return p
@@ -95,20 +97,42 @@ def run_ic(args):
 
 def run(args):
     from raylab.bench.plots import efficiency_table, write_outputs
-    from raylab.bench.suite import run_bench
+    from raylab.bench.suite import radiance_integrators, run_bench, suite_seconds
     suite = dict(SUITES[args.suite])
     spp = args.spp if args.spp or args.time else suite["spp"]
     times = args.time if args.spp or args.time else suite["times"]
-    result = run_bench(
-        scenes=args.scene or suite["scenes"], integrators=args.integrator or suite["integrators"],
-        spp=spp, times=times, seeds=list(range(args.seeds)) if args.seeds else suite["seeds"],
-        scale=args.scale or suite["scale"], reference=args.reference, reference_se=args.reference_se,
-        make_ref=args.make_reference or suite.get("make_ref", False),
-        ref_spp=args.reference_spp, ref_time=None if args.reference_spp else suite.get("ref_time"),
-        ref_integrator=suite.get("ref_integrator", "pt-mis"), sampler=args.sampler, threads=args.threads,
-        mitsuba=args.mitsuba, progress=False, log=(lambda *a: None) if args.quiet else print)
-    paths = write_outputs(result, pathlib.Path(args.out), prefix=args.prefix)
+    seeds = list(range(args.seeds)) if args.seeds else suite["seeds"]
+    scenes = args.scene or suite["scenes"]
+    integrators = args.integrator or suite["integrators"]
+    if integrators == "radiance":
+        integrators = radiance_integrators()
+    bar = None
+    if times and integrators and not isinstance(integrators, str):
+        seconds = suite_seconds(dict(scenes=scenes, times=times, seeds=seeds), len(integrators))
+        if not args.quiet:
+            print(f"[bench] suite {args.suite}: {len(scenes)} scenes × {len(integrators)} integrators × "
+                  f"{len(times)} budgets × {len(seeds)} seeds = {seconds / 60:.0f} min of rendering, plus "
+                  f"compiling and any reference not yet cached", flush=True)
+            from tqdm import tqdm
+            bar = tqdm(total=seconds, desc=f"suite {args.suite}", unit="s", file=sys.stderr, dynamic_ncols=True)
+    try:
+        result = run_bench(
+            scenes=scenes, integrators=integrators, spp=spp, times=times, seeds=seeds,
+            scale=args.scale or suite["scale"], reference=args.reference, reference_se=args.reference_se,
+            make_ref=args.make_reference or suite.get("make_ref", False) or bool(suite.get("refs")),
+            ref_spp=args.reference_spp, ref_time=None if args.reference_spp else suite.get("ref_time"),
+            ref_integrator=suite.get("ref_integrator", "pt-mis"), refs=suite.get("refs"), sampler=args.sampler,
+            threads=args.threads, mitsuba=args.mitsuba, progress=False, bar=bar, dask=args.dask,
+            log=(lambda *a: None) if args.quiet or bar is not None else print)
+    finally:
+        if bar is not None:
+            bar.close()
+    out = pathlib.Path(args.out)
+    paths = write_outputs(result, out, prefix=args.prefix)
     print(efficiency_table(result))
+    if suite.get("report") == "lecture18":
+        from raylab.bench.lecture18 import report
+        paths += report(result, out, prefix=f"{args.prefix}_lecture18")[1]
     for p in paths:
         print(f"wrote {p}")
     return 0

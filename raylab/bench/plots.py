@@ -14,6 +14,20 @@ def _plt():
     return plt
 
 
+def machine_label():
+    """Cores and CPU model of this machine, for the figures (timings are only comparable on one)."""
+    import os
+    model = ""
+    try:
+        for line in pathlib.Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{os.cpu_count()} cores, {model or 'unknown CPU'}"
+
+
 def plot_error_vs_time(result, path, scene):
     """Log-log relative RMSE (√relMSE) against render seconds, one curve per integrator, the
     −1/2 slope every unbiased Monte Carlo method should follow, and the reference's error floor."""
@@ -38,7 +52,7 @@ def plot_error_vs_time(result, path, scene):
     ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("render time [s] (compile time excluded)")
     ax.set_ylabel("relative RMSE  √relMSE")
-    ax.set_title(f"error vs time: {pathlib.Path(scene).stem}")
+    ax.set_title(f"error vs time: {pathlib.Path(scene).stem}\n{machine_label()}", fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()

@@ -7,13 +7,14 @@ tells variance from bias.
 """
 import math
 import os
+import pathlib
 import time as _time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from raylab.bench import metrics
-from raylab.bench.references import find_shared_reference, load_reference_file, make_reference
+from raylab.bench.references import Reference, find_shared_reference, load_reference_file, make_reference
 
 SUITES = {
     # A few minutes on 2 cores: the README figure and the CI smoke test use this.
@@ -36,6 +37,24 @@ SUITES = {
     "mlt": dict(scenes=["cornell", "veach-mis", "caustic", "gap"], integrators=["pt-mis", "bdpt", "pssmlt", "erpt"],
                 spp=None, times=[2.0, 8.0], seeds=[0, 1], scale=4, make_ref=True, ref_integrator="bdpt",
                 ref_time=900.0),
+    # Path tracing alone: the four estimators of Lecture §8–11 at equal time on the Mitsuba scenes (≈ 1 min).
+    "pt": dict(scenes=["cornell", "veach-mis", "caustic"], integrators=["pt-uniform", "pt-cosine", "pt-nee", "pt-mis"],
+               spp=None, times=[1.0, 4.0], seeds=[0], scale=2),
+    # Caustics seen directly, in a mirror (SDS) and through glass: the methods built for them (≈ 4 min).
+    "caustics": dict(scenes=["caustic", "caustic-mirror", "cornell-glass"],
+                     integrators=["pt-mis", "bdpt", "pssmlt", "ppm", "sppm", "pt-ppm", "pm-fg-ic-ppm"],
+                     spp=None, times=[1.0, 4.0], seeds=[0], scale=4,
+                     refs={"caustic-mirror": dict(integrator="pt-mis", time=600.0),
+                           "cornell-glass": dict(integrator="pt-mis", time=300.0)}),
+    # Lecture §18: every radiance method on one scene per light-transport effect, at two equal-time
+    # budgets, scored on the lecture's functionality / speed / simplicity scales
+    # (raylab.bench.lecture18; ≈ 35 min, up to an hour with the references made the first time).
+    "lecture18": dict(scenes=["cornell", "veach-mis", "caustic", "caustic-mirror", "gap", "cornell-point"],
+                      integrators="radiance", spp=None, times=[2.0, 8.0], seeds=[0], scale=4,
+                      refs={"caustic-mirror": dict(integrator="pt-mis", time=600.0),
+                            "cornell-point": dict(integrator="pt-mis", time=300.0),
+                            "gap": dict(integrator="bdpt", time=900.0, full=True)},
+                      report="lecture18"),
     # The full figures: finer budgets, several seeds, full resolution.
     "full": dict(scenes=["cornell", "veach-mis", "caustic"], integrators=None, spp=None,
                  times=[1.0, 2.0, 4.0, 8.0, 16.0], seeds=[0, 1, 2], scale=1),
@@ -70,6 +89,18 @@ class BenchResult:
         return rows
 
 
+def radiance_integrators():
+    """Every registered integrator that renders radiance: all but the AOVs (normals, albedo, ...)."""
+    from raylab.integrators import registry
+    from raylab.bench.lecture18 import _defining_module
+    return [n for n in registry.names() if not _defining_module(registry.get(n).make_params).endswith(".aov")]
+
+
+def suite_seconds(suite, n_integrators):
+    """The rendering seconds a time-budgeted suite spends (compiling and references not included)."""
+    return len(suite["scenes"]) * n_integrators * sum(suite.get("times") or ()) * len(suite["seeds"])
+
+
 def default_unbiased_integrators(kind=None):
     """Every registered integrator that is unbiased and renders radiance (not an AOV), of one
     ``kind`` ("pixel", "iterative") or all."""
@@ -78,14 +109,27 @@ def default_unbiased_integrators(kind=None):
 
 
 def resolve_reference(scene, frozen, width, height, reference=None, reference_se=None,
-                      make_ref=False, ref_spp=None, ref_time=None, progress=True, ref_integrator="pt-mis"):
-    """The reference for ``scene`` at the benchmark resolution, or None when there is none
-    (``make_ref``: a long ``ref_integrator`` render at the scene's resolution, cached)."""
-    if reference is not None:
+                      make_ref=False, ref_spp=None, ref_time=None, progress=True, ref_integrator="pt-mis",
+                      spec=None):
+    """The reference for ``scene`` at the benchmark resolution, or None when there is none.
+
+    ``reference``: a file (or a :class:`Reference`); else the ``shared/refs`` one; else, with
+    ``make_ref``, a long render, cached: ``spec`` (a suite's per-scene ``refs`` entry: integrator,
+    time, ``full``) or ``ref_integrator`` for ``ref_spp`` / ``ref_time`` at the scene's resolution.
+    A ``spec`` without ``full`` renders at the benchmark resolution: the same noise for a fraction
+    of the time, since a reference's error per pixel depends on its samples per pixel only."""
+    if isinstance(reference, Reference):
+        ref = reference
+    elif reference is not None:
         ref = load_reference_file(reference, reference_se)
     else:
         ref = find_shared_reference(scene)
-        if ref is None and make_ref:
+        if ref is None and make_ref and spec is not None:
+            full = spec.get("full", False)
+            ref = make_reference(scene, width=frozen.settings["width"] if full else width,
+                                 height=frozen.settings["height"] if full else height,
+                                 integrator=spec["integrator"], time=spec["time"], progress=progress)
+        elif ref is None and make_ref:
             ref = make_reference(scene, width=frozen.settings["width"], height=frozen.settings["height"],
                                  integrator=ref_integrator, spp=ref_spp, time=ref_time, progress=progress)
     if ref is None:
@@ -96,7 +140,7 @@ def resolve_reference(scene, frozen, width, height, reference=None, reference_se
 def run_bench(scenes, integrators=None, spp=None, times=None, seeds=(0,), scale=1, width=None, height=None,
               reference=None, reference_se=None, make_ref=False, ref_spp=None, ref_time=None,
               sampler="independent", threads=None, mitsuba=False, progress=False, log=print, ref_integrator="pt-mis",
-              **render_opts):
+              refs=None, bar=None, dask=None, **render_opts):
     """Benchmark every integrator on every scene at every budget.
 
     Parameters
@@ -109,7 +153,10 @@ def run_bench(scenes, integrators=None, spp=None, times=None, seeds=(0,), scale=
         scale×scale block mean (exact for the box filter).
     reference, reference_se : an image file (and its standard error) to use instead of the
         automatic ``shared/refs`` lookup; ``make_ref`` renders and caches one when none is found
-        (with ``ref_integrator``).
+        (with ``ref_integrator``, or per scene as ``refs[scene]`` says: see :func:`resolve_reference`).
+    bar : a ``tqdm`` bar over the suite's rendering seconds, advanced by each render's budget.
+    dask : a Dask scheduler address or ``distributed.Client``: every (scene, integrator, budget,
+        seed) point becomes a task (:mod:`raylab.cluster`); references are resolved here first.
     mitsuba : also run Mitsuba 3's ``path`` integrator (when installed) at the same spp.
     **render_opts : passed to every ``raylab.render`` call (e.g. ``max_depth``).
     """
@@ -120,36 +167,63 @@ def run_bench(scenes, integrators=None, spp=None, times=None, seeds=(0,), scale=
     budgets = [("spp", int(n)) for n in (spp or [])] + [("time", float(t)) for t in (times or [])]
     if integrators in ("pixel", "iterative"):
         integrators = default_unbiased_integrators(integrators)
+    elif integrators == "radiance":
+        integrators = radiance_integrators()
     integrators = list(integrators or default_unbiased_integrators())
     result = BenchResult()
+    plan = []       # (scene, frozen, w, h, ref, integrator, budget kind, budget, seed), in report order
     for scene in scenes:
         frozen = load(str(scene))
         w = width or frozen.settings["width"] // scale
         h = height or frozen.settings["height"] // scale
         ref = resolve_reference(scene, frozen, w, h, reference, reference_se, make_ref, ref_spp, ref_time, progress,
-                                ref_integrator)
+                                ref_integrator, (refs or {}).get(str(scene)))
         result.references[str(scene)] = ref
         if ref is None:
             log(f"[bench] {scene}: no reference (give --reference or --make-reference); errors are NaN")
-        for integ in integrators:
+        plan += [(str(scene), frozen, w, h, ref, integ, kind, budget, seed)
+                 for integ in integrators for kind, budget in budgets for seed in seeds]
+
+    warm_times = {}
+
+    def measure(scene, frozen, w, h, integ, kind, budget, seed):
+        if (scene, integ) not in warm_times:   # the compile probe, kept out of the timed render
             t0 = _time.perf_counter()
             warm = render(frozen, integrator=integ, spp=1, width=8, height=8, seed=0, threads=threads,
                           sampler=sampler, progress=False, **render_opts)
-            compile_time = max(warm.compile_time, _time.perf_counter() - t0 - warm.elapsed + warm.compile_time)
-            for kind, budget in budgets:
-                for seed in seeds:
-                    kw = dict(spp=budget) if kind == "spp" else dict(time=budget)
-                    res = render(frozen, integrator=integ, width=w, height=h, seed=int(seed), threads=threads,
-                                 sampler=sampler, progress=progress, **kw, **render_opts)
-                    p = _point(str(scene), integ, kind, budget, int(seed), res, ref, compile_time)
-                    result.points.append(p)
-                    if seed == seeds[0]:
-                        result.images[(str(scene), integ, f"{kind}={budget:g}")] = np.asarray(res.image)
-                    acc = "".join(f" {k}={v:.3f}" for k, v in p.items() if k.startswith("acceptance"))
-                    log(f"[bench] {scene:>10} {integ:>10} {kind}={budget:<6g} seed={seed} "
-                        f"t={p['time']:.3f}s spp={p['spp']:.1f} relMSE={p['relmse']:.3e} mse/var={p['mse_over_var']:.2f}"
-                        f"{acc}")
-        if mitsuba:
+            warm_times[(scene, integ)] = max(warm.compile_time,
+                                             _time.perf_counter() - t0 - warm.elapsed + warm.compile_time)
+        kw = dict(spp=budget) if kind == "spp" else dict(time=budget)
+        res = render(frozen, integrator=integ, width=w, height=h, seed=int(seed), threads=threads,
+                     sampler=sampler, progress=progress, **kw, **render_opts)
+        return res, warm_times[(scene, integ)]
+
+    if dask is not None:    # every point a task (raylab.cluster); the results come back in plan order
+        from raylab import cluster
+        client, owned = cluster._client(dask)
+        try:
+            results = cluster.run_points(client, [(sc, integ, kind, budget, seed, w, h, threads, sampler, render_opts)
+                                                   for sc, _, w, h, _, integ, kind, budget, seed in plan])
+        finally:
+            if owned:
+                client.close()
+    else:
+        results = (measure(sc, fr, w, h, integ, kind, budget, seed) for sc, fr, w, h, _, integ, kind, budget, seed in plan)
+    for (scene, _, _, _, ref, integ, kind, budget, seed), (res, compile_time) in zip(plan, results):
+        p = _point(scene, integ, kind, budget, int(seed), res, ref, compile_time)
+        result.points.append(p)
+        if bar is not None:
+            bar.set_postfix_str(f"{pathlib.Path(scene).stem} {integ}", refresh=False)
+            bar.update(budget if kind == "time" else 0)
+        if seed == seeds[0]:
+            result.images[(scene, integ, f"{kind}={budget:g}")] = np.asarray(res.image)
+        acc = "".join(f" {k}={v:.3f}" for k, v in p.items() if k.startswith("acceptance"))
+        log(f"[bench] {scene:>10} {integ:>10} {kind}={budget:<6g} seed={seed} "
+            f"t={p['time']:.3f}s spp={p['spp']:.1f} relMSE={p['relmse']:.3e} mse/var={p['mse_over_var']:.2f}"
+            f"{acc}")
+    if mitsuba:
+        for scene in scenes:
+            sc, _, w, h, ref = next(item[:5] for item in plan if item[0] == str(scene))
             result.peers.extend(run_mitsuba_peer(scene, w, h, [b for k, b in budgets if k == "spp"], seeds, ref, log))
     return result
 

@@ -204,6 +204,31 @@ def caustic():
     return s
 
 
+def caustic_mirror():
+    """Caustics seen in a mirror (Lecture §18's SDS paths): the ``caustic`` scene's glass sphere
+    raised to float 0.5 above the floor, so its caustic spreads into a wide bright disc, and a
+    mirror ceiling at y = 3 the camera looks up into. Every pixel sees the floor, the disc and
+    the sphere by reflection — light → glass → floor → mirror → eye. A path tracer finds these
+    paths only by BSDF-sampling the small light through the sphere from the floor; next-event
+    estimation alone never does; light tracing cannot connect them to the eye at all; photon
+    methods gather them at the floor."""
+    s = Scene("caustic-mirror", source="caustic-mirror")
+    _mitsuba_settings(s, 256, 256, 64)
+    s.add_rectangle(_tf(T.scale((4, 4, 1)), _rot((1, 0, 0), -90)), mp.twosided(mp.diffuse((0.8, 0.8, 0.8))),
+                    name="floor")
+    s.add_rectangle(_tf(T.scale((4, 4, 1)), T.translate((0, 4, -2))), mp.twosided(mp.diffuse((0.6, 0.65, 0.7))),
+                    name="back wall")
+    s.add_rectangle(_tf(T.scale((4, 4, 1)), _rot((1, 0, 0), 90), T.translate((0, 3, 0))), mp.conductor(0.9),
+                    name="ceiling mirror")
+    s.add_sphere((0, 1.0, 0), 0.5, mp.dielectric(1.5, 1.0), name="glass sphere")
+    m = T.matrix([0.1414214, 0.10872, 0.4522156, -1, 0, 0.1279059, -0.7687666, 2.2,
+                  -0.1414214, 0.10872, 0.4522156, -1, 0, 0, 0, 1])
+    s.add_rectangle(_tf(m), mp.diffuse((0, 0, 0)), emission=(50, 50, 50), name="light")
+    # looking at the mirror point of the caustic disc's centre (≈ (0.6, 0, 0.6) on the floor)
+    s.look_at((1.15, 1.5, 1.15), (0.96, 3, 0.96), (0, 0, -1), fov=32, fov_axis="x")
+    return s
+
+
 _VEACH_PLATES = (
     (0.3, [4, 0, 0, 0, 0, 0.2084574, 0.9377063, -2, 0, -0.5626238, 0.3474291, 0.2, 0, 0, 0, 1]),
     (0.1, [4, 0, 0, 0, 0, 0.140627, 0.9721454, -2.5, 0, -0.5832873, 0.2343784, 1.45, 0, 0, 0, 1]),
@@ -329,6 +354,8 @@ def teapot_in_stadium(subdivisions=6):
 BUILTINS = {
     "cornell": (cornell, "the Cornell box of shared/scenes/cbox.xml (area light, two boxes)", ()),
     "caustic": (caustic, "shared/scenes/caustic.xml: glass sphere on a floor, small area light (caustic)", ()),
+    "caustic-mirror": (caustic_mirror, "the caustic scene seen in a ceiling mirror: the floor's caustic "
+                       "seen by reflection only (SDS paths; Lecture §18)", ()),
     "veach-mis": (veach_mis, "shared/scenes/veach_mis.xml: Veach's MIS scene, 4 GGX plates x 4 sphere lights", ()),
     "furnace": (furnace, "camera inside a closed diffuse emitting sphere: L = Le/(1-albedo) = 1 everywhere",
                 ("albedo", "emission")),
