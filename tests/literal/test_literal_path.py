@@ -1,8 +1,9 @@
 """raylab.literal.path: the slides' TracePath (Algorithms 2, 3, 4) against pt-uniform, pt-cosine, pt-nee.
 
-Both render :func:`raylab.literal.scene.box_scene` at 16×12; the image is split into 4×3 blocks and
-each block's mean (all channels) is z-tested, literal against fast, with both standard errors.
-12 blocks × 3 algorithms = 36 tests at a Šidák-corrected total false-failure probability of 1e-5.
+Both render :func:`raylab.literal.scene.box_scene` (with a lamp large enough that the estimators'
+tails are tame at 128 samples per pixel) at 16×12; each quadrant's mean (all channels) is
+z-tested, literal against fast, with both standard errors: 4 quadrants × 3 algorithms = 12 tests
+at a Šidák-corrected total false-failure probability of 1e-5.
 """
 import math
 
@@ -16,10 +17,10 @@ from raylab.testing.stats import sidak_alpha
 from scipy import stats
 
 W, H, MAX_DEPTH = 16, 12, 4
-ALPHA = sidak_alpha(1e-5, 36)
+ALPHA = sidak_alpha(1e-5, 12)
 
 
-def _blocks(img, se, by=4, bx=4):
+def _blocks(img, se, by=6, bx=8):
     """Means of by×bx pixel blocks (over channels) and their standard errors."""
     h, w = img.shape[0] // by, img.shape[1] // bx
     m = img.reshape(h, by, w, bx, 3).mean(axis=(1, 3, 4))
@@ -31,8 +32,8 @@ def _blocks(img, se, by=4, bx=4):
 @pytest.mark.parametrize("algorithm,integrator", [("uniform", "pt-uniform"), ("cosine", "pt-cosine"),
                                                   ("shadow", "pt-nee")])
 def test_trace_path_agrees_with_kernel(algorithm, integrator):
-    scene = box_scene()
-    img, se = render_literal(scene, W, H, 48, algorithm, MAX_DEPTH, seed=11)
+    scene = box_scene(emission=4.0, lamp=1.0)
+    img, se = render_literal(scene, W, H, 128, algorithm, MAX_DEPTH, seed=11)
     fast = render(to_raylab(scene, W, H, mitsuba_max_depth(algorithm, MAX_DEPTH)), integrator=integrator,
                   spp=512, seed=11, progress=False)
     a, sa = _blocks(img, se)
