@@ -17,13 +17,26 @@ three agree to rounding error once two details of the lecture's code are account
 2. ``EyeRayDir`` divides w, not w/2, by tan(fov/2): the lecture's fov = 90° renders a 53.13°
    horizontal field of view.
 
+The slide's ``EyeRayDir`` is also written out in plain Python (``raylab.literal.camera``); the
+script runs it, then the Numba kernel, checks that they agree and prints the speed ratio.
+
 Then it uses the camera for what it is for: a depth image of two triangles, every ray tested
 against every triangle with Möller–Trumbore (§2; the BVH of §6 makes this fast).
 
 Run: ``python lectures/01_ray_generation.py [--fast] [--out DIR] [--seed S]``.
-Writes ``01_eye_rays.png`` (directions, the three variants' differences, the frustum) and
+Writes ``01_eye_rays.png`` (directions, the three variants' differences, the frustum),
+``01_fov.png`` (the slide's fov erratum: the frustum it asks for and the one it renders) and
 ``01_depth.png`` (depth and barycentrics of two triangles).
+
+On the slide: ``ray_dir.z = −(w)/tan(fov/2)`` divides w, not w/2, so ``fov = π/2`` renders a
+53.13° image; ``−(w/2)/tan(fov/2)`` renders 90° (``01_fov.png``, asserted below).
 """
+# %% [markdown]
+# # Lecture §1: eye rays
+# Run as a script (`python lectures/01_ray_generation.py --fast`) or open as a notebook
+# (jupytext percent format: `jupytext --to ipynb`, or open directly in VS Code / JupyterLab).
+
+# %%
 import math
 import pathlib
 import time
@@ -33,6 +46,62 @@ import numpy as np
 from raylab.lecture import lecture_args
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+# %% [markdown]
+# ## The slide's EyeRayDir, literally, then the kernel
+# `raylab.literal.camera.eye_ray_dir` is the slide's five lines in plain Python;
+# `raylab.camera.eye_ray_dir_image` is the Numba kernel the rest of the script uses.
+
+# %%
+def literal_vs_fast(w, h, repeat):
+    """The literal EyeRayDir over a whole image against the kernel: agreement and speed ratio."""
+    from raylab.camera import eye_ray_dir_image
+    from raylab.literal.camera import eye_ray_dirs
+    from raylab.literal.timing import speed_ratio
+
+    tl, tf, ratio, lit, fast = speed_ratio(lambda: np.array(eye_ray_dirs(w, h)),
+                                           lambda: eye_ray_dir_image(w, h, math.pi / 2), repeat)
+    err = float(np.abs(lit - fast).max())
+    print(f"  literal EyeRayDir (plain Python) vs kernel (Numba), {w}x{h}: max |difference| {err:.1e}; "
+          f"{tl * 1e3:.1f} ms vs {tf * 1e3:.3f} ms, kernel {ratio:.0f}x faster")
+    assert err < 1e-15, "the literal EyeRayDir and the kernel disagree"
+    return ratio
+
+
+# %%
+def fov_figure(plt, out, w, h):
+    """The slide's fov erratum: the 90° frustum it asks for and the 53° one it renders (top view)."""
+    from raylab.camera import eye_ray_dir_fov
+    from raylab.literal.camera import eye_ray_dir, eye_ray_dir_fixed
+    from raylab.literal.timing import on_the_slide
+
+    half = lambda d: math.degrees(math.atan2(-d[0], -d[2]))      # noqa: E731  (angle of the left edge)
+    slide = 2 * half(eye_ray_dir(-0.5, h / 2 - 0.5, w, h))
+    fixed = 2 * half(eye_ray_dir_fixed(-0.5, h / 2 - 0.5, w, h))
+    on_the_slide("EyeRayDir's fov", [
+        "ray_dir.z = -(w) / tan(fov/2) with fov = pi/2 should give a 90 deg image;",
+        f"it renders {slide:.2f} deg (= 2 atan(tan(fov/2)/2); eye_ray_dir_fov says {eye_ray_dir_fov(math.pi / 2, w, h)[0]:.2f}).",
+        f"-(w/2) / tan(fov/2) renders {fixed:.2f} deg (raylab.literal.camera.eye_ray_dir_fixed)."])
+    assert abs(slide - 2 * math.degrees(math.atan(0.5))) < 1e-9 and abs(fixed - 90.0) < 1e-9
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    for f, col, label in ((eye_ray_dir, "tab:red", f"slide: −w/tan(fov/2) → {slide:.1f}°"),
+                          (eye_ray_dir_fixed, "tab:blue", f"fixed: −(w/2)/tan(fov/2) → {fixed:.1f}°")):
+        for x in (-0.5, w - 0.5):
+            d = f(x, h / 2 - 0.5, w, h)
+            ax.plot([0, d[0] * 2], [0, -d[2] * 2], color=col, label=label if x < 0 else None)
+    ax.plot([-2, 2], [1, 1], color="gray", lw=0.5)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (camera space)")
+    ax.set_ylabel("−z (viewing direction)")
+    ax.set_title("EyeRayDir with fov = π/2: the image's left and right edge rays (top view)", fontsize=9)
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(out / "01_fov.png", dpi=80)
+    plt.close(fig)
+
+
+# %%
 
 
 def main(argv=None):
@@ -50,6 +119,10 @@ def main(argv=None):
     w, h = (64, 48) if args.fast else (160, 120)
     fov = math.pi / 2                                   # the lecture's hard-coded value
     print(f"§1 eye rays: {w}x{h} image, lecture fov = 90°")
+
+    # 0. the literal EyeRayDir against the kernel, and the slide's fov
+    literal_vs_fast(w, h, 2 if args.fast else 5)
+    fov_figure(plt, out, w, h)
 
     # 1. EyeRayDir, exactly as on the slide
     d1 = eye_ray_dir_image(w, h, fov)                   # d1[y, x] for the lecture's row y (from the bottom)
@@ -86,7 +159,7 @@ def main(argv=None):
         im = ax.imshow(np.log10(e + 1e-18), vmin=-18, vmax=-14, cmap=plt.get_cmap("viridis", 4),
                        origin="lower", interpolation="nearest")
         ax.set_title(f"log10 {name}\nmax {e.max():.1e}")
-        fig.colorbar(im, ax=ax, shrink=0.8)
+        fig.colorbar(im, ax=ax, shrink=0.8, label="log10 max-component difference")
     ax = fig.add_subplot(2, 3, 4)
     for name, d, st in [("EyeRayDir", d1, "-"), ("EyeRayDir2", d2, "--"), ("look_at", d3, ":")]:
         row = d[h // 2]
@@ -137,7 +210,7 @@ def main(argv=None):
     fig, axs = plt.subplots(1, 2, figsize=(10, 4))
     im = axs[0].imshow(depth, cmap="magma_r")
     axs[0].set_title("t of the closest hit (Möller–Trumbore)")
-    fig.colorbar(im, ax=axs[0], shrink=0.8)
+    fig.colorbar(im, ax=axs[0], shrink=0.8, label="t (distance along the unit ray)")
     axs[1].imshow(np.clip(bary, 0, 1))
     axs[1].set_title("barycentrics (b0, b1, b2) as RGB")
     for a in axs:
@@ -146,8 +219,9 @@ def main(argv=None):
     fig.tight_layout()
     fig.savefig(out / "01_depth.png", dpi=80)
     plt.close(fig)
-    print(f"  wrote {out / '01_eye_rays.png'} and {out / '01_depth.png'}")
+    print(f"  wrote {out / '01_eye_rays.png'}, {out / '01_fov.png'} and {out / '01_depth.png'}")
 
 
+# %%
 if __name__ == "__main__":
     main()
