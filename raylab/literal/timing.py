@@ -27,8 +27,8 @@ def speed_ratio(literal, fast, repeat=3, warmup=True):
 
 def on_the_slide(title, lines):
     """Print an "On the slide" box: what the slide says, what is right, and how the code shows it."""
-    width = max(len(title) + 4, *(len(s) for s in lines)) + 4
-    print("  ┌─ On the slide: " + title + " " + "─" * max(0, width - len(title) - 19) + "┐")
+    inner = max(len(title) + 17, *(len(s) for s in lines)) + 2
+    print("  ┌─ On the slide: " + title + " " + "─" * (inner - len(title) - 17) + "┐")
     for s in lines:
-        print("  │ " + s.ljust(width - 3) + "│")
-    print("  └" + "─" * (width - 2) + "┘")
+        print("  │ " + s.ljust(inner - 1) + "│")
+    print("  └" + "─" * inner + "┘")
