@@ -21,11 +21,22 @@ grazing rays, tiny and huge triangles, far-away origins and triangles):
 3. leaks: rays aimed exactly at an edge shared by two triangles that hit neither;
 4. throughput: ray–triangle tests per second of the three tests in the same brute-force loop.
 
+Both slide formulas are also written out in plain Python (``raylab.literal.triangle``): Möller–
+Trumbore, and the unit test with the slide's matrix T_Δ⁻¹ = [A − C | B − C | N − C] (+ C),
+N one unit off the plane along the normal. The script prints the matrix for one triangle,
+checks the literal tests against the kernels and prints the speed ratio.
+
 Run: ``python lectures/02_triangle_intersection.py [--fast] [--out DIR] [--seed S]``.
 Writes ``02_precision.png`` (error distributions per case), ``02_condition.png`` (error against
 the condition number κ = |d||e1||e2|/|det[d e1 e2]|: every test stays below ~8·ε·κ, except
-Baldwin–Weber for triangles far from the origin) and ``02_throughput.png``.
+Baldwin–Weber for triangles far from the origin), ``02_shared_edge.png`` (rays aimed exactly
+at a shared edge: which triangle each test reports, the leaks in red) and ``02_throughput.png``.
 """
+# %% [markdown]
+# # Lecture §2: ray–triangle intersection
+# Run as a script, or open as a notebook (jupytext percent format).
+
+# %%
 import pathlib
 import time
 
@@ -37,6 +48,81 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 LABEL = {"mt": "Möller–Trumbore", "bw": "Baldwin–Weber", "watertight": "watertight"}
 
 
+# %% [markdown]
+# ## The slide's formulas, literally, then the kernels
+
+# %%
+def literal_vs_fast(n, seed, repeat):
+    """Literal Möller–Trumbore and unit test (plain Python) against the Numba kernels."""
+    from raylab.geometry.triangle import intersect_pairs, ray_cases
+    from raylab.literal.triangle import moller_trumbore, unit_test, unit_triangle_inverse, unit_triangle_matrix
+    from raylab.literal.timing import speed_ratio
+
+    A, B, C = np.array([1.0, 0.2, -3.0]), np.array([-0.5, 1.0, -2.5]), np.array([0.0, -0.8, -3.2])
+    M, c = unit_triangle_inverse(A, B, C)
+    print("  the slide's T_Δ⁻¹ = [A − C | B − C | N − C]·X + C for A, B, C =", A, B, C)
+    for row in np.column_stack([M, c]):
+        print("      [" + " ".join(f"{v:8.4f}" for v in row) + "]")
+    m = unit_triangle_matrix(A, B, C)
+    for name, P, want in (("A", A, (1, 0, 0)), ("B", B, (0, 1, 0)), ("C", C, (0, 0, 0))):
+        got = m[:, :3] @ P + m[:, 3]
+        assert np.allclose(got, want, atol=1e-14)
+        print(f"    T_Δ({name}) = ({got[0]:+.1e}, {got[1]:+.1e}, {got[2]:+.1e}) ≈ {want}")
+    o, d, tris = ray_cases("random", n, seed)
+
+    def literal():
+        out = np.empty((n, 2, 4))
+        for i in range(n):
+            p0, p1, p2 = (tuple(tris[i, k]) for k in range(3))
+            out[i, 0] = moller_trumbore(tuple(o[i]), tuple(d[i]), p0, p1, p2)
+            out[i, 1] = unit_test(unit_triangle_matrix(p1, p2, p0), o[i], d[i])
+        return out
+
+    tl, tf, ratio, lit, fast = speed_ratio(literal, lambda: intersect_pairs("mt", o, d, tris[:, 0], tris[:, 1],
+                                                                           tris[:, 2]), repeat)
+    hit_k, t_k = fast[0], fast[1]
+    agree_mt = int(np.sum((lit[:, 0, 0] > 0) == hit_k))
+    agree_ut = int(np.sum((lit[:, 1, 0] > 0) == hit_k))
+    both = hit_k & (lit[:, 0, 0] > 0) & (lit[:, 1, 0] > 0)
+    dt = max(np.max(np.abs(lit[both, 0, 1] - t_k[both]) / t_k[both]),
+             np.max(np.abs(lit[both, 1, 1] - t_k[both]) / t_k[both]))
+    print(f"  literal MT and unit test (plain Python) vs the MT kernel on {n} random rays: hit/miss agree "
+          f"{agree_mt}/{n} and {agree_ut}/{n}, max relative |Δt| {dt:.1e}")
+    print(f"  time (both literal tests together vs the kernel): {tl * 1e3:.1f} ms vs {tf * 1e3:.3f} ms, "
+          f"kernel {ratio:.0f}x faster")
+    assert agree_mt >= n - 2 and agree_ut >= n - 2 and dt < 1e-8
+    return ratio
+
+
+# %%
+def shared_edge_figure(plt, out, o, d, ta, tb, shown=120):
+    """Which triangle each test reports for rays aimed exactly at a shared edge; leaks in red."""
+    from raylab.geometry.triangle import METHODS, intersect_pairs
+    fig, ax = plt.subplots(figsize=(10, 2.8))
+    colours = {"a": "tab:blue", "b": "tab:orange", "both": "tab:green", "neither": "tab:red"}
+    k = min(shown, len(o))
+    for row, m in enumerate(METHODS):
+        ha = intersect_pairs(m, o[:k], d[:k], ta[:k, 0], ta[:k, 1], ta[:k, 2])[0]
+        hb = intersect_pairs(m, o[:k], d[:k], tb[:k, 0], tb[:k, 1], tb[:k, 2])[0]
+        kind = np.where(ha & hb, "both", np.where(ha, "a", np.where(hb, "b", "neither")))
+        for name, col in colours.items():
+            sel = np.flatnonzero(kind == name)
+            leak = name == "neither"
+            ax.scatter(sel, np.full(len(sel), row), marker="|", s=500 if leak else 200, color=col,
+                       linewidths=3 if leak else 1, zorder=3 if leak else 2, label=f"{name}" if row == 0 else None)
+        ax.text(k + 3, row, f"{(kind == 'neither').sum()} of {k} leak", va="center", fontsize=8)
+    ax.set_yticks(range(len(METHODS)), [LABEL[m] for m in METHODS])
+    ax.set_xlim(-2, k + 25)
+    ax.set_xlabel(f"ray (the first {k} aimed at rounded points of an edge shared by triangles a and b)")
+    ax.set_title("Shared-edge leaks: a red tick is a ray that passes between two triangles sharing an edge",
+                 fontsize=9)
+    ax.legend(ncol=4, fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.32))
+    fig.tight_layout()
+    fig.savefig(out / "02_shared_edge.png", dpi=80)
+    plt.close(fig)
+
+
+# %%
 def throughput(soup, o, d, method, repeat):
     """Best time of ``repeat`` brute-force closest-hit runs -> (tests/s, rays/s, hit fraction)."""
     from raylab.geometry.triangle import closest_hits
@@ -50,6 +136,7 @@ def throughput(soup, o, d, method, repeat):
     return len(o) * n_tri / best, len(o) / best, float((prim >= 0).mean())
 
 
+# %%
 def main(argv=None):
     args, out, plt = lecture_args(
         "Lecture §2: Möller–Trumbore vs Baldwin–Weber vs watertight",
@@ -64,6 +151,7 @@ def main(argv=None):
 
     n = 500 if args.fast else 20000
     print(f"§2 ray-triangle tests: {n} rays per case, seed {args.seed}")
+    literal_vs_fast(300 if args.fast else 3000, args.seed, 2 if args.fast else 5)
 
     # 1. MT and BW agree (away from edges, to rounding)
     o, d, tris = ray_cases("random", n, args.seed)
@@ -150,6 +238,8 @@ def main(argv=None):
         leaks[m] = int((~(ha | hb)).sum())
         print(f"    {LABEL[m]:16s}: {leaks[m]:5d} hit neither triangle ({leaks[m] / len(o) * 100:.1f}%), "
               f"{int((ha & hb).sum()):5d} hit both")
+    assert leaks["watertight"] == 0, "the watertight test leaked"
+    shared_edge_figure(plt, out, o, d, ta, tb)
 
     # 4. throughput: every ray against every triangle, closest hit kept
     rng = np.random.default_rng(args.seed + 99)
@@ -194,8 +284,10 @@ def main(argv=None):
     fig.tight_layout()
     fig.savefig(out / "02_throughput.png", dpi=80)
     plt.close(fig)
-    print(f"  wrote {out / '02_precision.png'}, {out / '02_condition.png'} and {out / '02_throughput.png'}")
+    print(f"  wrote {out / '02_precision.png'}, {out / '02_condition.png'}, {out / '02_shared_edge.png'} and "
+          f"{out / '02_throughput.png'}")
 
 
+# %%
 if __name__ == "__main__":
     main()
