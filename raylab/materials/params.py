@@ -223,6 +223,12 @@ def lecture(kd=0.5, ks=0.0, exponent=0.0, kt=0.0, eta=1.5):
     Lecture §8 ("Не только диффузная BRDF"): a lobe is chosen with probability P/Σ, P = max(k.r, k.g, k.b),
     Σ = Pd + Ps + Pt, and the chosen lobe's colour is divided by P/Σ. kd + ks + kt ≤ 1 per channel.
     Two-sided: it is evaluated on the side of wo (the lecture's ``invSign``).
+
+    ``exponent=0`` means the perfect (delta) mirror, the limit e → ∞ of the Phong lobe. This is
+    raylab's convention, not the slide's: the slide's ``MapSampleToCosineDistribution`` with
+    e = 0 draws cos α = 1 − r₂, the *uniform* hemisphere about the mirror direction, i.e. the
+    lobe ks/π — to get that lobe use a tiny positive exponent. ``lectures/08_path_tracing.py``
+    shows both (Lecture §8 errata, ``08_phong_lobe.png``).
     """
     p = _row()
     kd = _rgb(kd, "lecture.kd", 0.0, 1.0)
