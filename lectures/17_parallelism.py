@@ -16,10 +16,27 @@ And one thing must *not* change: the image. raylab's random numbers are a hash o
 (seed, pixel, sample index, dimension), so the image is bit-identical on 1 or 2 threads and for
 every tile size — checked below.
 
+The Cornell box costs about the same everywhere, so there the two schedules tie. The script
+therefore also builds a scene with *uneven* per-pixel cost (:func:`uneven_scene`): an open-topped
+white box seen from inside, the camera tilted up so that the top half of the image looks out
+at the sky (one ray per sample) and the bottom half at the box's floor and walls (albedo 0.9,
+no Russian roulette: paths bounce until they find the opening). Static scheduling hands the
+cheap top half to one thread and the expensive bottom half to the other; dynamic scheduling
+keeps both busy.
+
+Timings are the best of several renders (``repeat``); on a busy machine they still vary, so the
+script asserts only what does not depend on timing (identical images), and prints the rest.
+
 Run: ``python lectures/17_parallelism.py [--fast] [--out DIR] [--seed S] [--integrator NAME]``.
-Writes ``17_parallelism.png``: samples/s for 1 and 2 threads, and samples/s on 2 threads against
-tile size for the dynamic (one tile per chunk) and static (one block per thread) schedules.
+Writes ``17_parallelism.png``: samples/s for 1 and 2 threads, samples/s on 2 threads against
+tile size for the dynamic (one tile per chunk) and static (one block per thread) schedules, for
+the Cornell box and for the uneven scene, and the uneven scene itself.
 """
+# %% [markdown]
+# # Lecture §17: parallelism
+# Run as a script, or open as a notebook (jupytext percent format).
+
+# %%
 import pathlib
 
 import numpy as np
@@ -29,6 +46,26 @@ from raylab.lecture import lecture_args
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
+# %%
+def uneven_scene(size):
+    """An open-topped white box seen from inside, looking up: cheap sky above, long paths below."""
+    from raylab.materials import params as mat
+    from raylab.scene import Scene
+    sc = Scene(name="uneven-cost", width=size, height=size, max_depth=48, rr_depth=1 << 20)
+    white = mat.diffuse(0.9)
+    for m in ([[1, 0, 0, 0], [0, 0, 1, -1], [0, -1, 0, 0], [0, 0, 0, 1]],       # floor y = -1, facing +y
+              [[0, 0, 1, -1], [0, 1, 0, 0], [-1, 0, 0, 0], [0, 0, 0, 1]],       # left wall x = -1, facing +x
+              [[0, 0, -1, 1], [0, 1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 1]],        # right wall x = 1, facing -x
+              [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, -1], [0, 0, 0, 1]],        # back wall z = -1, facing +z
+              [[-1, 0, 0, 0], [0, 1, 0, 0], [0, 0, -1, 1], [0, 0, 0, 1]]):      # front wall z = 1, facing -z
+        sc.add_rectangle(to_world=np.array(m, float), material=white)
+    sc.set_environment((1.0, 0.95, 0.9))
+    # from just below the rim, tilted up: the top half of the image sees the sky through the opening
+    sc.look_at((0.0, 0.55, 0.95), (0.0, 1.05, -1.0), up=(0.0, 1.0, 0.0), fov=70.0)
+    return sc.freeze()
+
+
+# %%
 def measure(scene, integrator, spp, threads, seed, repeat, tile=16, chunk=None):
     """Best samples/s of ``repeat`` renders, and the image."""
     from raylab.render import render
@@ -41,6 +78,7 @@ def measure(scene, integrator, spp, threads, seed, repeat, tile=16, chunk=None):
     return best, image
 
 
+# %%
 def main(argv=None):
     args, out, plt = lecture_args(
         "Lecture §17: speed-up with threads, tile size and scheduling",
@@ -70,36 +108,53 @@ def main(argv=None):
     if not same:
         raise SystemExit("the image changed with the thread count: the renderer is not deterministic")
 
-    # 2. Tile size and schedule on 2 threads
-    dyn, sta = [], []
-    for t in tiles:
-        rd, imd = measure(scene, args.integrator, spp, threads2, args.seed, repeat, tile=t)
-        rs, ims = measure(scene, args.integrator, spp, threads2, args.seed, repeat, tile=t, chunk=0)
-        assert np.array_equal(imd, img1) and np.array_equal(ims, img1)
-        dyn.append(rd)
-        sta.append(rs)
-        print(f"  tile {t:>2}x{t:<2}: dynamic (chunk = 1 tile) {rd / 1e6:.3f} M/s, "
-              f"static (1 block per thread) {rs / 1e6:.3f} M/s")
+    # 2. Tile size and schedule on 2 threads, on the even Cornell box and on the uneven scene
+    from raylab.image import tonemap_srgb
+    uneven = prepare_scene(uneven_scene(size))
+    results = {}
+    for name, sc in ((args.scene, scene), ("uneven", uneven)):
+        ref = None
+        dyn, sta = [], []
+        for t in tiles:
+            rd, imd = measure(sc, args.integrator, spp, threads2, args.seed, repeat, tile=t)
+            rs, ims = measure(sc, args.integrator, spp, threads2, args.seed, repeat, tile=t, chunk=0)
+            ref = imd if ref is None else ref
+            assert np.array_equal(imd, ref) and np.array_equal(ims, ref), "the image changed with the schedule"
+            dyn.append(rd)
+            sta.append(rs)
+            print(f"  {name:8s} tile {t:>2}x{t:<2}: dynamic (chunk = 1 tile) {rd / 1e6:.3f} M/s, "
+                  f"static (1 block per thread) {rs / 1e6:.3f} M/s, dynamic/static {rd / rs:.2f}")
+        results[name] = (dyn, sta, ref)
+    assert np.array_equal(results[args.scene][2], img1), "the image changed with the tile size"
 
-    fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.4))
+    fig, axs = plt.subplots(1, 4, figsize=(16, 3.6), gridspec_kw=dict(width_ratios=[0.8, 1.2, 1.2, 0.9]))
+    a = axs[0]
     a.bar(["1 thread", f"{threads2} threads"], [r1 / 1e6, r2 / 1e6], color=["#888", "#3a7"])
     a.set_ylabel("M samples / s")
-    a.set_title(f"speed-up {r2 / r1:.2f}x (same image)")
+    a.set_title(f"{args.scene}: speed-up {r2 / r1:.2f}x\n(same image, best of {repeat})", fontsize=9)
     x = np.arange(len(tiles))
-    b.bar(x - 0.2, np.array(dyn) / 1e6, 0.4, label="dynamic: a tile per chunk")
-    b.bar(x + 0.2, np.array(sta) / 1e6, 0.4, label="static: a block per thread")
-    b.set_xticks(x, [f"{t}²" for t in tiles])
-    b.set_xlabel("tile size (pixels)")
-    b.set_ylabel("M samples / s")
-    b.set_title(f"{threads2} threads: tiles and scheduling")
-    b.legend(fontsize=8, loc="lower right")
-    fig.suptitle(f"§17 parallelism — {args.scene} {size}², {args.integrator}, {spp} spp", fontsize=10)
-    fig.tight_layout()
+    for b, name in zip(axs[1:3], results):
+        dyn, sta, _ = results[name]
+        b.bar(x - 0.2, np.array(dyn) / 1e6, 0.4, color="tab:blue", label="dynamic: a tile per chunk")
+        b.bar(x + 0.2, np.array(sta) / 1e6, 0.4, color="tab:orange", label="static: a block per thread")
+        b.set_xticks(x, [f"{t}²" for t in tiles])
+        b.set_xlabel("tile size (pixels)")
+        b.set_ylabel("M samples / s")
+        b.set_title(f"{name}, {threads2} threads (best of {repeat}):\ndynamic / static = "
+                    + ", ".join(f"{d / s_:.2f}" for d, s_ in zip(dyn, sta)), fontsize=9)
+        b.legend(fontsize=7, loc="lower right")
+    axs[3].imshow(tonemap_srgb(results["uneven"][2]))
+    axs[3].set_title("the uneven scene: sky above (cheap),\nbox interior below (long paths)", fontsize=9)
+    axs[3].axis("off")
+    fig.suptitle(f"§17 parallelism — {size}², {args.integrator}, {spp} spp (timings on a shared machine vary)",
+                 fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 0.94))
     path = out / "17_parallelism.png"
     fig.savefig(path, dpi=90)
     print(f"wrote {path}")
     return {"rate_1": r1, "rate_2": r2, "tiles": tiles, "dynamic": dyn, "static": sta}
 
 
+# %%
 if __name__ == "__main__":
     main()
