@@ -15,9 +15,16 @@ shading point's shadow-ray answer is checked against the analytic visibility (``
 
 Run: ``python lectures/04_precision.py [--fast] [--out DIR] [--seed S]``.
 Writes ``04_acne.png`` (images for each spawning method and scale, with the measured acne and
-leak fractions) and ``04_offset_scale.png`` (offset size against |p| for the robust offset and
+leak fractions, and for each the error map against the analytic visibility: red = acne, a lit
+point reported in shadow; blue = leak, a shadowed point reported lit — the ε = 1e-4 leak under
+the small sphere shows as the blue ring of its contact shadow) and ``04_offset_scale.png`` (offset size against |p| for the robust offset and
 for fixed ε).
 """
+# %% [markdown]
+# # Lecture §4: the precision problem
+# Run as a script, or open as a notebook (jupytext percent format).
+
+# %%
 import pathlib
 
 import numpy as np
@@ -30,6 +37,7 @@ METHODS = [("none", 0.0, "no offset (tmin = 0)"), ("epsilon", 1e-12, "fixed ε =
            ("epsilon", 1e-4, "fixed ε = 1e-4"), ("robust", 0.0, "Wächter & Binder")]
 
 
+# %%
 def main(argv=None):
     args, out, plt = lecture_args(
         "Lecture §4: self-intersection and ray offsets",
@@ -38,7 +46,7 @@ def main(argv=None):
         seed_help="tilt of the test plane",
     )
 
-    from raylab.demos.acne import acne_fraction, acne_scene
+    from raylab.demos.acne import acne_fraction, acne_scene, shade_point_light, true_visibility
     from raylab.geometry.offset import offset_origins
 
     w, h = (96, 72) if args.fast else (320, 240)
@@ -49,7 +57,10 @@ def main(argv=None):
 
     print("§4 shadow acne: fraction of lit points reported in shadow (acne) and of shadowed points "
           "reported lit (leak)")
-    fig, axes = plt.subplots(len(scenes), len(METHODS), figsize=(3.2 * len(METHODS), 3.0 * len(scenes)))
+    fig, axes = plt.subplots(2 * len(scenes), len(METHODS), figsize=(3.2 * len(METHODS), 2.9 * 2 * len(scenes)))
+    from matplotlib.colors import ListedColormap
+    err_cmap = ListedColormap(["#f2f2f2", "#d62728", "#1f77b4", "#bbbbbb"])   # right, acne, leak, undecidable
+    measured = {}
     for r, (title, a) in enumerate(scenes):
         print(f"  {title}:")
         for c, (mode, eps, label) in enumerate(METHODS):
@@ -57,15 +68,31 @@ def main(argv=None):
             print(f"    {label:22s} acne {100 * res['acne']:6.2f} %   leak {100 * res['leak']:6.2f} %"
                   f"   ({res['n_lit']} lit, {res['n_shadow']} shadowed points)")
             img = res["image"]
-            ax = axes[r, c]
+            measured[r, label] = res
+            ax = axes[2 * r, c]
             ax.imshow(np.clip(img / np.percentile(img[img > 0], 99), 0, 1) ** (1 / 2.2), cmap="gray", vmin=0, vmax=1)
             ax.set_xticks([])
             ax.set_yticks([])
             ax.set_title(f"{label}\nacne {100 * res['acne']:.1f}%, leak {100 * res['leak']:.1f}%", fontsize=8)
             if c == 0:
                 ax.set_ylabel(title, fontsize=8)
-    fig.suptitle("Shadow rays from computed hit points (Lecture §4)", fontsize=10)
-    fig.tight_layout()
+            # the error map against the analytic visibility
+            _, prim, shadowed, P = shade_point_light(a, mode, eps)
+            lit, ok = true_visibility(a, P, prim)
+            code = np.where(~ok | (prim < 0), 3, np.where(lit & shadowed, 1, np.where(~lit & ~shadowed, 2, 0)))
+            ax = axes[2 * r + 1, c]
+            ax.imshow(code.reshape(img.shape[:2]), cmap=err_cmap, vmin=-0.5, vmax=3.5, interpolation="nearest")
+            ax.set_xticks([])
+            ax.set_yticks([])
+            ax.set_title("error map: red acne, blue leak", fontsize=8)
+    fig.suptitle("Shadow rays from computed hit points (Lecture §4); error maps against the analytic visibility",
+                 fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
+    # the claims: no offset gives acne at both scales; eps = 1e-4 leaks in the small scene; the robust offset neither
+    assert measured[0, "no offset (tmin = 0)"]["acne"] > 0.05 and measured[1, "no offset (tmin = 0)"]["acne"] > 0.05
+    assert measured[1, "fixed ε = 1e-4"]["leak"] > 0.01 and measured[0, "fixed ε = 1e-12"]["acne"] > 0.01
+    assert all(measured[r, "Wächter & Binder"]["acne"] < 1e-3 and measured[r, "Wächter & Binder"]["leak"] < 1e-3
+               for r in range(len(scenes)))
     fig.savefig(out / "04_acne.png", dpi=90)
     plt.close(fig)
 
@@ -91,5 +118,6 @@ def main(argv=None):
     print(f"  wrote {out / '04_acne.png'} and {out / '04_offset_scale.png'}")
 
 
+# %%
 if __name__ == "__main__":
     main()
