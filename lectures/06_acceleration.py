@@ -30,10 +30,23 @@ what the renderer traverses.
    their cache misses — each against tracing one ray at a time (``raylab.accel.trace(mode=...)``;
    every mode returns the same closest hits).
 
+6. *"Trees should be unbalanced"*: the same stadium with a balanced BVH (median split by count,
+   ``raylab.literal.bvh.build_bvh_median``) against the SAH BVH, both through the same binary
+   traversal: the SAH tree is deeper where the geometry is dense, has a lower SAH cost, and
+   traces faster. The 2-D version draws the cells and boxes (``06_cells_2d.png``): the grid
+   puts the dense object into a few cells, the median split cuts the empty stadium as finely as
+   the object, the SAH tree wraps the object tightly and leaves the empty space in big boxes.
+
 Run: ``python lectures/06_acceleration.py [--fast] [--out DIR] [--seed S]``.
 Writes ``06_uniform.png`` (build time and ray throughput against scene size),
-``06_stadium.png`` (throughput as the object gets more detailed), and prints the tables.
+``06_stadium.png`` (throughput as the object gets more detailed), ``06_balanced.png`` (median
+split vs SAH), ``06_cells_2d.png`` (the structures drawn in 2-D), and prints the tables.
 """
+# %% [markdown]
+# # Lecture §6: acceleration structures
+# Run as a script, or open as a notebook (jupytext percent format).
+
+# %%
 import pathlib
 
 import numpy as np
@@ -46,6 +59,121 @@ LABEL = {"grid": "uniform grid (3D-DDA)", "kdtree": "kd-tree (SAH)", "bvh": "BVH
          "bvh4": "BVH4 (4-wide, SIMD)"}
 
 
+# %% [markdown]
+# ## "Trees should be unbalanced": the median split against the SAH
+
+# %%
+def balanced_vs_sah(plt, out, fast, seed, reps):
+    """Median-split (balanced) BVH vs SAH BVH on the teapot in a stadium, same traversal."""
+    from raylab.accel.bvh import attach_bvh, build_bvh, scene_from_triangles, trace_binary
+    from raylab.bench.accel import best_time, pinhole_rays, teapot_in_stadium
+    from raylab.literal.bvh import build_bvh_median, depth_of_leaves, sah_cost
+
+    objs = [1280, 5120] if fast else [1280, 5120, 20480, 81920]
+    rows = []
+    for n in objs:
+        v = teapot_in_stadium(n_object=n, seed=seed)
+        lo, hi = v.min(axis=1), v.max(axis=1)
+        base = scene_from_triangles(v, reorder=False)
+        O, D = pinhole_rays(v[:n], width=64 if fast else 192)
+        res = {}
+        for name, bvh in (("SAH", build_bvh(lo, hi)), ("median split", build_bvh_median(lo, hi))):
+            sc = attach_bvh(base, bvh)
+            trace_binary(sc, O[:8], D[:8])
+            t, hits = best_time(lambda: trace_binary(sc, O, D), reps + 1)
+            d = depth_of_leaves(bvh)
+            res[name] = dict(cost=sah_cost(bvh), mrays=len(O) / t / 1e6, hits=hits[0], depth=f"{d.min()}–{d.max()}")
+        assert np.array_equal(res["SAH"]["hits"], res["median split"]["hits"]), "the two trees disagree"
+        rows.append((n, res))
+        print(f"  object {n:6d}: SAH cost {res['SAH']['cost']:7.1f} vs median {res['median split']['cost']:7.1f}; "
+              f"leaf depths SAH {res['SAH']['depth']}, median {res['median split']['depth']}; "
+              f"{res['SAH']['mrays']:.2f} vs {res['median split']['mrays']:.2f} Mrays/s (best of {reps + 1})")
+        assert res["SAH"]["cost"] < res["median split"]["cost"]
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.6))
+    for name, col in (("SAH", "tab:blue"), ("median split", "tab:orange")):
+        ax[0].semilogx(objs, [r[1][name]["cost"] for r in rows], "o-", color=col, label=name)
+        ax[1].semilogx(objs, [r[1][name]["mrays"] for r in rows], "o-", color=col, label=name)
+    ax[0].set_ylabel("SAH cost (expected node visits + tests)")
+    ax[1].set_ylabel(f"throughput [Mrays/s], best of {reps + 1}")
+    for a in ax:
+        a.set_xlabel("triangles in the object")
+        a.legend(fontsize=8)
+    ax[0].set_title("Teapot in a stadium: the tree built by cost is cheaper", fontsize=9)
+    ax[1].set_title("... and faster (same binary traversal, same hits)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out / "06_balanced.png", dpi=90)
+    plt.close(fig)
+
+
+# %%
+def cells_2d(plt, out, seed):
+    """The grid, the median-split BVH and the SAH BVH drawn on a 2-D teapot in a stadium."""
+    from matplotlib.patches import Rectangle
+
+    from raylab.accel.bvh import build_bvh
+    from raylab.literal.bvh import build_bvh_median
+
+    rng = np.random.default_rng(seed)
+    n_obj, n_sta = 400, 48
+    c = np.concatenate([rng.normal(scale=0.6, size=(n_obj, 2)) + (4.0, 3.0),
+                        20 * np.c_[np.cos(np.linspace(0, 2 * np.pi, n_sta, endpoint=False)),
+                                   np.sin(np.linspace(0, 2 * np.pi, n_sta, endpoint=False))]])
+    r = np.concatenate([np.full(n_obj, 0.05), np.full(n_sta, 1.2)])
+    lo = np.c_[c - r[:, None], np.zeros(len(c))]
+    hi = np.c_[c + r[:, None], np.zeros(len(c))]
+    fig, axes = plt.subplots(2, 3, figsize=(13, 8.4))
+    # the grid: ~2 cells per primitive over the scene's bounds
+    glo, ghi = lo[:, :2].min(0), hi[:, :2].max(0)
+    ext = ghi - glo
+    res = np.maximum(1, np.round(np.sqrt(2 * len(c) * ext / ext[::-1]))).astype(int)
+    for row, (xl, yl) in enumerate(((glo[0], ghi[0]), (2.0, 6.0))):
+        ax = axes[row, 0]
+        for k in range(res[0] + 1):
+            ax.axvline(glo[0] + k * ext[0] / res[0], color="0.7", lw=0.5)
+        for k in range(res[1] + 1):
+            ax.axhline(glo[1] + k * ext[1] / res[1], color="0.7", lw=0.5)
+        cell = np.floor((c - glo) / ext * res).clip(0, res - 1).astype(int)
+        occ = np.bincount(cell[:, 0] * res[1] + cell[:, 1], minlength=res[0] * res[1])
+        worst = int(occ.max())
+        ax.set_title(f"uniform grid {res[0]}×{res[1]} (2 cells per primitive):\n"
+                     f"{worst} of {n_obj} object primitives share one cell", fontsize=9)
+    for col, (name, bvh) in enumerate((("median split (balanced)", build_bvh_median(lo, hi)),
+                                       ("SAH (built by cost)", build_bvh(lo, hi))), start=1):
+        depth = np.zeros(len(bvh.lo), int)
+        for i in range(len(bvh.lo)):
+            if bvh.count[i] == 0:
+                depth[i + 1] = depth[i] + 1
+                depth[bvh.offset[i]] = depth[i] + 1
+        for row in range(2):
+            ax = axes[row, col]
+            for i in range(len(bvh.lo)):
+                if depth[i] <= 9:
+                    ax.add_patch(Rectangle(bvh.lo[i, :2], *(bvh.hi[i, :2] - bvh.lo[i, :2]), fill=False,
+                                           lw=0.6, color=plt.cm.viridis(min(depth[i], 9) / 9)))
+        ld = depth[bvh.count > 0]
+        axes[0, col].set_title(f"BVH, {name}\nboxes to depth 9 (colour = depth), leaf depths {ld.min()}–{ld.max()}",
+                               fontsize=9)
+    for row, (xl, yl) in enumerate(((None, None), ((2.0, 6.0), (1.0, 5.0)))):
+        for ax in axes[row]:
+            ax.scatter(c[:n_obj, 0], c[:n_obj, 1], s=1, color="tab:red")
+            ax.scatter(c[n_obj:, 0], c[n_obj:, 1], s=12, color="k", marker="s")
+            ax.set_aspect("equal")
+            if xl is not None:
+                ax.set_xlim(*xl)
+                ax.set_ylim(*yl)
+            else:
+                ax.set_xlim(glo[0] - 1, ghi[0] + 1)
+                ax.set_ylim(glo[1] - 1, ghi[1] + 1)
+        if row == 1:
+            axes[row, 0].set_ylabel("zoom on the object", fontsize=9)
+    fig.suptitle("A 2-D teapot in a stadium: 400 small primitives (red) and 48 large ones (black)", fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 0.96))
+    fig.savefig(out / "06_cells_2d.png", dpi=80)
+    plt.close(fig)
+    return worst
+
+
+# %%
 def main(argv=None):
     args, out, plt = lecture_args(
         "Lecture §6: acceleration structures compared",
@@ -141,8 +269,16 @@ def main(argv=None):
             rate[m] = rays[0].size / 3 / t / 1e6
         print(f"  {name:>12s}: one at a time {rate['single']:6.2f}, {mode:>6s} {rate[mode]:6.2f} "
               f"({rate[mode] / rate['single']:.2f}x)")
-    print(f"  wrote {out / '06_uniform.png'} and {out / '06_stadium.png'}")
+    # ---- 6. trees should be unbalanced ----
+    print("\n  trees should be unbalanced: SAH BVH vs a balanced (median-split) BVH, same binary traversal")
+    balanced_vs_sah(plt, out, args.fast, args.seed, reps)
+    worst = cells_2d(plt, out, args.seed)
+    print(f"  2-D teapot in a stadium: the grid puts {worst} of the object's 400 primitives into one cell")
+    assert worst > 20, "the grid should fail on the 2-D teapot in a stadium"
+    print(f"  wrote {out / '06_uniform.png'}, {out / '06_stadium.png'}, {out / '06_balanced.png'} and "
+          f"{out / '06_cells_2d.png'}")
 
 
+# %%
 if __name__ == "__main__":
     main()
