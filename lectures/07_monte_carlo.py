@@ -17,9 +17,20 @@ uniformly (the lecture's Algorithm 2), cosine-weighted (Algorithm 3) and with QM
 mapped by the same cosine warp. RMSE over independent randomisations (streams), log-log,
 with the −1/2 slope drawn.
 
+On the slide: I = ∫∫ L·R·cos dφ dθ estimated by Σ L·R·cos / N lacks both the size of the
+domain (the (b − a) of the 1-D formula, here 2π·π/2) and the Jacobian sin θ (dω = sin θ dθ dφ).
+``raylab.literal.montecarlo.hemisphere_estimate`` computes it as printed, with the volume only,
+and corrected, on the same integral E = 2π (``07_slide_estimator.png``; asserted).
+
 Run: ``python lectures/07_monte_carlo.py [--fast] [--out DIR] [--seed S]``.
-Writes ``07_error_vs_n.png`` and ``07_point_sets.png``; prints the measured slopes.
+Writes ``07_error_vs_n.png``, ``07_point_sets.png`` and ``07_slide_estimator.png``; prints the
+measured slopes and asserts them (uniform ≈ −1/2, Sobol' steeper).
 """
+# %% [markdown]
+# # Lecture §7: the Monte Carlo method
+# Run as a script, or open as a notebook (jupytext percent format).
+
+# %%
 import math
 import pathlib
 import time
@@ -31,6 +42,43 @@ from raylab.lecture import lecture_args
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
+# %% [markdown]
+# ## The slide's estimator over (φ, θ), as printed and corrected
+
+# %%
+def slide_estimator(plt, out, n, seed):
+    """Σ L cos / N over uniform (φ, θ), with the volume, and with the volume and sin θ."""
+    from raylab.literal.montecarlo import VARIANTS, hemisphere_estimate
+    from raylab.literal.timing import on_the_slide
+
+    def integrand(theta, phi):                       # L(ω) cos θ with L = 1 + 2z² + x, E = 2π
+        z, x = np.cos(theta), np.sin(theta) * np.cos(phi)
+        return (1.0 + 2.0 * z * z + x) * z
+
+    rng = np.random.default_rng(seed)
+    est = {v: hemisphere_estimate(integrand, n, rng, v) for v in VARIANTS}
+    exact = 2.0 * math.pi
+    on_the_slide("I = ∫∫ L R cos dφ dθ ≈ Σ L R cos / N", [
+        f"as printed: {est['slide'][0]:.4f}; with the volume 2π·π/2: {est['volume'][0]:.4f}; "
+        f"with the volume and sin θ: {est['correct'][0]:.4f} ± {est['correct'][1]:.4f}",
+        f"exact E = 2π = {exact:.4f}. dω = sin θ dθ dφ: the slide's double integral needs sin θ, and the",
+        "mean needs the domain's size (the (b - a) of ∫ f = (b - a) E f(u)), as the 1-D slide says."])
+    assert abs(est["correct"][0] - exact) < 5 * est["correct"][1]
+    assert abs(est["slide"][0] - exact) > 10 * est["slide"][1] and abs(est["volume"][0] - exact) > 10 * est["volume"][1]
+    fig, ax = plt.subplots(figsize=(6, 3.4))
+    labels = ["as printed:\nΣ f / N", "× (2π·π/2):\nno sin θ", "× (2π·π/2), · sin θ:\ncorrect"]
+    ax.bar(labels, [est[v][0] for v in VARIANTS], yerr=[3 * est[v][1] for v in VARIANTS],
+           color=["tab:red", "tab:orange", "tab:green"], capsize=4)
+    ax.axhline(exact, color="k", ls="--", lw=1, label="exact E = 2π")
+    ax.set_ylabel(f"estimate of ∫ L cos θ dω (N = {n}, ±3σ)")
+    ax.set_title("The slide's estimator over (φ, θ) uniform", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "07_slide_estimator.png", dpi=90)
+    plt.close(fig)
+
+
+# %%
 def main(argv=None):
     args, out, plt = lecture_args(
         "Lecture §7: Monte Carlo error vs N (uniform, importance, biased, QMC)",
@@ -133,9 +181,17 @@ def main(argv=None):
     print("measured RMSE slopes (fit over N >= 16):")
     for (which, label), s in slopes.items():
         print(f"  {which} {label:34s} {s:+.3f}")
-    print(f"wrote {out / '07_error_vs_n.png'} and {out / '07_point_sets.png'} in {time.perf_counter() - t0:.1f} s")
+    assert -0.7 < slopes[("1D", "uniform  (b−a)/N·Σf(u)")] < -0.3, "plain MC should fall as N^-1/2"
+    assert -0.7 < slopes[("2D", "cosine-weighted (Alg. 3)")] < -0.3
+    assert slopes[("1D", "uniform, Sobol' points")] < -0.8 and slopes[("2D", "cosine + Sobol'")] < -0.7, \
+        "QMC should fall faster than N^-1/2 on smooth integrands"
+    assert slopes[("2D", "uniform, clamped at 12 (biased)")] > slopes[("2D", "uniform hemisphere (Alg. 2)")], \
+        "the biased estimator's error should stop falling"
+    slide_estimator(plt, out, 20_000 if args.fast else 200_000, args.seed)
+    print(f"wrote {out / '07_error_vs_n.png'}, {out / '07_point_sets.png'} and {out / '07_slide_estimator.png'} in {time.perf_counter() - t0:.1f} s")
     return slopes
 
 
+# %%
 if __name__ == "__main__":
     main()
