@@ -6,9 +6,15 @@ the step can never pass through one. This script shows, through ``raylab.geometr
 ``raylab.geometry.sdf_render``:
 
 1. the march itself: a 2-D slice of an SDF with the unbounding circles of a plain and an
-   over-relaxed march (Keinert et al. 2014), including the fallback step;
+   over-relaxed march (Keinert et al. 2014). The over-relaxed march's first long step
+   overshoots: its unbounding circle does not overlap the previous one, so the point is
+   rejected (the red cross), the march returns to the last safe point and continues with plain
+   steps (ω = 1) — which is why, on this ray, it visits *more* points than the plain march;
 2. where marching is slow: a heat map of the number of steps per pixel (silhouettes, grazing
-   floors), and how over-relaxation lowers it;
+   floors), and what over-relaxation (ω = 1.6) does to it: its long steps save evaluations
+   in open space, but each rejected step sends the ray back and to ω = 1 for the rest of the
+   march, so on this scene it does *not* lower the mean (the printed means and the heat
+   maps' titles say by how much it changes it);
 3. fractals from distance estimators: the power-8 Mandelbulb and the Menger sponge;
 4. soft shadows: Quilez's one-ray estimate ``min k h / t`` and its two-sided variant against a
    true spherical area light (many shadow rays), with their error and cost;
@@ -23,6 +29,11 @@ Run: ``python lectures/05_ray_marching.py [--fast] [--out DIR] [--seed S]``. Wri
 ``05_sphere_tracing.png``, ``05_steps_heatmap.png``, ``05_fractals.png``, ``05_soft_shadows.png``,
 ``05_march_cost.png`` and ``05_sdf_scene.png``.
 """
+# %% [markdown]
+# # Lecture §5: distance functions and sphere tracing
+# Run as a script, or open as a notebook (jupytext percent format).
+
+# %%
 import pathlib
 import time
 
@@ -33,6 +44,7 @@ from raylab.lecture import lecture_args
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
+# %%
 def slice_figure(plt, out):
     """2-D slice z = 0 of a little SDF with the circles of two marches."""
     from raylab.geometry import sdf
@@ -47,7 +59,7 @@ def slice_figure(plt, out):
     o = np.array([-0.9, -1.2, 0.0])
     d = np.array([1.0, 0.42, 0.0])
     d /= np.linalg.norm(d)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.9))
     lines = []
     for ax, omega in zip(axes, (1.0, 1.6)):
         ax.contourf(X, Y, F, levels=np.linspace(-0.6, 1.6, 23), cmap="GnBu_r", extend="both")
@@ -57,19 +69,30 @@ def slice_figure(plt, out):
         for p, r in zip(P, radii):
             ax.add_patch(plt.Circle(p[:2], r, fill=False, color="tab:orange", lw=0.8))
         ax.plot([o[0], P[0, 0]], [o[1], P[0, 1]], "--", color="tab:red", lw=1)   # clipped by the object's box
-        ax.plot(P[:, 0], P[:, 1], "o-", color="tab:red", ms=3, lw=1)
+        back = np.flatnonzero(np.diff(ts) < 0)
+        keep = np.setdiff1d(np.arange(len(ts)), back)
+        ax.plot(P[keep, 0], P[keep, 1], "o-", color="tab:red", ms=3, lw=1)
+        if back.size:
+            k = back[0]
+            ax.plot(P[k, 0], P[k, 1], "x", color="crimson", ms=10, mew=2,
+                    label="rejected over-relaxed step:\ncircles do not overlap → back, ω = 1")
+            ax.legend(fontsize=7, loc="upper left")
+            assert omega > 1.0
+            lines.append(f"  omega={omega}: the step to t = {ts[k]:.3f} is rejected (its circle does not overlap the "
+                         f"previous one); the march goes back to t = {ts[k + 1]:.3f} and continues with omega = 1")
         ax.set_aspect("equal")
         ax.set_xlim(g[0], g[-1])
         ax.set_ylim(-1.6, 1.6)
-        ax.set_title(f"omega = {omega}: {len(ts)} points, {'hit' if status == sdf.STATUS_HIT else 'miss'}")
+        ax.set_title(f"omega = {omega}: {len(ts)} points, {'hit' if status == sdf.STATUS_HIT else 'miss'}", fontsize=9)
         lines.append(f"  omega={omega}: march visits {len(ts)} points, t_hit = {ts[-1]:.6f}")
-    fig.suptitle("Sphere tracing: each step is the radius of a ball that holds no surface (Hart 1996)")
-    fig.tight_layout()
+    fig.suptitle("Sphere tracing: each step is the radius of a ball that holds no surface (Hart 1996)", fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
     fig.savefig(out / "05_sphere_tracing.png", dpi=80)
     plt.close(fig)
     return lines
 
 
+# %%
 def main(argv=None):
     args, out, plt = lecture_args(
         "Lecture §5: distance functions and sphere tracing",
@@ -104,8 +127,8 @@ def main(argv=None):
     axes[0].set_title("the scene (one SDF program)")
     for ax, m, name in ((axes[1], m1, "omega = 1"), (axes[2], m2, "omega = 1.6 (Keinert 2014)")):
         im = ax.imshow(m.steps, cmap="magma", vmin=0, vmax=vmax)
-        ax.set_title(f"steps per pixel, {name}: mean {m.steps.mean():.1f}")
-        fig.colorbar(im, ax=ax, fraction=0.03)
+        ax.set_title(f"steps per pixel, {name}: mean {m.steps.mean():.1f}", fontsize=9)
+        fig.colorbar(im, ax=ax, fraction=0.03, label="march steps")
     for ax in axes:
         ax.axis("off")
     fig.tight_layout()
@@ -113,6 +136,8 @@ def main(argv=None):
     plt.close(fig)
     print(f"  demo scene {W}x{H}: mean steps {m1.steps.mean():.1f} (max {m1.steps.max()}), "
           f"over-relaxed {m2.steps.mean():.1f}; {1e9 * m1.elapsed / m1.steps.size:.0f} ns/pixel")
+    print(f"  over-relaxation changes the mean step count by {m2.steps.mean() / m1.steps.mean() - 1:+.1%} on this scene "
+          "(long steps in open space against rejected steps near surfaces)")
 
     # 3. fractals
     Wf = 64 if args.fast else 256
@@ -211,6 +236,7 @@ def main(argv=None):
     # 6. the debug check
     try:
         sdf.scale_distance(sdf.sphere(1.0), 2.0).encode()
+        raise AssertionError("a doubled distance should be reported as not a bound")
     except sdf.SDFBoundError as e:
         print(f"  2 x sphere distance: SDFBoundError: {str(e)[:150]}...")
     bad_row, _, _ = sdf.scale_distance(sdf.sphere(1.0), 2.0).encode(check=False)
@@ -231,6 +257,7 @@ def main(argv=None):
     print(f"  figures in {out}")
 
 
+# %%
 def _sdf_or_sphere_scene(use_sdf, size):
     from raylab.geometry import sdf
     from raylab.materials.params import diffuse
@@ -258,6 +285,7 @@ def _sdf_or_sphere_scene(use_sdf, size):
     return s.freeze()
 
 
+# %%
 def scene_figure(plt, out, fast, seed):
     """Path-trace the same spheres as analytic spheres and as SDF objects (plus an SDF blob)."""
     from raylab.image import tonemap_srgb
@@ -274,10 +302,11 @@ def scene_figure(plt, out, fast, seed):
     for ax, use_sdf in zip(axes, (False, True)):
         r, el = imgs[use_sdf]
         ax.imshow(tonemap_srgb(r.image))
-        ax.set_title(("SDF objects (sphere tracing)" if use_sdf else "analytic spheres") + f", pt-mis {spp} spp, {el:.1f} s")
+        ax.set_title(("SDF objects (sphere tracing) + an SDF blob" if use_sdf else "analytic spheres")
+                     + f"\npt-mis, {spp} spp, {el:.1f} s", fontsize=10)
         ax.axis("off")
     fig.tight_layout()
-    fig.savefig(out / "05_sdf_scene.png", dpi=64)
+    fig.savefig(out / "05_sdf_scene.png", dpi=72)
     plt.close(fig)
     ra, rs = imgs[False][0], imgs[True][0]
     print(f"  path-traced scene {size[0]}x{size[1]} at {spp} spp: analytic spheres {imgs[False][1]:.1f} s, "
@@ -285,5 +314,6 @@ def scene_figure(plt, out, fast, seed):
           f"with the extra SDF blob)")
 
 
+# %%
 if __name__ == "__main__":
     main()
