@@ -18,6 +18,11 @@ noisy enough to watch. The script shows:
 Run: ``python lectures/09_stopping.py [--fast] [--out DIR] [--seed S]``.
 Writes ``09_running_mean.png`` and ``09_stopping.png``.
 """
+# %% [markdown]
+# # Lecture §9: what to accumulate and when to stop
+# Run as a script, or open as a notebook (jupytext percent format).
+
+# %%
 import math
 import pathlib
 import time
@@ -29,6 +34,7 @@ from raylab.lecture import lecture_args
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
+# %%
 def main(argv=None):
     args, out, plt = lecture_args(
         "Lecture §9: running mean, sigma and the stopping rule",
@@ -62,6 +68,7 @@ def main(argv=None):
     print(f"§9 one pixel, n = {n_show}: C = {mean[-1]:.4f} (exact 2π = {exact:.4f}), "
           f"D = {variance_from_sums(s1, s2, n_show):.4f} (np.var: {x.var(ddof=1):.4f}), "
           f"σ = {stderr_from_sums(s1, s2, n_show):.4f}")
+    assert abs(variance_from_sums(s1, s2, n_show) - x.var(ddof=1)) < 1e-9 * x.var()
     tol = 0.01
     stop = estimate_until(pixel(), rel_tol=tol, n_max=n_show, batch=16, n_min=32)
     print(f"  stopping rule σ/C < {tol}: stopped at n = {stop.n} ({stop.reason}), "
@@ -98,6 +105,12 @@ def main(argv=None):
         n_stop[label] = [estimate_until(pixel(c, warp, stream=10 + k), rel_tol=t, n_max=10 ** 7, batch=16,
                                         n_min=32).n for t in tols]
         print(f"  {label:28s} stops at n = {n_stop[label]} for tol = {tols}")
+    from raylab.testing.stats import loglog_slope
+    for label, ns_ in n_stop.items():
+        slope = loglog_slope(np.array(tols), np.array(ns_, float))
+        assert -2.6 < slope < -1.4, f"{label}: n should grow as tol^-2, slope {slope:.2f}"
+    assert all(a < b for a, b in zip(n_stop["sky, cosine (Alg. 3)"], n_stop["sky, uniform (Alg. 2)"])), \
+        "cosine sampling should stop earlier than uniform sampling"
 
     # ---- 3. calibration over many stopped runs
     runs = 60 if args.fast else 400
@@ -109,6 +122,7 @@ def main(argv=None):
     inside = float(np.mean(np.abs(z) < 1.96))
     print(f"  {runs} stopped runs (tol 0.02): mean z = {z.mean():+.3f}, sd z = {z.std(ddof=1):.3f}, "
           f"|z| < 1.96 in {100 * inside:.1f} % (95 % for an exact normal error bar)")
+    assert 0.8 < inside <= 1.0 and abs(z.mean()) < 0.6 and 0.7 < z.std(ddof=1) < 1.3, "σ should be an honest error bar"
 
     fig, ax = plt.subplots(1, 2, figsize=(12, 4.2))
     for label, ns_ in n_stop.items():
@@ -121,7 +135,7 @@ def main(argv=None):
     ax[0].set_xticklabels([f"{t:g}" for t in tols])
     ax[0].set_xlabel("tolerance σ/C")
     ax[0].set_ylabel("samples until the rule stops")
-    ax[0].set_title("noisier pixels need more samples; each halving of tol costs 4×")
+    ax[0].set_title("noisier pixels need more samples; each halving of tol costs 4×", fontsize=10)
     ax[0].legend(fontsize=8)
     ax[1].hist(z, bins=25, density=True, alpha=0.6, label=f"{runs} stopped runs")
     g = np.linspace(-4, 4, 200)
@@ -136,5 +150,6 @@ def main(argv=None):
     return {"n_stop": n_stop, "z": z}
 
 
+# %%
 if __name__ == "__main__":
     main()
