@@ -18,6 +18,23 @@ def test_lectures_exist():
     assert LECTURES, "no lecture scripts found in lectures/"
 
 
+NOTEBOOKS = [p for p in LECTURES if p.name[:2] in {f"{k:02d}" for k in (*range(1, 12), 17)}]
+
+
+@pytest.mark.parametrize("script", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_lecture_is_a_percent_notebook(script):
+    # jupytext's percent format: a markdown title cell, code cells, and the script still runs as one
+    text = script.read_text(encoding="utf-8")
+    assert "\n# %% [markdown]\n# # Lecture" in text, f"{script.name}: no markdown title cell"
+    assert text.count("\n# %%\n") >= 3, f"{script.name}: fewer than three code cells"
+    compile(text, str(script), "exec")
+
+
+def test_figures_command_runs_every_lecture():
+    from raylab.figures import lecture_scripts
+    assert lecture_scripts(ROOT) == LECTURES
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("script", LECTURES, ids=[p.stem for p in LECTURES])
 def test_lecture_fast_mode(script, tmp_path):
