@@ -218,7 +218,7 @@ def main(argv=None):
             axes[1].semilogx(x, [r["ns_per_pixel"] for r in rows], ls, marker="o")
             axes[2].semilogx(x, [r["max_steps_fraction"] for r in rows], ls, marker="o")
     axes[0].set_ylabel("mean steps per pixel")
-    axes[1].set_ylabel("ns per pixel (2 threads)")
+    axes[1].set_ylabel(f"ns per pixel (2 threads, best of {1 if args.fast else 2}; timings vary)")
     axes[2].set_ylabel("pixels that ran out of steps")
     for ax in axes:
         ax.set_xlabel("eps_rel (0 plotted at 1e-6)")

@@ -211,7 +211,7 @@ def main(argv=None):
     ax[0].set_ylabel("build time [s]")
     ax[0].set_title("build cost, uniform scene", fontsize=9)
     ax[1].set_xlabel("triangles")
-    ax[1].set_ylabel("closest-hit throughput [Mrays/s, all threads]")
+    ax[1].set_ylabel(f"closest-hit throughput [Mrays/s, all threads, best of {reps}]")
     ax[1].set_title("query cost, uniform scene (random rays)", fontsize=9)
     ax[0].legend(fontsize=8)
     fig.tight_layout()
@@ -235,7 +235,7 @@ def main(argv=None):
     for k in KINDS:
         ax.loglog(objs, sta[k], "o-", label=LABEL[k])
     ax.set_xlabel("triangles in the object")
-    ax.set_ylabel("throughput [Mrays/s]")
+    ax.set_ylabel(f"throughput [Mrays/s], best of {reps}")
     ax.set_title("'Teapot in a stadium': the regular grid collapses", fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
