@@ -229,7 +229,7 @@ def literal_lobe_choice(plt, out, fast, seed):
     axes[1].axhline(sc_slide, color="k", lw=1, ls=":", label="grey: the slide's weight 1")
     axes[1].set_xticks(x, ["r", "g", "b"])
     axes[1].set_ylabel("directional albedo (mean weight)")
-    axes[1].set_ylim(0, 1.1)
+    axes[1].set_ylim(0, 1.4)
     axes[1].set_title("E[weight] = kd + ks + kt per channel", fontsize=9)
     axes[1].legend(fontsize=7, loc="upper right")
     fig.tight_layout()
@@ -278,11 +278,17 @@ def main(argv=None):
         var = float(np.mean(r.stderr ** 2) * spp)
         runs.append((label, r, e))
         print(f"  {label:32s}: {r.elapsed:5.2f} s, relMSE {e:.4g}, mean per-sample variance {var:.4g}")
-    fig, axes = plt.subplots(1, 2, figsize=(8, 4.3))
-    for ax, (label, r, e) in zip(axes, runs):
-        ax.imshow(tonemap_srgb(r.image))
-        ax.set_title(f"{label}\n{spp} spp" + (f", relMSE {e:.3g}" if ref is not None else ""), fontsize=9)
-        ax.axis("off")
+    assert runs[1][1].rel_error < runs[0][1].rel_error, "Algorithm 3 should be less noisy than Algorithm 2"
+    fig, axes = plt.subplots(2, 2, figsize=(8, 8))
+    for k, (label, r, e) in enumerate(runs):
+        axes[0, k].imshow(tonemap_srgb(r.image))
+        axes[0, k].set_title(f"{label}\n{spp} spp" + (f", relMSE {e:.3g}" if ref is not None else ""), fontsize=9)
+        rel = np.where(r.image > 0, r.stderr / np.maximum(r.image, 1e-12), 0.0).mean(axis=2)
+        im = axes[1, k].imshow(rel, cmap="magma", vmin=0, vmax=1.0)
+        axes[1, k].set_title(f"σ/μ per pixel (mean {r.rel_error:.3f})", fontsize=9)
+        fig.colorbar(im, ax=axes[1, k], shrink=0.8, label="relative standard error σ/μ")
+    for a in axes.flat:
+        a.axis("off")
     fig.tight_layout()
     fig.savefig(out / "08_uniform_vs_cosine.png", dpi=100)
     plt.close(fig)

@@ -190,7 +190,7 @@ def main(argv=None):
         ax.set_title(f"{label}\ncaustic (red circle) = {b:.3f}", fontsize=9)
         ax.axis("off")
     fig.suptitle("Where did the caustics go? Shadow rays cannot pass the glass; MIS brings them back", fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.9))
     fig.savefig(out / "10_caustics.png", dpi=100)
     plt.close(fig)
     print(f"  kernel / literal speed ratio (Algorithm 4, per sample): {ratio:.0f}x")
