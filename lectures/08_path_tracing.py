@@ -278,7 +278,10 @@ def main(argv=None):
         var = float(np.mean(r.stderr ** 2) * spp)
         runs.append((label, r, e))
         print(f"  {label:32s}: {r.elapsed:5.2f} s, relMSE {e:.4g}, mean per-sample variance {var:.4g}")
-    assert runs[1][1].rel_error < runs[0][1].rel_error, "Algorithm 3 should be less noisy than Algorithm 2"
+    var2, var3 = (float(np.mean(r_.stderr ** 2) * spp) for _, r_, _ in runs)
+    assert var3 < var2, "Algorithm 3 should have a lower per-sample variance than Algorithm 2"
+    if ref is not None:
+        assert runs[1][2] < runs[0][2], "Algorithm 3 should have a lower relMSE than Algorithm 2"
     fig, axes = plt.subplots(2, 2, figsize=(8, 8))
     for k, (label, r, e) in enumerate(runs):
         axes[0, k].imshow(tonemap_srgb(r.image))
