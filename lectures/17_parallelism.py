@@ -22,7 +22,9 @@ white box seen from inside, the camera tilted up so that the top half of the ima
 at the sky (one ray per sample) and the bottom half at the box's floor and walls (albedo 0.9,
 no Russian roulette: paths bounce until they find the opening). Static scheduling hands the
 cheap top half to one thread and the expensive bottom half to the other; dynamic scheduling
-keeps both busy.
+keeps both busy. The script counts the rays per sample of each half (deterministic: about 2 for
+the sky with pt-mis, about 10 for the box) and from them the best speed-up a static split into
+halves can reach on 2 threads (about 1.2x, against 2x for a dynamic one).
 
 Timings are the best of several renders (``repeat``); on a busy machine they still vary, so the
 script asserts only what does not depend on timing (identical images), and prints the rest.
@@ -47,8 +49,12 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 # %%
-def uneven_scene(size):
-    """An open-topped white box seen from inside, looking up: cheap sky above, long paths below."""
+def uneven_scene(size, target=(0.0, 1.05, -1.0)):
+    """An open-topped white box seen from inside, looking up: cheap sky above, long paths below.
+
+    ``target`` aims the camera: the default puts the rim across the middle of the image; a
+    target high above sees only sky, one low in the box only the box (to measure each half's cost).
+    """
     from raylab.materials import params as mat
     from raylab.scene import Scene
     sc = Scene(name="uneven-cost", width=size, height=size, max_depth=48, rr_depth=1 << 20)
@@ -61,7 +67,7 @@ def uneven_scene(size):
         sc.add_rectangle(to_world=np.array(m, float), material=white)
     sc.set_environment((1.0, 0.95, 0.9))
     # from just below the rim, tilted up: the top half of the image sees the sky through the opening
-    sc.look_at((0.0, 0.55, 0.95), (0.0, 1.05, -1.0), up=(0.0, 1.0, 0.0), fov=70.0)
+    sc.look_at((0.0, 0.55, 0.95), target, up=(0.0, 1.0, 0.0), fov=70.0)
     return sc.freeze()
 
 
@@ -127,6 +133,18 @@ def main(argv=None):
         results[name] = (dyn, sta, ref)
     assert np.array_equal(results[args.scene][2], img1), "the image changed with the tile size"
 
+    # the cost of each half, counted in rays (deterministic, unlike the timings)
+    from raylab.render import render
+    cost = {}
+    for part, target in (("sky", (0.0, 6.0, -1.0)), ("box", (0.0, -1.0, -0.6))):
+        r = render(uneven_scene(16, target), integrator=args.integrator, spp=spp, seed=args.seed, progress=False)
+        cost[part] = r.rays / r.samples
+    bound = (cost["sky"] + cost["box"]) / max(cost["sky"], cost["box"])
+    print(f"  uneven scene: {cost['sky']:.2f} rays per sample where the camera sees the sky, {cost['box']:.2f} "
+          f"where it sees the box; a static split into the top and bottom half can then reach at most "
+          f"{bound:.2f}x on 2 threads, a dynamic one 2x")
+    assert cost["box"] > 3 * cost["sky"], "the uneven scene should be uneven"
+
     fig, axs = plt.subplots(1, 4, figsize=(16, 3.6), gridspec_kw=dict(width_ratios=[0.8, 1.2, 1.2, 0.9]))
     a = axs[0]
     a.bar(["1 thread", f"{threads2} threads"], [r1 / 1e6, r2 / 1e6], color=["#888", "#3a7"])
@@ -144,7 +162,8 @@ def main(argv=None):
                     + ", ".join(f"{d / s_:.2f}" for d, s_ in zip(dyn, sta)), fontsize=9)
         b.legend(fontsize=7, loc="lower right")
     axs[3].imshow(tonemap_srgb(results["uneven"][2]))
-    axs[3].set_title("the uneven scene: sky above (cheap),\nbox interior below (long paths)", fontsize=9)
+    axs[3].set_title(f"the uneven scene: sky above ({cost['sky']:.1f} rays/sample),\n"
+                     f"box interior below ({cost['box']:.1f} rays/sample)", fontsize=9)
     axs[3].axis("off")
     fig.suptitle(f"§17 parallelism — {size}², {args.integrator}, {spp} spp (timings on a shared machine vary)",
                  fontsize=10)
