@@ -306,7 +306,7 @@ def scene_figure(plt, out, fast, seed):
                      + f"\npt-mis, {spp} spp, {el:.1f} s", fontsize=10)
         ax.axis("off")
     fig.tight_layout()
-    fig.savefig(out / "05_sdf_scene.png", dpi=72)
+    fig.savefig(out / "05_sdf_scene.png", dpi=72, bbox_inches="tight", pad_inches=0.15)
     plt.close(fig)
     ra, rs = imgs[False][0], imgs[True][0]
     print(f"  path-traced scene {size[0]}x{size[1]} at {spp} spp: analytic spheres {imgs[False][1]:.1f} s, "
