@@ -21,6 +21,10 @@ import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
+# Scripts whose committed figures come from a longer run than their default: lecture 18's table
+# in the README is its --full run (every method, about 40 minutes).
+COMMITTED_ARGS = {"18": ["--full"]}
+
 
 def lecture_scripts(root=ROOT):
     """The ``lectures/NN_*.py`` scripts of the checkout at ``root``, in order."""
@@ -43,7 +47,8 @@ def run(only=(), out=None, seed=0, fast=False, root=ROOT, stream=sys.stdout):
     results = []
     t_all = time.perf_counter()
     for p in scripts:
-        cmd = [sys.executable, str(p), "--out", str(out), "--seed", str(seed)] + (["--fast"] if fast else [])
+        cmd = [sys.executable, str(p), "--out", str(out), "--seed", str(seed)] + \
+            (["--fast"] if fast else COMMITTED_ARGS.get(p.name[:2], []))
         print(f"==> {p.name}", file=stream, flush=True)
         t0 = time.perf_counter()
         rc = subprocess.call(cmd, cwd=root, env=env)
