@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from raylab._jit import njit
-from raylab.accel.bvh import scene_from_triangles
+from raylab.accel.bvh import intersect, scene_from_triangles
 from raylab.geometry.primitives import (intersect_prim, intersect_prim_watertight, prim_area, prim_bounds,
                                         scene_prim_bounds, surface_at)
 
@@ -108,3 +108,63 @@ def test_prim_bounds_contain_primitives_and_validate(np_rng):
         prim_bounds(np.full((1, 3), np.nan), np.zeros((1, 3)), np.zeros((1, 3)))
     with pytest.raises(ValueError, match="sph_r"):
         prim_bounds(np.zeros((1, 3)), np.ones((1, 3)), np.ones((1, 3)), sph_c=[[0, 0, 0]], sph_r=[-1.0])
+
+
+def test_triangle_interpolation_at_asymmetric_barycentrics():
+    """At b = (0.35, 0.15, 0.5) every vertex gets a different weight, so exchanging b1 and b2
+    (or b0 with either) in the normal or uv interpolation changes the result (at b1 = b2 it
+    cannot: ``test_triangle_dispatch_and_surface``)."""
+    s = _scene()
+    uvs = np.array([[[0.1, 0.2], [0.9, 0.3], [0.4, 0.8]]])
+    s = s._replace(tri_uv=uvs)
+    n = s.tri_n[0]
+    for wt in (False, True):
+        h, t, b1, b2, p, ng, ns, uv = _hit_and_surface(s, 0, (0.3, 1.0, 3.0), (0.0, 0.0, -1.0), wt)
+        assert h and b1 == pytest.approx(0.15) and b2 == pytest.approx(0.5)
+        b = np.array([0.35, 0.15, 0.5])
+        want_n = b @ n
+        assert np.allclose(ns, want_n / np.linalg.norm(want_n), atol=1e-12, rtol=0), (ns, want_n)
+        assert np.allclose(uv, b @ uvs[0], atol=1e-12, rtol=0), (uv, b @ uvs[0])
+        assert np.allclose(p, (0.3, 1.0, 0.0), atol=1e-12)
+
+
+@njit
+def _nearest_surface(scene, o, d):
+    prim, t, b1, b2 = intersect(scene, o, d, 0.0, np.inf)
+    p, ng, ns, uv = surface_at(scene, prim, o, d, t, b1, b2)
+    return prim, p, ng, ns
+
+
+def _icosphere(subdivisions=3):
+    trimesh = pytest.importorskip("trimesh")
+    m = trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
+    v = np.asarray(m.vertices, np.float64)
+    v /= np.linalg.norm(v, axis=1)[:, None]
+    return v, np.asarray(m.faces, np.int64)
+
+
+def test_tessellated_sphere_vertex_normals_are_the_sphere_normals():
+    """An icosphere whose vertex normals are its (unit) vertex positions: on a flat triangle
+    Σ b_i n_i = Σ b_i v_i = p, so the interpolated shading normal is exactly p/|p|, the normal of
+    the analytic sphere through the hit's direction, at any barycentrics. A swapped or
+    misweighted interpolation tilts it by up to an edge's angle (~0.1 rad here)."""
+    v, f = _icosphere(3)
+    s = scene_from_triangles(v[f], reorder=True)
+    # unit-sphere vertices: each vertex's normal is its position (p0, p0 + e1, p0 + e2)
+    p0, e1, e2 = s.tri_p0, s.tri_e1, s.tri_e2
+    tri_n = np.stack([p0, p0 + e1, p0 + e2], axis=1)
+    tri_n /= np.linalg.norm(tri_n, axis=2)[..., None]
+    s = s._replace(tri_n=np.ascontiguousarray(tri_n))
+    rng = np.random.default_rng(7)
+    worst = 0.0
+    for _ in range(400):
+        o = rng.normal(size=3)
+        o *= 3.0 / np.linalg.norm(o)
+        target = rng.uniform(-0.6, 0.6, 3)
+        d = target - o
+        d /= np.linalg.norm(d)
+        prim, p, ng, ns = _nearest_surface(s, tuple(o), tuple(d))
+        assert prim >= 0
+        want = np.asarray(p) / np.linalg.norm(p)
+        worst = max(worst, float(np.max(np.abs(np.asarray(ns) - want))))
+    assert worst < 1e-9, worst
