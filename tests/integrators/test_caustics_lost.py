@@ -10,8 +10,11 @@ The caustic's position is computed from the geometry, not from an image: a ball 
 distant light on the line from the light through the ball's centre, which meets the floor
 (y = 0) at (0.294, 0, 0.294); the test region is the pixels within 1.5 pixels of its projection.
 """
+import pathlib
+
 import numpy as np
 import pytest
+from scipy import stats
 
 from raylab.bench.metrics import block_mean, block_se
 from raylab.camera import project
@@ -20,6 +23,13 @@ from raylab.scene import load
 
 RES = 32
 SPP = 256
+# pt-mis: BATCHES independent renders of BATCH_SPP each, compared by batch means. The caustic
+# (a small light seen through glass) is so heavy-tailed that the per-pixel standard errors stay
+# too small even at 2048 spp (z spread 1.65 over 30 seeds, measured; 1.5–2.3 at 256 spp), while
+# the spread of 16 batch means is honest: the batch t-statistic has 15 degrees of freedom.
+BATCHES = 16
+BATCH_SPP = 128
+Z_MAX = float(stats.t.isf(0.5e-5, BATCHES - 1))     # two-sided 1e-5 for a t(15) statistic: 6.6
 
 
 def caustic_mask(cam):
@@ -33,11 +43,37 @@ def caustic_mask(cam):
     return (xx - fx) ** 2 + (yy - fy) ** 2 <= 1.5 ** 2
 
 
+def pt_mis_runs(fr, seed):
+    return [render(fr, integrator="pt-mis", spp=BATCH_SPP, seed=seed * BATCHES + j, progress=False)
+            for j in range(BATCHES)]
+
+
+def batch_region_means(runs, mask):
+    return np.array([r.image[mask].mean() for r in runs])
+
+
+def reference_region(shared_dir):
+    """Mitsuba's mean over the caustic region and its standard error."""
+    ref = np.load(pathlib.Path(shared_dir) / "refs" / "caustic_ref.npy").astype(np.float64)
+    se = np.load(pathlib.Path(shared_dir) / "refs" / "caustic_ref_se.npy").astype(np.float64)
+    k = ref.shape[0] // RES
+    rb, rs = block_mean(ref, k), block_se(se, k)
+    mask = caustic_mask(load("caustic", width=RES, height=RES).camera)
+    return float(rb[mask].mean()), float(np.sqrt(np.sum(rs[mask] ** 2)) / rs[mask].size)
+
+
+def caustic_z(runs, mask, ref):
+    """Batch-means statistic (mean of the batches − reference) / sqrt(s²/B + se_ref²)."""
+    b = batch_region_means(runs, mask)
+    return float((b.mean() - ref[0]) / np.hypot(b.std(ddof=1) / np.sqrt(b.size), ref[1]))
+
+
 @pytest.fixture(scope="module")
 def renders():
     fr = load("caustic", width=RES, height=RES)
     mask = caustic_mask(fr.camera)
-    out = {name: render(fr, integrator=name, spp=SPP, seed=21, progress=False) for name in ("pt-nee", "pt-mis")}
+    out = {"pt-nee": render(fr, integrator="pt-nee", spp=SPP, seed=21, progress=False),
+           "pt-mis": pt_mis_runs(fr, 21)}
     return mask, out
 
 
@@ -52,28 +88,26 @@ def test_mask_covers_a_few_pixels(renders):
 
 
 @pytest.mark.statistical
-def test_pt_nee_loses_the_caustic_and_pt_mis_keeps_it(renders):
+def test_pt_nee_loses_the_caustic_and_pt_mis_keeps_it(renders, shared_dir):
     mask, out = renders
     nee, _ = region_mean(out["pt-nee"], mask)
-    mis, mis_se = region_mean(out["pt-mis"], mask)
-    # measured (seed 21): pt-mis ≈ 2.0 (the Mitsuba reference is 2.0), pt-nee ≈ 0.01
-    assert mis > 0.5, f"pt-mis lost the caustic: region mean {mis:.4f} ± {mis_se:.4f}"
-    assert nee < 0.05 * mis, f"pt-nee kept the caustic: {nee:.4f} vs pt-mis {mis:.4f}"
+    b = batch_region_means(out["pt-mis"], mask)
+    mis, mis_se = b.mean(), b.std(ddof=1) / np.sqrt(b.size)
+    ref, _ = reference_region(shared_dir)
+    # pt-mis keeps all of it (the old bound accepted a quarter of it): within 35 % of Mitsuba's,
+    # with a batch-means se ≤ 5 % (measured ≈ 2.7 %), so 35 % is beyond 7 se
+    assert abs(mis / ref - 1.0) < 0.35 and mis_se < 0.05 * ref, \
+        f"pt-mis caustic {mis:.4f} ± {mis_se:.4f} vs Mitsuba {ref:.4f}"
+    assert nee < 0.05 * ref, f"pt-nee kept the caustic: {nee:.4f} vs Mitsuba {ref:.4f}"
 
 
 @pytest.mark.statistical
 def test_pt_mis_caustic_matches_mitsuba(renders, shared_dir):
-    """The caustic pt-mis keeps is the right one: region mean within noise of Mitsuba's."""
+    """The caustic pt-mis keeps is the right one: the batch-means t-statistic against Mitsuba's
+    region mean within the t(15) quantile at 1e-5 two-sided (``benchmarks/caustic_calibration.py``
+    measures its spread over other seeds)."""
     mask, out = renders
-    ref = np.load(shared_dir / "refs" / "caustic_ref.npy").astype(np.float64)
-    se = np.load(shared_dir / "refs" / "caustic_ref_se.npy").astype(np.float64)
-    k = ref.shape[0] // RES
-    rb, rs = block_mean(ref, k), block_se(se, k)
-    r_mean = float(rb[mask].mean())
-    r_se = float(np.sqrt(np.sum(rs[mask] ** 2)) / rs[mask].size)
-    mis, mis_se = region_mean(out["pt-mis"], mask)
-    z = (mis - r_mean) / np.hypot(mis_se, r_se)
-    # heavy-tailed (a small light seen through glass): a wide two-sided bound, still ~5 σ
-    assert abs(z) < 6.0, f"pt-mis caustic {mis:.4f} ± {mis_se:.4f} vs Mitsuba {r_mean:.4f} ± {r_se:.4f}: z = {z:.2f}"
-    nee, _ = region_mean(out["pt-nee"], mask)
-    assert nee < 0.05 * r_mean
+    ref = reference_region(shared_dir)
+    z = caustic_z(out["pt-mis"], mask, ref)
+    b = batch_region_means(out["pt-mis"], mask)
+    assert abs(z) < Z_MAX, f"pt-mis caustic {b.mean():.4f} vs Mitsuba {ref[0]:.4f} ± {ref[1]:.4f}: t = {z:.2f}"
