@@ -217,7 +217,7 @@ def test_closed_mesh_edges_and_vertices():
 
 
 def test_spheres_and_sdf_prims_dispatch():
-    sdf = pytest.importorskip("raylab.geometry.sdf")
+    import raylab.geometry.sdf as sdf       # a project module: fail, not skip, if it breaks
     v = sphere_mesh(320) * 0.5
     enc = sdf.translate(sdf.sphere(0.4), (1.5, 0.0, 0.0)).encode()
     scene = scene_from_triangles(v, spheres=[((-1.5, 0.0, 0.0), 0.4)], sdfs=[enc])
@@ -266,8 +266,8 @@ def test_bench_bvh_runs_small():
 
 
 def test_agrees_with_embree_when_installed():
-    """Same hits as Embree (float32) on a sphere, away from edges: the benchmark compares equal work."""
-    pytest.importorskip("embreex")
+    """Same hits as Embree (float32) on a sphere, away from edges: the benchmark compares equal work.
+    ``embreex`` comes with the peers extra (CI installs it): without it this test fails."""
     from embreex import rtcore_scene as rtcs
     from embreex.mesh_construction import TriangleMesh
     v = sphere_mesh(5120)

@@ -29,7 +29,7 @@ def _scene(with_sdf=False):
     tri = np.array([[[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 2.0, 0.0]]])
     sdfs = None
     if with_sdf:
-        sdf = pytest.importorskip("raylab.geometry.sdf")
+        import raylab.geometry.sdf as sdf   # a project module: fail, not skip, if it breaks
         sdfs = [sdf.translate(sdf.sphere(0.5), (0.0, 0.0, 5.0)).encode()]
     s = scene_from_triangles(tri, spheres=[((5.0, 0.0, 0.0), 1.0)], sdfs=sdfs, reorder=False)
     # give the triangle vertex normals and uvs to interpolate
@@ -136,7 +136,7 @@ def _nearest_surface(scene, o, d):
 
 
 def _icosphere(subdivisions=3):
-    trimesh = pytest.importorskip("trimesh")
+    import trimesh
     m = trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
     v = np.asarray(m.vertices, np.float64)
     v /= np.linalg.norm(v, axis=1)[:, None]

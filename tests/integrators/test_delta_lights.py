@@ -162,7 +162,7 @@ def _lit_sphere(mesh):
     s = Scene("sphere", width=32, height=32)
     m = diffuse(0.8)
     if mesh:
-        trimesh = pytest.importorskip("trimesh")
+        import trimesh
         ico = trimesh.creation.icosphere(subdivisions=4, radius=1.0)
         v = np.asarray(ico.vertices, np.float64)
         v /= np.linalg.norm(v, axis=1)[:, None]

@@ -1,6 +1,7 @@
 """raylab's Mitsuba conventions checked against Mitsuba 3 itself (``scalar_rgb``).
 
-Skips when the optional ``mitsuba`` package is not importable (``pip install mitsuba``). Compared:
+Needs the ``mitsuba`` package (the ``peers`` extra, which CI installs): a missing or broken
+``mitsuba`` fails these tests instead of skipping them. Compared:
 spectrum → RGB conversion, the geometry a file describes (ray hits: distance, geometric and
 shading normals, uv), the camera's rays, the light definitions and the BSDF parameters.
 """
@@ -10,7 +11,7 @@ import warnings
 import numpy as np
 import pytest
 
-mi = pytest.importorskip("mitsuba")
+import mitsuba as mi  # the peers extra: fail, not skip, when it does not import
 
 from raylab.camera import generate_ray  # noqa: E402
 from raylab.scene import SceneWarning, load_mitsuba  # noqa: E402
