@@ -17,7 +17,10 @@ def test_bench_smoke_suite_writes_table_and_plots(tmp_path, capsys, shared_dir):
     assert all(p["relmse"] > 0 and p["time"] > 0 and p["samples"] > 0 for p in points)
     assert all(p["rays"] >= p["samples"] for p in points)     # at least the camera ray per sample
     by_spp = {p["budget"]: p["relmse"] for p in points}
-    assert by_spp[4] < by_spp[1]
+    # an unbiased estimator's relMSE falls as 1/spp (plus the reference's own small floor): 4×
+    # the samples give about a quarter of the error, not merely less
+    assert 0.15 < by_spp[4] / by_spp[1] < 0.4, by_spp
+    assert all(p["rays"] <= 2 * 64 * p["samples"] for p in points)     # bounded by max-depth paths
     for name in ("bench.csv", "bench_efficiency.md", "bench_cornell_error_vs_time.png", "bench_cornell_grid.png"):
         assert (tmp_path / name).stat().st_size > 0
 
@@ -34,5 +37,12 @@ def test_bench_accel_passes_its_options_through(capsys, tmp_path):
     assert main(["bench-accel", "--sizes", "1280", "--threads", "1", "--width", "32", "--rays", "4096",
                  "--reps", "1", "--no-embree", "--json", str(out)]) == 0
     rows = json.loads(out.read_text())
-    assert rows[0]["tris"] == 1280 and rows[0]["coherent_1t"] > 0 and rows[0]["random_1t"] > 0
+    r = rows[0]
+    assert r["tris"] == 1280 and r["coherent_1t"] > 0 and r["random_1t"] > 0
+    # the rays hit the icosphere as geometry says: coherent camera rays over a 32-pixel film
+    # framing the sphere hit it with probability between its disc's share and 1
+    assert 0.3 < r["coherent_hit"] <= 1.0, r
+    # 1280 triangles at a few hundred thousand rays/s at least, and not absurdly fast (> 1e3 Mrays/s
+    # would mean the rays were not traced)
+    assert 0.05 < r["coherent_1t"] < 1e3 and 0.05 < r["random_1t"] < 1e3, r
     assert "Mrays/s" in capsys.readouterr().out

@@ -62,6 +62,13 @@ def _samples(monkeypatch, weight, n_pixels=12, n_index=6, max_depth=3):
     return out, calls
 
 
+def test_the_path_tracer_weighs_with_power_heuristic():
+    """The name the path loop calls is the β = 2 function that ``test_mis.py`` pins on known pdf
+    pairs (an import of the balance heuristic under that name fails here at once)."""
+    assert pc.power_heuristic is power_heuristic
+    assert power_heuristic(1.0, 2.0, 1.0, 1.0) == 0.8 and power_heuristic(1.0, 1.0, 1.0, 3.0) == 0.1
+
+
 def test_spy_is_the_power_heuristic():
     for pf, pg in ((2.0, 1.0), (0.3, 0.7), (1e-3, 5.0), (math.inf, 2.0), (0.0, 0.0)):
         assert abs(_beta2(1.0, pf, 1.0, pg) - power_heuristic(1.0, pf, 1.0, pg)) <= 1e-15

@@ -233,3 +233,33 @@ def test_options_are_checked():
         render(builtin.cornell(), integrator="pm", spp=1, width=8, height=8, filter="gauss", progress=False)
     with pytest.raises(ValueError, match="no option"):
         render(builtin.cornell(), integrator="pm", spp=1, width=8, height=8, pt_spp=2, progress=False)
+
+
+def test_ppm_radius_update_closed_form():
+    """One progressive step (Hachisuka et al. 2008), pixel by pixel, against the closed form:
+    N' = N + αM, r'² = r²·(N + αM)/(N + M), τ' = (τ + βΦ)·(N + αM)/(N + M); a pixel that gathered
+    no photon keeps its radius; the global rule (Knaus & Zwicker 2011) multiplies every r² by
+    (i + 1 + α)/(i + 2)."""
+    from raylab.integrators.ppm import VisiblePoints, _update
+    n, alpha = 4, 2.0 / 3.0
+    z3 = lambda: np.zeros((n, 3))  # noqa: E731
+    beta = np.full((n, 3), 0.5)
+    vp = VisiblePoints(np.ones(n, np.int8), z3(), z3(), z3(), z3(), np.zeros(n, np.int64), beta, z3())
+    phi = np.array([[1.0, 2.0, 3.0], [0.0, 0.0, 0.0], [4.0, 4.0, 4.0], [0.5, 0.5, 0.5]])
+    M = np.array([10.0, 0.0, 3.0, 1.0])
+    N0 = np.array([0.0, 5.0, 7.0, 100.0])
+    r2_0 = np.array([0.04, 0.01, 0.09, 0.0025])
+    tau0 = np.array([[0.0] * 3, [1.0] * 3, [2.0] * 3, [0.1] * 3])
+    for rule in (0, 1):
+        r2, N, tau = r2_0.copy(), N0.copy(), tau0.copy()
+        frame, bad, ld = z3(), np.zeros(n, np.int64), z3()
+        _update(vp, phi, M, r2, N, tau, ld, frame, bad, 1000.0, rule, alpha, 3)
+        if rule == 0:
+            shrink = np.where(M > 0, (N0 + alpha * M) / np.maximum(N0 + M, 1e-300), 1.0)
+            np.testing.assert_allclose(r2, r2_0 * shrink, rtol=1e-14)
+            np.testing.assert_allclose(N, np.where(M > 0, N0 + alpha * M, N0), rtol=1e-14)
+            np.testing.assert_allclose(tau, (tau0 + beta * phi) * shrink[:, None], rtol=1e-14)
+        else:
+            np.testing.assert_allclose(r2, r2_0 * (3 + 1 + alpha) / (3 + 2), rtol=1e-14)
+        # this iteration's estimate: βΦ / (N_emitted π r²) at the radius the photons were gathered with
+        np.testing.assert_allclose(frame, beta * phi / (1000.0 * np.pi * r2_0[:, None]), rtol=1e-14)

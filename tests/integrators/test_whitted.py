@@ -44,11 +44,12 @@ def test_bad_options_are_clear_errors():
 # ---- closed forms -----------------------------------------------------------------------------
 
 def test_point_light_over_a_lambertian_floor():
-    """Lecture §3 "color += l/(R*R)": radiance ρ/π · I cosθ / R² at every floor point."""
-    rho, I, h = 0.6, 5.0, 1.5
+    """Lecture §3 "color += l/(R*R)": radiance ρ/π · I cosθ / R² at every floor point, per channel
+    (a coloured floor under a coloured light, so a channel mix-up fails)."""
+    rho, I, h = np.array([0.6, 0.4, 0.2]), np.array([5.0, 3.0, 6.0]), 1.5
     s = Scene("floor", width=16, height=16)
-    s.add_rectangle(rotate((1, 0, 0), -90) @ scale(20.0), material=diffuse(rho))
-    s.add_point_light((0.3, h, -0.2), I)
+    s.add_rectangle(rotate((1, 0, 0), -90) @ scale(20.0), material=diffuse(tuple(rho)))
+    s.add_point_light((0.3, h, -0.2), tuple(I))
     s.look_at((0.0, 3.0, 2.0), (0.0, 0.0, 0.0), fov=50.0)
     fr = _freeze(s)
     res = render(fr, integrator="whitted", spp=64, seed=2, progress=False)
@@ -62,12 +63,10 @@ def test_point_light_over_a_lambertian_floor():
     p = o + t[..., None] * d
     v = np.array([0.3, h, -0.2]) - p
     r2 = np.sum(v * v, axis=-1)
-    L = rho / math.pi * I * (v[..., 1] / np.sqrt(r2)) / r2
-    expected = L.reshape(cam.height, k, cam.width, k).mean(axis=(1, 3))
-    err = np.abs(res.image[..., 0] - expected)
-    assert np.all(err <= 6.0 * res.stderr[..., 0] + 2e-3 * expected), (err / res.stderr[..., 0]).max()
-    # no indirect light, no noise from the light (a point light takes one deterministic shadow ray)
-    assert np.allclose(res.image[..., 1], res.image[..., 0])
+    L = (v[..., 1] / np.sqrt(r2)) / r2
+    expected = (L.reshape(cam.height, k, cam.width, k).mean(axis=(1, 3)))[..., None] * (rho / math.pi * I)
+    err = np.abs(res.image - expected)
+    assert np.all(err <= 6.0 * res.stderr + 2e-3 * expected), (err / (res.stderr + 1e-300)).max()
 
 
 def _emitter_behind(s, le=1.0):

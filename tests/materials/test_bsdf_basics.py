@@ -301,6 +301,36 @@ def test_reciprocity(k, np_rng):
         assert bsdf_eval(sc, k, wo, wi, Z, Z, 1) == pytest.approx(bsdf_eval(sc, k, wo, wi, Z, Z, 0))
 
 
+@pytest.mark.parametrize("k", range(len(RECIPROCAL)))
+def test_reciprocity_and_adjoint_factor_with_a_shading_normal(k, np_rng):
+    """With ns ≠ ng the BSDF is reciprocal in the shading frame, f(wo, wi)/|wi·ns| =
+    f(wi, wo)/|wo·ns|, and the adjoint (importance) BSDF is the radiance one times
+    |wo·ns||wi·ng| / (|wo·ng||wi·ns|) [Veach97 eq. 5.19], which is not 1 here (with ng = ns, as
+    in ``test_reciprocity``, the factor is exactly 1 and a wrong one passes)."""
+    sc = material_scene(RECIPROCAL)
+    ns = np.array([0.35, -0.2, 1.0])
+    ns /= np.linalg.norm(ns)
+    ng = np.array(Z, dtype=float)
+    far_from_one = 0
+    checked = 0
+    for _ in range(300):
+        a = np_rng.normal(size=(2, 3))
+        a /= np.linalg.norm(a, axis=1, keepdims=True)
+        a *= np.sign(a @ ns)[:, None]
+        if np.any(a @ ng < 0.05) or np.any(a @ ns < 0.05):
+            continue
+        wo, wi = tuple(a[0]), tuple(a[1])
+        f_rad = np.array(bsdf_eval(sc, k, wo, wi, tuple(ng), tuple(ns), 0))
+        f_rev = np.array(bsdf_eval(sc, k, wi, wo, tuple(ng), tuple(ns), 0))
+        np.testing.assert_allclose(f_rad / (a[1] @ ns), f_rev / (a[0] @ ns), rtol=1e-9, atol=1e-300)
+        f_imp = np.array(bsdf_eval(sc, k, wo, wi, tuple(ng), tuple(ns), 1))
+        factor = abs(a[0] @ ns) * abs(a[1] @ ng) / (abs(a[0] @ ng) * abs(a[1] @ ns))
+        np.testing.assert_allclose(f_imp, f_rad * factor, rtol=1e-9, atol=1e-300)
+        checked += 1
+        far_from_one += (abs(factor - 1.0) > 0.05) and f_rad.max() > 0.0
+    assert checked > 100 and far_from_one > 30, (checked, far_from_one)
+
+
 # ---------------------------------------------------------------- sampling agrees with eval/pdf
 
 @pytest.mark.parametrize("k", [k for k, s in enumerate(RECIPROCAL) if s.type != MAT_LECTURE])

@@ -236,9 +236,21 @@ def test_aov_values(scene):
     assert np.allclose(a[floor], 0.25) and np.all(a[sky] == 0) and np.all(d[sky] == 0)
     sphere = ~floor & ~sky & np.all(np.abs(a - (0.8, 0.4, 0.2)) < 1e-12, axis=2)
     assert sphere.sum() > 50
-    # depth of a floor pixel: distance from the eye (0, 2, 6) to the hit point at y = 0 is
-    # 2 / (-d_y), with d the ray direction (one sample, so a jittered direction: bound it)
-    assert np.all((d[floor] > 2.0) & (d[floor] < 20.0)) and np.allclose(d[floor][:, 0], d[floor][:, 1])
+    # depth of a floor pixel: the distance from the eye (0, 2, 6) to the ray's hit on y = 0; one
+    # jittered sample, so it lies between the smallest and largest value over the pixel, which
+    # (a smooth function over a small square) are at its corners
+    from raylab.camera import camera_rays
+    cam = scene.camera
+    fy, fx = np.mgrid[0:cam.height + 1, 0:cam.width + 1].astype(np.float64)
+    o, dd = camera_rays(cam, fx, fy)
+    hit = o + (-o[..., 1] / dd[..., 1])[..., None] * dd
+    dist = np.linalg.norm(hit - np.array([0.0, 2.0, 6.0]), axis=-1)
+    corners = np.stack([dist[:-1, :-1], dist[1:, :-1], dist[:-1, 1:], dist[1:, 1:]])
+    lo, hi = corners.min(axis=0), corners.max(axis=0)
+    tol = 1e-3 * (hi - lo) + 1e-9 * hi
+    assert np.all((d[floor][:, 0] >= lo[floor] - tol[floor]) & (d[floor][:, 0] <= hi[floor] + tol[floor]))
+    assert np.mean(hi[floor] - lo[floor]) < 0.05 * np.mean(d[floor][:, 0])     # a tight bound
+    assert np.array_equal(d[..., 0], d[..., 1]) and np.array_equal(d[..., 0], d[..., 2])
     far_floor = floor.copy()
     far_floor[:, 8:24] = False                 # image columns far left/right of the sphere
     assert far_floor.sum() > 10 and np.all(ao[far_floor] == 1.0)
@@ -282,26 +294,33 @@ def test_stop_at_relative_error(scene):
     tight = render(scene, "ao", rel_error=0.03, progress=False)
     assert loose.rel_error <= 0.08 and tight.rel_error <= 0.03
     assert loose.spp.min() >= 8
-    assert tight.samples > 2 * loose.samples                      # error ∝ 1/sqrt(N)
+    # error ∝ 1/sqrt(N): (0.08/0.03)² ≈ 7.1 times the samples, up to the pass granularity
+    assert 5.0 * loose.samples < tight.samples < 10.0 * loose.samples, tight.samples / loose.samples
 
 
 @pytest.mark.statistical
 def test_adaptive_spends_samples_on_noisy_pixels(scene):
-    """More samples where σ/mean is high, the same total, and no bias: the noisy region's sum
-    agrees with a uniform render's within 5 combined standard errors (z is N(0, 1) for an
-    unbiased estimator: false failure 6e-7; a pixel count depending on the pixel's own samples
-    shifted it by ≈ 2 here, and a wrong weighting of the pixel mean by far more)."""
+    """More samples where σ/mean is high, the same total, and no bias: the noisy region's sum,
+    averaged over K = 12 adaptive renders with different seeds, agrees with a uniform render of
+    the same total budget within 5 combined standard errors (z is N(0, 1) for an unbiased
+    estimator: false failure 6e-7). A pixel count depending on the pixel's own samples shifted
+    one render's z by ≈ 2: over 12 renders that bias is ≈ 2·√12 ≈ 7 standard errors."""
     ref = render(scene, "ao", spp=64, seed=999, progress=False, distance=1.0)   # independent mask
     noisy = ref.stderr[..., 0] > 0.0
     quiet = ref.stderr[..., 0] == 0.0        # sky, unoccluded floor and sphere top
     assert quiet.sum() > 300 and noisy.sum() > 100
-    r = render(scene, "ao", spp=32, adaptive=True, progress=False, distance=1.0)
-    assert r.samples == 32 * W * H and r.spp.min() >= 8
-    assert r.spp[noisy].mean() > 2.0 * r.spp[quiet].mean()
-    u = render(scene, "ao", spp=32, seed=11, progress=False, distance=1.0)
-    diff = (r.image[noisy, 0] - u.image[noisy, 0]).sum()      # AO is grey: one channel
-    se = math.sqrt((r.stderr[noisy, 0] ** 2).sum() + (u.stderr[noisy, 0] ** 2).sum())
-    assert abs(diff) < 5 * se, (diff, se)
+    K = 12
+    sums, se2 = [], []
+    for k in range(K):
+        r = render(scene, "ao", spp=32, adaptive=True, seed=20 + k, progress=False, distance=1.0)
+        assert r.samples == 32 * W * H and r.spp.min() >= 8
+        assert r.spp[noisy].mean() > 2.0 * r.spp[quiet].mean()
+        sums.append(r.image[noisy, 0].sum())                 # AO is grey: one channel
+        se2.append((r.stderr[noisy, 0] ** 2).sum())
+    u = render(scene, "ao", spp=32 * K, seed=11, progress=False, distance=1.0)
+    diff = np.mean(sums) - u.image[noisy, 0].sum()
+    se = math.sqrt(np.sum(se2) / K ** 2 + (u.stderr[noisy, 0] ** 2).sum())
+    assert abs(diff) < 5 * se, (diff, se, diff / se)
 
 
 @pytest.mark.statistical
