@@ -14,6 +14,7 @@ compiled ``power_heuristic`` itself.
 import math
 
 import numpy as np
+import pytest
 
 import raylab.integrators._pathcommon as pc
 from raylab.integrators.common import camera_sample
@@ -66,7 +67,8 @@ def test_the_path_tracer_weighs_with_power_heuristic():
     """The name the path loop calls is the β = 2 function that ``test_mis.py`` pins on known pdf
     pairs (an import of the balance heuristic under that name fails here at once)."""
     assert pc.power_heuristic is power_heuristic
-    assert power_heuristic(1.0, 2.0, 1.0, 1.0) == 0.8 and power_heuristic(1.0, 1.0, 1.0, 3.0) == 0.1
+    assert power_heuristic(1.0, 2.0, 1.0, 1.0) == pytest.approx(0.8, abs=1e-15)
+    assert power_heuristic(1.0, 1.0, 1.0, 3.0) == pytest.approx(0.1, abs=1e-15)
 
 
 def test_spy_is_the_power_heuristic():
