@@ -444,3 +444,35 @@ def test_emission_distributions():
     t = ChiSquareTest(SphericalDomain(), directions, lambda v: np.maximum(v[:, 2], 0.0) / math.pi, sample_dim=5,
                       sample_count=N, res=20, seed=10, max_levels=4)
     assert t.run(alpha=DEFAULT_CHI2_ALPHA, test_count=N_CHI2), t.message
+
+
+@pytest.mark.parametrize("where", [(0.0, 0.0, 0.0), (0.8, -0.5, 0.3)])
+def test_sampled_pdf_is_light_pdf_w(where):
+    """The pdf ``sample_light`` returns with a sample (what next-event estimation divides by)
+    is ``light_pdf_w`` at that sample (what MIS weighs BSDF hits with), selection pmf included,
+    for every emitter of a scene whose lights are chosen with pmfs 1/3, 1/2, 1/6. The chi-square
+    test above checks where the samples go, not the value returned with them: a pdf that drops
+    the pmf of one kind of light passes it."""
+    sc = mixed_scene()
+    p = np.asarray(where, dtype=float)
+    u = np.random.default_rng(3).random((4000, 3))
+    ok, e, wi, dist, Le, pdf, delta = sample_light_batch(sc, tuple(p), np.ascontiguousarray(u))
+    seen = set()
+    for k in range(sc.em_type.shape[0]):
+        sel = ok & (e == k)
+        if not sel.any():
+            continue
+        seen.add(int(sc.em_type[k]))
+        w = np.ascontiguousarray(wi[sel])
+        if sc.em_type[k] == EM_CONSTANT:
+            x, nl = w, w
+        else:
+            x = p + w * dist[sel][:, None]
+            if sc.em_type[k] == EM_AREA_TRI:
+                nl = np.broadcast_to(sc.tri_ng[sc.em_prim[k]], w.shape)
+            else:
+                j = sc.em_prim[k] - sc.tri_p0.shape[0]
+                nl = (x - sc.sph_c[j]) / sc.sph_r[j]
+        want = light_pdf_w_batch(sc, k, tuple(p), np.ascontiguousarray(x), np.ascontiguousarray(nl), w)
+        np.testing.assert_allclose(pdf[sel], want, rtol=1e-6, err_msg=f"emitter {k} (type {sc.em_type[k]})")
+    assert seen == {EM_AREA_TRI, EM_AREA_SPHERE, EM_CONSTANT}
