@@ -248,3 +248,28 @@ def test_perspective_matrix_maps_near_far():
     np.testing.assert_allclose(c[:2] / c[3], [1.0, 1.0], atol=1e-14)
     with pytest.raises(ValueError, match="4x4"):
         eye_ray_dir2_image(4, 4, np.eye(3))
+
+
+def test_pixel_jitter_covers_the_pixel_uniformly():
+    """``camera_sample`` (the renderer's primary rays): the film positions of a pixel's samples,
+    recovered by projecting a point of each ray, are uniform over the pixel square in both axes
+    and independent (chi-square on an 8×8 grid of sub-cells, 4096 samples, p > 1e-6). One
+    dimension used for both x and y puts every sample on the diagonal."""
+    from scipy import stats as st
+
+    from raylab.camera import look_at, project
+    from raylab.integrators.common import camera_sample
+    from raylab.sampling.sampler import make_sampler
+    cam = look_at((0.0, 1.0, 5.0), (0.2, 0.5, 0.0), (0.0, 1.0, 0.0), 40.0, 16, 12)
+    smp = make_sampler("independent", seed=5, spp=4096)
+    pixel = 5 * 16 + 7                                   # (x, y) = (7, 5)
+    xy = np.empty((4096, 2))
+    for i in range(4096):
+        o, d = camera_sample(cam, smp, pixel, i)
+        ok, fx, fy = project(cam, tuple(np.asarray(o) + 3.0 * np.asarray(d)))
+        assert ok
+        xy[i] = fx - 7.0, fy - 5.0
+    assert np.all((xy > -1e-9) & (xy < 1.0 + 1e-9))
+    h, _, _ = np.histogram2d(xy[:, 0], xy[:, 1], bins=8, range=((0, 1), (0, 1)))
+    p = st.chisquare(h.ravel()).pvalue
+    assert p > 1e-6, (p, h)
