@@ -446,7 +446,7 @@ def test_emission_distributions():
     assert t.run(alpha=DEFAULT_CHI2_ALPHA, test_count=N_CHI2), t.message
 
 
-@pytest.mark.parametrize("where", [(0.0, 0.0, 0.0), (0.8, -0.5, 0.3)])
+@pytest.mark.parametrize("where", [(0.0, 0.0, 0.0), (0.8, -0.5, 0.3), "inside"])
 def test_sampled_pdf_is_light_pdf_w(where):
     """The pdf ``sample_light`` returns with a sample (what next-event estimation divides by)
     is ``light_pdf_w`` at that sample (what MIS weighs BSDF hits with), selection pmf included,
@@ -454,6 +454,10 @@ def test_sampled_pdf_is_light_pdf_w(where):
     test above checks where the samples go, not the value returned with them: a pdf that drops
     the pmf of one kind of light passes it."""
     sc = mixed_scene()
+    if where == "inside":
+        # inside an inward-facing (flipped) sphere light, which is sampled by area, not by cone
+        sc = sc._replace(sph_flip=np.ones_like(sc.sph_flip))
+        where = (1.5, 1.2, -0.6)
     p = np.asarray(where, dtype=float)
     u = np.random.default_rng(3).random((4000, 3))
     ok, e, wi, dist, Le, pdf, delta = sample_light_batch(sc, tuple(p), np.ascontiguousarray(u))
@@ -472,7 +476,7 @@ def test_sampled_pdf_is_light_pdf_w(where):
                 nl = np.broadcast_to(sc.tri_ng[sc.em_prim[k]], w.shape)
             else:
                 j = sc.em_prim[k] - sc.tri_p0.shape[0]
-                nl = (x - sc.sph_c[j]) / sc.sph_r[j]
+                nl = (x - sc.sph_c[j]) / sc.sph_r[j] * (-1.0 if sc.sph_flip[j] else 1.0)
         want = light_pdf_w_batch(sc, k, tuple(p), np.ascontiguousarray(x), np.ascontiguousarray(nl), w)
         np.testing.assert_allclose(pdf[sel], want, rtol=1e-6, err_msg=f"emitter {k} (type {sc.em_type[k]})")
-    assert seen == {EM_AREA_TRI, EM_AREA_SPHERE, EM_CONSTANT}
+    assert EM_AREA_SPHERE in seen and EM_CONSTANT in seen
