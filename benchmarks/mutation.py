@@ -142,6 +142,35 @@ MUTANTS = [
      "        c = wi_l[2] * _INV_PI\n        f = (p[0] * c, p[1] * c, p[2] * c)",
      "        c = wi_l[2]\n        f = (p[0] * c, p[1] * c, p[2] * c)",
      ["tests/integrators/test_furnace.py::test_closed_sphere_furnace[-1-pt-uniform]"]),
+    # the same bugs once more, each against one of the other tests written for it (the runs above
+    # stop at the first failing test, so they name one killer only)
+    ("uv-swap@icosphere", "b1 and b2 exchanged in the shading-normal interpolation (icosphere tests)",
+     "raylab/geometry/primitives.py",
+     "sx = b0 * vn[i, 0, 0] + b1 * vn[i, 1, 0] + b2 * vn[i, 2, 0]\n"
+     "        sy = b0 * vn[i, 0, 1] + b1 * vn[i, 1, 1] + b2 * vn[i, 2, 1]\n"
+     "        sz = b0 * vn[i, 0, 2] + b1 * vn[i, 1, 2] + b2 * vn[i, 2, 2]",
+     "sx = b0 * vn[i, 0, 0] + b2 * vn[i, 1, 0] + b1 * vn[i, 2, 0]\n"
+     "        sy = b0 * vn[i, 0, 1] + b2 * vn[i, 1, 1] + b1 * vn[i, 2, 1]\n"
+     "        sz = b0 * vn[i, 0, 2] + b2 * vn[i, 1, 2] + b1 * vn[i, 2, 2]",
+     ["tests/geometry/test_primitives.py::test_tessellated_sphere_vertex_normals_are_the_sphere_normals"]),
+    ("uv-swap@render", "b1 and b2 exchanged in the shading-normal interpolation (icosphere render)",
+     "raylab/geometry/primitives.py",
+     "sx = b0 * vn[i, 0, 0] + b1 * vn[i, 1, 0] + b2 * vn[i, 2, 0]\n"
+     "        sy = b0 * vn[i, 0, 1] + b1 * vn[i, 1, 1] + b2 * vn[i, 2, 1]\n"
+     "        sz = b0 * vn[i, 0, 2] + b1 * vn[i, 1, 2] + b2 * vn[i, 2, 2]",
+     "sx = b0 * vn[i, 0, 0] + b2 * vn[i, 1, 0] + b1 * vn[i, 2, 0]\n"
+     "        sy = b0 * vn[i, 0, 1] + b2 * vn[i, 1, 1] + b1 * vn[i, 2, 1]\n"
+     "        sz = b0 * vn[i, 0, 2] + b2 * vn[i, 1, 2] + b1 * vn[i, 2, 2]",
+     ["tests/integrators/test_delta_lights.py::"
+      "test_tessellated_sphere_with_vertex_normals_renders_like_the_analytic_sphere"]),
+    ("mis-delta@cornell", "MIS weight on shadow rays towards delta lights (point-lit Cornell box vs lt)",
+     "raylab/integrators/_pathcommon.py", "if do_mis and not l_delta:", "if do_mis:",
+     ["tests/integrators/test_delta_lights.py::test_point_lit_cornell_box_pt_mis_agrees_with_light_tracing"]),
+    ("balance-in-pt@spy", "balance heuristic in the path tracer (the white-box spy test)",
+     "raylab/integrators/_pathcommon.py",
+     "from raylab.sampling.mis import power_heuristic",
+     "from raylab.sampling.mis import balance_heuristic as power_heuristic",
+     ["tests/integrators/test_mis_weights.py::test_pt_mis_weights_are_the_power_heuristic"]),
     ("ggx-no-pi", "GGX normal distribution without its 1/π", "raylab/materials/microfacet.py",
      "1.0 / (math.pi * au * av", "1.0 / (au * av",
      ["tests/materials/test_bsdf_energy.py"]),
