@@ -13,9 +13,10 @@ The closed forms, for a floor of albedo ρ at y = 0 (Mitsuba's conventions):
   down to 0 at the cutoff angle;
 * directional light of irradiance E travelling along −ω: L = ρ/π · E (ω · n).
 
-Thresholds: per pixel |x − L̄| ≤ 6 se + 2e-3 L̄ with L̄ the pixel's exact footprint average (the
-jitter is the only noise, which the render's se measures; 2e-3 covers the 16×16 quadrature of
-the footprint). An MIS weight on the delta light's shadow ray, w = 1/(1 + (cos/π / pmf)²),
+Thresholds: per pixel |x − L̄| ≤ 8 se + 2e-3 L̄ with L̄ the pixel's exact footprint average (the
+jitter is the only noise, which the render's se measures: a smooth bounded function of the
+jitter, so t with spp − 1 = 31 degrees of freedom, P(|t| > 8) ≈ 5e-9 per pixel, < 4e-6 per
+render of 768 pixel-channels; 2e-3 covers the 16×16 quadrature of the footprint). An MIS weight on the delta light's shadow ray, w = 1/(1 + (cos/π / pmf)²),
 darkens the floor by 1–9 %: tens of se and well beyond 2e-3.
 """
 import math
@@ -66,7 +67,7 @@ def _footprint_mean(fr, L, k=16):
 def _check_closed_form(res, expected, what):
     assert res.bad_samples == 0
     err = np.abs(res.image - expected)
-    tol = 6.0 * res.stderr + 2e-3 * expected + 1e-12
+    tol = 8.0 * res.stderr + 2e-3 * expected + 1e-12
     worst = np.unravel_index(np.argmax(err / tol), err.shape)
     assert np.all(err <= tol), (f"{what}: pixel {worst}: {res.image[worst]:.6g} vs exact {expected[worst]:.6g} "
                                 f"(se {res.stderr[worst]:.2g}); image mean ratio "
