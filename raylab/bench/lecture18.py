@@ -224,8 +224,9 @@ def method_options(name, frozen=None):
         raise _Allowed(tuple(allowed))
 
     frozen = frozen if frozen is not None else load("cornell")
+    original = common.check_opts
     patched = [m for n, m in list(sys.modules.items())
-               if n.startswith("raylab.integrators") and getattr(m, "check_opts", None) is common.check_opts]
+               if n.startswith("raylab.integrators") and getattr(m, "check_opts", None) is original]
     try:
         for m in patched:
             m.check_opts = capture
@@ -237,7 +238,7 @@ def method_options(name, frozen=None):
         return ()
     finally:
         for m in patched:
-            m.check_opts = common.check_opts
+            m.check_opts = original
 
 
 def simplicity(methods):

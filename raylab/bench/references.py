@@ -95,6 +95,23 @@ def _cache_dir():
     return pathlib.Path(os.environ.get("RAYLAB_CACHE", pathlib.Path.home() / ".cache" / "raylab")) / "references"
 
 
+def scene_fingerprint(name):
+    """Bytes that change whenever built-in scene ``name`` does (its frozen arrays and settings), so
+    a cached reference of an older version of the scene is never reused."""
+    from raylab.scene import load
+    frozen = load(name)
+    h = hashlib.sha256(name.encode())
+    for field in frozen.arrays._fields:
+        a = getattr(frozen.arrays, field)
+        if isinstance(a, np.ndarray):
+            h.update(field.encode() + np.ascontiguousarray(a).tobytes())
+    h.update(repr(sorted((k, repr(v)) for k, v in frozen.settings.items())).encode())
+    cam = frozen.camera
+    h.update(repr(tuple(np.asarray(getattr(cam, f)).tobytes() if isinstance(getattr(cam, f), np.ndarray)
+                        else getattr(cam, f) for f in cam._fields)).encode())
+    return h.digest()
+
+
 def make_reference(scene, width=None, height=None, integrator="pt-mis", spp=None, time=None, seed=1_000_003,
                    cache=True, progress=True, cached_only=False):
     """Render (or load from the cache) a long raylab render to serve as a reference.
@@ -108,7 +125,7 @@ def make_reference(scene, width=None, height=None, integrator="pt-mis", spp=None
     if spp is None and time is None:
         spp = 4096
     src = pathlib.Path(str(scene))
-    content = src.read_bytes() if src.is_file() else str(scene).encode()
+    content = src.read_bytes() if src.is_file() else scene_fingerprint(str(scene))
     key = hashlib.sha256(content + repr((str(scene), width, height, integrator, spp, time, seed)).encode()).hexdigest()[:16]
     path = _cache_dir() / f"{src.stem if src.is_file() else scene}-{key}.npz"
     if cache and path.is_file():

@@ -65,6 +65,18 @@ def test_import_closures_and_options():
     assert L.method_options("pt-mis") == ()
     assert {"alpha", "photons", "initial_radius"} <= set(L.method_options("ppm"))
     assert "light_paths" in L.method_options("lt")
+    from raylab.integrators import common     # asking leaves the option check in place
+    with pytest.raises(ValueError, match="no option"):
+        common.check_opts({"bogus": 1}, ("a",), "x")
+    from raylab.render import render
+    with pytest.raises(ValueError, match="no option"):
+        render("cornell", integrator="ppm", spp=1, width=4, height=4, progress=False, bogus=1)
+
+
+def test_reference_cache_keys_follow_the_scene_contents():
+    from raylab.bench.references import scene_fingerprint
+    assert scene_fingerprint("caustic") == scene_fingerprint("caustic")
+    assert scene_fingerprint("caustic") != scene_fingerprint("caustic-mirror")
 
 
 def test_the_lecture_rows_and_suites_name_real_methods_and_scenes():
