@@ -116,10 +116,14 @@ def main(argv=None):
     assert not v[("pt-cosine", "point")]["ok"], "PT without shadow rays cannot render a point light: its error must stall"
     lines = {name: m[name]["lines"] for name in lecture_methods}
     assert min(lines, key=lines.get) == "pt-cosine" and max(lines, key=lines.get) == "pm-fg-ic-ppm", lines
-    caustic_pt, caustic_ppm = v[("pt-cosine", "caustic")]["long"], v[("pt-ppm", "caustic")]["long"]
-    assert caustic_ppm < caustic_pt, f"PT + PPM must beat PT on the caustic at equal time ({caustic_ppm} vs {caustic_pt})"
-    print("§18 checks: PT without shadow rays misses the point light; it is the simplest and the combined "
-          "method the most complex of the five; PT + PPM beats PT on the caustic at equal time")
+    checked = "PT without shadow rays misses the point light; it is the simplest and the combined method the " \
+              "most complex of the five"
+    if not args.fast:   # at 16×16 and 1 s the photon passes' fixed cost decides, not the estimator
+        caustic_pt, caustic_ppm = v[("pt-cosine", "caustic")]["long"], v[("pt-ppm", "caustic")]["long"]
+        assert caustic_ppm < caustic_pt, \
+            f"PT + PPM must beat PT on the caustic at equal time ({caustic_ppm} vs {caustic_pt})"
+        checked += "; PT + PPM beats PT on the caustic at equal time"
+    print(f"§18 checks: {checked}")
 
 
 if __name__ == "__main__":
