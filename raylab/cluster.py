@@ -25,6 +25,7 @@ A worker that dies mid-task loses nothing: the scheduler runs the task again els
 since a task is a pure function of its range the result is the same and counted once.
 """
 import math
+import uuid
 
 import numpy as np
 
@@ -151,12 +152,14 @@ def render(scene, integrator="pt-mis", spp=None, seed=0, dask=None, tasks=None, 
             tasks = max(1, 2 * sum(client.nthreads().values()))
         by_samples = splits_by_samples(integrator)
         ranges = split(spp, tasks)
+        call = uuid.uuid4().hex
         t0 = time.perf_counter()
         futures = []
         for k, (first, count) in enumerate(ranges):
             args = (scene, integrator, first, count, spp, seed, opts) if by_samples else \
                 (scene, integrator, None, count, spp, seed + k * RUN_SEED_STRIDE, opts)
-            futures.append(client.submit(render_range, *args, key=f"raylab-render-{integrator}-{seed}-{k}-{first}",
+            # a key of this call alone: Dask returns the stored result of a key it already holds
+            futures.append(client.submit(render_range, *args, key=f"raylab-render-{integrator}-{k}-{call}",
                                          retries=retries, pure=False))
         parts = client.gather(futures)        # in submission order: the merge order is fixed
         wall = time.perf_counter() - t0
@@ -188,7 +191,8 @@ def bench_point(scene, integ, kind, budget, seed, w, h, threads, sampler, opts):
 def run_points(client, jobs, retries=2):
     """Submit benchmark jobs (tuples of :func:`bench_point`'s arguments) and return their results in
     job order."""
-    futures = [client.submit(bench_point, *job, key=f"raylab-bench-{k}", retries=retries, pure=False)
+    call = uuid.uuid4().hex
+    futures = [client.submit(bench_point, *job, key=f"raylab-bench-{k}-{call}", retries=retries, pure=False)
                for k, job in enumerate(jobs)]
     return client.gather(futures)
 

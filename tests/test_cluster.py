@@ -49,6 +49,8 @@ def test_sample_ranges_equal_the_local_render(client, integrator):
     dvar = np.abs(a.stderr ** 2 - local.stderr ** 2)
     assert np.all(dvar <= 1e-9 * local.stderr ** 2 + 1e-12 * local.image ** 2 + 1e-300), dvar.max()
     assert a.samples == local.samples
+    other = cluster.render("cornell", integrator, spp=2, dask=client, tasks=3, width=8, height=8, seed=5)
+    assert other.image.shape == (8, 8, 3)      # a new call, not the stored result of the same ranges
     if a.spp is not None and integrator == "pt-mis":
         assert (a.spp == 6).all()
 
