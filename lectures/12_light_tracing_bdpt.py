@@ -22,6 +22,15 @@ Three claims of the slides, each measured:
    pixels' own estimates, and records its splats; the records are added in chunk order. The image
    is therefore bit-identical at 1 and 2 threads (checked below), with no atomics.
 
+Asserted (every mode): light tracing renders the glass ball black (< 5% of PT's brightness), PT,
+PT + LT and BDPT render it (within 25% of the reference); PT + LT and BDPT beat PT on the caustic at
+equal time, and LT beats PT on it at a fixed cost (32 LT iterations against 96 PT samples per pixel,
+about the same time, so that the check does not depend on the machine's load); with MIS the
+strategy images sum to the image (to rounding); each strategy alone estimates its row's sum
+(within 40% at 32 iterations: noise); the (1, 1) strategy is empty; BDPT is bit-identical at 1 and
+2 threads. The claims against the reference are checked when ``shared/refs`` has it. The thread
+speed-up is printed only: it depends on the machine's load.
+
 Run: ``python lectures/12_light_tracing_bdpt.py [--fast] [--out DIR] [--seed S]`` (about 2 minutes
 on 2 cores; ``--fast`` about 30 s). Writes ``12_equal_time.png`` and ``12_pyramid.png``.
 """
@@ -81,9 +90,33 @@ def main(argv=None):
                   f"{eb:.3e}); ball brightness {r.image[ball].mean():.3f} vs reference {ref[ball].mean():.3f}")
     if ref is not None:
         e = {n: relmse(runs[n].image[caustic], ref[caustic]) for n, _ in METHODS}
-        print(f"  on the caustic, LT's relMSE is {e['pt-mis'] / e['lt']:.1f}x lower than PT's, BDPT's "
-              f"{e['pt-mis'] / e['bdpt']:.1f}x; on the ball LT reads {runs['lt'].image[ball].mean():.3f} "
-              f"(black: no light path reaches the eye through glass)")
+        print(f"  on the caustic, LT's relMSE is {e['pt-mis'] / e['lt']:.1f}x lower than PT's, PT + LT's "
+              f"{e['pt-mis'] / e['pt-lt']:.1f}x, BDPT's {e['pt-mis'] / e['bdpt']:.1f}x; on the ball LT reads "
+              f"{runs['lt'].image[ball].mean():.3f} (black: no light path reaches the eye through glass)")
+        # equal time: PT + LT and BDPT beat PT on the caustic by 16.8x or more over seeds 1-5 in --fast
+        # mode, asserted as they are; LT's iteration count swings with the machine's load (6 to 275 in
+        # 1.5 s over the same seeds, 63 typical) and its ratio fell to 2.7x when it got 6, so LT's win
+        # is asserted at a fixed cost below instead
+        for n in ("pt-lt", "bdpt"):
+            assert e[n] < e["pt-mis"], f"{n} should beat PT on the caustic at equal time ({e[n]:.3g} vs {e['pt-mis']:.3g})"
+        # the ball's mean over its 376 pixels: within 4.6% of the reference over seeds 1-5 (LT: 0.5%); the
+        # tolerance leaves room for a run that gets few iterations on a loaded machine
+        for n in ("pt-mis", "pt-lt", "bdpt"):
+            b = runs[n].image[ball].mean()
+            assert abs(b / ref[ball].mean() - 1) < 0.25, f"{n} should render the glass ball ({b:.3f} vs {ref[ball].mean():.3f})"
+        # the same at a fixed cost: an LT iteration costs about 3 PT samples (63 vs 175 per 1.5 s on an
+        # idle machine), so LT at 32 iterations against PT at 96 spp, independent of the load
+        lt = render(scene, integrator="lt", spp=32, seed=args.seed, progress=False)
+        pt = render(scene, integrator="pt-mis", spp=96, seed=args.seed, progress=False)
+        el, ep = relmse(lt.image[caustic], ref[caustic]), relmse(pt.image[caustic], ref[caustic])
+        print(f"  at a fixed cost (LT 32 iterations in {lt.elapsed:.2f} s, PT 96 spp in {pt.elapsed:.2f} s): LT's "
+              f"caustic relMSE is {ep / el:.1f}x lower than PT's")
+        # 7.8x to 85x over seeds 1-8
+        assert el < ep, f"light tracing should beat PT on the caustic ({el:.3g} vs {ep:.3g})"
+    # timing-independent: no light sub-path reaches the eye through the glass (LT's ball pixels only
+    # catch a little floor at the ball's rim: at most 0.5% of PT's brightness over seeds 1-5)
+    lt_ball, pt_ball = runs["lt"].image[ball].mean(), runs["pt-mis"].image[ball].mean()
+    assert lt_ball < 0.05 * pt_ball, f"light tracing should render the glass ball black ({lt_ball:.4f} vs PT {pt_ball:.4f})"
 
     fig, axes = plt.subplots(2, len(METHODS) + 1, figsize=(3.0 * (len(METHODS) + 1), 6.2))
     cy, cx = np.argwhere(caustic).mean(0).astype(int)
@@ -123,9 +156,20 @@ def main(argv=None):
     r_mis, p_mis = pyr[True]
     total = sum(p_mis.values())
     print(f"  with MIS the strategy images sum to the image: max difference {np.abs(total - r_mis.image).max():.2e}")
+    assert np.abs(total - r_mis.image).max() <= 1e-9 * max(r_mis.image.max(), 1.0), \
+        "with MIS the strategy images should sum to the image"
+    dev = 0.0
     for k in range(1, K + 1):
         raw = "  ".join(f"({s},{k + 1 - s}) {pyr[False][1][(s, k + 1 - s)].mean():.4f}" for s in range(k + 1))
-        print(f"  {k} segments, each strategy alone: {raw}")
+        row = sum(p_mis[(s, k + 1 - s)] for s in range(k + 1)).mean()
+        print(f"  {k} segments, each strategy alone: {raw}   (the MIS row sums to {row:.4f})")
+        for s in range(k + 1):
+            if (s, k) != (1, 1):
+                dev = max(dev, abs(pyr[False][1][(s, k + 1 - s)].mean() / row - 1))
+    print(f"  each strategy alone estimates its row: largest difference from the MIS row sum {100 * dev:.1f}%")
+    # pure noise at 32 iterations (at 256 all agree within 6%): at most 13% over seeds 1-8
+    assert dev < 0.4, f"each strategy alone should estimate all paths of its length (off by {100 * dev:.0f}%)"
+    assert not pyr[False][1][(1, 1)].any() and not p_mis[(1, 1)].any(), "(s, t) = (1, 1) is unused"
     fig, axes = plt.subplots(2 * K, K + 1, figsize=(1.9 * (K + 1), 1.9 * 2 * K))
     for mis in (False, True):
         _, p = pyr[mis]
@@ -154,6 +198,8 @@ def main(argv=None):
                progress=False)
     print(f"§17 for BDPT: 1 thread {a.elapsed:.2f} s, 2 threads {b.elapsed:.2f} s ({a.elapsed / b.elapsed:.2f}x); "
           f"images bit-identical: {np.array_equal(a.image, b.image)}")
+    assert np.array_equal(a.image, b.image), "BDPT's splats should be bit-identical at 1 and 2 threads"
+    # the speed-up is printed only: it depends on the machine's load
     print(f"  wrote {out / '12_equal_time.png'} and {out / '12_pyramid.png'}")
 
 
