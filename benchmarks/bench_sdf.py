@@ -73,11 +73,13 @@ def main(argv=None):
         fig, axes = plt.subplots(2, 2, figsize=(12, 7.5))
         for i, (name, table) in enumerate(results.items()):
             for om, ls in ((1.0, "-"), (1.6, "--")):
-                for ms in (32, 128, 1024):
+                # a colour per step bound, a line style and marker per ω: every series distinct
+                for ms, c in zip((32, 128, 1024), ("#7ad151", "#2a788e", "#440154")):
                     rows = [r for r in table if r["max_steps"] == ms and r["omega"] == om]
                     x = [max(r["eps_rel"], 1e-6) for r in rows]
-                    axes[i, 0].semilogx(x, [r["mean_steps"] for r in rows], ls, marker="o", label=f"max {ms}, omega {om}")
-                    axes[i, 1].semilogx(x, [r["ns_per_pixel"] for r in rows], ls, marker="o", label=f"max {ms}, omega {om}")
+                    kw = dict(ls=ls, marker="o" if om == 1.0 else "s", color=c, label=f"max {ms}, ω {om}")
+                    axes[i, 0].semilogx(x, [r["mean_steps"] for r in rows], **kw)
+                    axes[i, 1].semilogx(x, [r["ns_per_pixel"] for r in rows], **kw)
             axes[i, 0].set_ylabel(f"{name}: mean steps / pixel")
             axes[i, 1].set_ylabel(f"{name}: ns / pixel ({nthreads} threads)")
             for ax in axes[i]:

@@ -24,7 +24,8 @@ grazing rays, tiny and huge triangles, far-away origins and triangles):
 Both slide formulas are also written out in plain Python (``raylab.literal.triangle``): Möller–
 Trumbore, and the unit test with the slide's matrix T_Δ⁻¹ = [A − C | B − C | N − C] (+ C),
 N one unit off the plane along the normal. The script prints the matrix for one triangle,
-checks the literal tests against the kernels and prints the speed ratio.
+checks the literal tests against the kernels and prints the speed ratio; ``02_unit_triangle.png``
+draws a triangle and a ray before and after T_Δ (the hit at the aimed barycentrics is asserted).
 
 Run: ``python lectures/02_triangle_intersection.py [--fast] [--out DIR] [--seed S]``.
 Writes ``02_precision.png`` (error distributions per case), ``02_condition.png`` (error against
@@ -95,6 +96,65 @@ def literal_vs_fast(n, seed, repeat):
 
 
 # %%
+def unit_triangle_figure(plt, out):
+    """The unit test drawn: a triangle ABC and a ray in world space, and both after T_Δ.
+
+    T_Δ sends A, B, C to (1,0,0), (0,1,0), (0,0,0) and the normal point N to (0,0,1), so the
+    ray meets the triangle's plane where its z is 0 — t = −o'z/d'z — and the hit point's x, y
+    are the barycentric weights (u, v) of A and B. An affine map keeps t, so both panels mark
+    the same hit point at the same t.
+    """
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    from raylab.literal.triangle import unit_test, unit_triangle_inverse, unit_triangle_matrix
+    A, B, C = np.array([1.0, 0.2, -3.0]), np.array([-0.5, 1.0, -2.5]), np.array([0.0, -0.8, -3.2])
+    M, c = unit_triangle_inverse(A, B, C)
+    N = M[:, 2] + c
+    m = unit_triangle_matrix(A, B, C)
+    o = np.array([0.9, 1.1, -1.0])
+    target = 0.3 * A + 0.25 * B + 0.45 * C                 # aim at known weights u = 0.3, v = 0.25
+    d = (target - o) / np.linalg.norm(target - o)
+    hit, t, u, v = unit_test(m, o, d)
+    assert hit and abs(u - 0.3) < 1e-12 and abs(v - 0.25) < 1e-12, "the unit test should find the aimed weights"
+
+    def to_unit(P):
+        return m[:, :3] @ P + m[:, 3]
+
+    fig = plt.figure(figsize=(11, 4.6))
+    panels = (("world space: triangle ABC, N one unit along its normal", lambda P: P),
+              ("after T_Δ: the unit triangle, N → (0, 0, 1)", to_unit))
+    for k, (title, f) in enumerate(panels):
+        ax = fig.add_subplot(1, 2, k + 1, projection="3d")
+        tri = np.array([f(A), f(B), f(C), f(A)])
+        ax.plot(*tri.T, color="tab:blue", lw=2)
+        ax.add_collection3d(Poly3DCollection([tri[:3]], alpha=0.25, color="tab:blue"))
+        for name, P in (("A", A), ("B", B), ("C", C), ("N", N)):
+            q = f(P)
+            ax.scatter(*q, color="k" if name != "N" else "tab:purple", s=18)
+            ax.text(*q, f" {name}", fontsize=10)
+        ax.plot(*np.array([f(C), f(N)]).T, color="tab:purple", ls="--", lw=1)
+        ro, rh = f(o), f(o + t * d)
+        ax.plot(*np.array([ro, rh]).T, color="tab:red", lw=1.5)
+        ax.scatter(*ro, color="tab:red", s=18)
+        ax.text(*ro, " o", color="tab:red", fontsize=10)
+        ax.scatter(*rh, color="tab:red", marker="x", s=60)
+        label = (f"ray o + t·d hits ABC at t = {t:.3f} (×)" if k == 0 else
+                 f"the same ray: t = −o'z/d'z = {t:.3f}, (u, v) = (x, y) = ({u:.2f}, {v:.2f})")
+        pts = np.array([f(P) for P in (A, B, C, N, o)])
+        ax.set_box_aspect(np.ptp(pts, axis=0))      # equal scales: N is seen one unit off the plane
+        ax.set_title(f"{title}\n{label}", fontsize=9)
+        ax.set_xlabel("x")
+        ax.set_ylabel("y")
+        ax.set_zlabel("z")
+    fig.suptitle("The slide's unit test: T_Δ⁻¹ = [A − C | B − C | N − C]·X + C maps the unit triangle to ABC",
+                 fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out / "02_unit_triangle.png", dpi=80)
+    plt.close(fig)
+    print(f"  unit test of a ray aimed at u = 0.3, v = 0.25: t = {t:.4f}, (u, v) = ({u:.3f}, {v:.3f})")
+
+
+# %%
 def shared_edge_figure(plt, out, o, d, ta, tb, shown=120):
     """Which triangle each test reports for rays aimed exactly at a shared edge; leaks in red."""
     from raylab.geometry.triangle import METHODS, intersect_pairs
@@ -152,6 +212,7 @@ def main(argv=None):
     n = 500 if args.fast else 20000
     print(f"§2 ray-triangle tests: {n} rays per case, seed {args.seed}")
     literal_vs_fast(300 if args.fast else 3000, args.seed, 2 if args.fast else 5)
+    unit_triangle_figure(plt, out)
 
     # 1. MT and BW agree (away from edges, to rounding)
     o, d, tris = ray_cases("random", n, args.seed)

@@ -209,21 +209,28 @@ def main(argv=None):
     bcam = R.demo_camera(*((80, 50) if args.fast else (160, 100)))   # time per pixel does not need many pixels
     table = R.sweep_stopping_rule(row, bcam, eps_rels=ers, max_steps=mss, omegas=(1.0, 1.6),
                                   repeats=1 if args.fast else 2, lo=lo, hi=hi)
-    fig, axes = plt.subplots(1, 3, figsize=(15, 3.8))
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    # one colour per step bound (light to dark as it grows), one line style per ω: every series distinct
+    colours = plt.cm.viridis(np.linspace(0.0, 0.85, len(mss)))
     for om, ls in ((1.0, "-"), (1.6, "--")):
-        for ms in mss:
+        for ms, c in zip(mss, colours):
             rows = [r for r in table if r["max_steps"] == ms and r["omega"] == om]
             x = [max(r["eps_rel"], 1e-6) for r in rows]
-            axes[0].semilogx(x, [r["mean_steps"] for r in rows], ls, marker="o", label=f"max {ms}, omega {om}")
-            axes[1].semilogx(x, [r["ns_per_pixel"] for r in rows], ls, marker="o")
-            axes[2].semilogx(x, [r["max_steps_fraction"] for r in rows], ls, marker="o")
+            kw = dict(ls=ls, marker="o" if om == 1.0 else "s", ms=4, color=c)
+            axes[0].semilogx(x, [r["mean_steps"] for r in rows], label=f"max {ms}, ω {om}", **kw)
+            axes[1].semilogx(x, [r["ns_per_pixel"] for r in rows], **kw)
+            axes[2].semilogx(x, [r["max_steps_fraction"] for r in rows], **kw)
     axes[0].set_ylabel("mean steps per pixel")
-    axes[1].set_ylabel(f"ns per pixel (2 threads, best of {1 if args.fast else 2}; timings vary)")
-    axes[2].set_ylabel("pixels that ran out of steps")
+    axes[1].set_ylabel("ns per pixel")
+    axes[1].set_title(f"time (2 threads, best of {1 if args.fast else 2}; timings on a shared machine vary)",
+                      fontsize=9)
+    axes[0].set_title("steps per pixel: fewer with a looser eps_rel", fontsize=9)
+    axes[2].set_title("pixels that ran out of steps (small step bounds)", fontsize=9)
+    axes[2].set_ylabel("fraction of pixels")
     for ax in axes:
         ax.set_xlabel("eps_rel (0 plotted at 1e-6)")
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7)
+    axes[0].legend(fontsize=7, ncol=2)
     fig.tight_layout()
     fig.savefig(out / "05_march_cost.png", dpi=80)
     plt.close(fig)

@@ -51,6 +51,7 @@ import time
 import numpy as np
 
 from raylab.lecture import lecture_args
+from raylab.testing.stats import image_mean_and_se
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -79,7 +80,9 @@ def literal_trace_path(plt, out, fast, seed):
         frozen = to_raylab(scene, w, h, mitsuba_max_depth(alg, depth))
         render(frozen, integrator=integ, spp=1, seed=seed, progress=False)           # compile outside the timing
         r = render(frozen, integrator=integ, spp=spp * 16, seed=seed, progress=False)
-        z = (lit.mean() - r.image.mean()) / math.sqrt(np.sum(se ** 2) / se.size ** 2 + np.sum(r.stderr ** 2) / se.size ** 2)
+        # a pixel's three channels come from one path: image_mean_and_se counts them once
+        (m_lit, s_lit), (m_k, s_k) = image_mean_and_se(lit, se), image_mean_and_se(r.image, r.stderr)
+        z = (m_lit - m_k) / math.hypot(s_lit, s_k)
         ratio = (t_lit / (w * h * spp)) / (r.elapsed / r.samples)
         print(f"  literal {label}: {t_lit:.2f} s for {spp} spp; {integ}: {r.elapsed:.3f} s for {spp * 16} spp; "
               f"image means {lit.mean():.4f} vs {r.image.mean():.4f} (z = {z:+.2f}); kernel {ratio:.0f}x faster per sample")
@@ -405,7 +408,8 @@ def main(argv=None):
     spp2 = 32 if args.fast else 256
     a = render(frozen, integrator="pt-cosine", spp=spp2, seed=args.seed, progress=False)
     b = render(frozen, integrator="pt-mis", spp=spp2 // 4, seed=args.seed + 1, progress=False)
-    z = (a.image.mean() - b.image.mean()) / math.sqrt(np.sum(a.stderr ** 2 + b.stderr ** 2)) * a.image.size
+    (ma, sa), (mb, sb) = image_mean_and_se(a.image, a.stderr), image_mean_and_se(b.image, b.stderr)
+    z = (ma - mb) / math.hypot(sa, sb)
     print(f"  Cornell box with a lecture-material sphere (kd + mirror ks): image mean pt-cosine {a.image.mean():.4f}, "
           f"pt-mis {b.image.mean():.4f} (z = {z:+.2f})")
     axes[1].imshow(np.concatenate([tonemap_srgb(a.image), tonemap_srgb(b.image)], axis=1))

@@ -45,6 +45,7 @@ import time
 import numpy as np
 
 from raylab.lecture import lecture_args
+from raylab.testing.stats import image_mean_and_se
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -71,7 +72,9 @@ def literal_shadow_rays(plt, out, fast, seed):
     frozen = to_raylab(scene, w, h, mitsuba_max_depth("shadow", depth))
     render(frozen, integrator="pt-nee", spp=1, seed=seed, progress=False)            # compile outside the timing
     r = render(frozen, integrator="pt-nee", spp=spp * 16, seed=seed, progress=False)
-    z = (lit.mean() - r.image.mean()) / math.sqrt((np.sum(se ** 2) + np.sum(r.stderr ** 2)) / se.size ** 2)
+    # a pixel's three channels come from one path: image_mean_and_se counts them once
+    (m_lit, s_lit), (m_k, s_k) = image_mean_and_se(lit, se), image_mean_and_se(r.image, r.stderr)
+    z = (m_lit - m_k) / math.hypot(s_lit, s_k)
     ratio = (t_lit / (w * h * spp)) / (r.elapsed / r.samples)
     print(f"  literal Algorithm 4: {t_lit:.2f} s for {spp} spp; pt-nee {r.elapsed:.3f} s for {spp * 16} spp; image "
           f"means {lit.mean():.4f} vs {r.image.mean():.4f} (z = {z:+.2f}); kernel {ratio:.0f}x faster per sample")

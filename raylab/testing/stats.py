@@ -40,6 +40,30 @@ def mean_and_se(samples):
     return float(x.mean()), float(x.std(ddof=1) / math.sqrt(x.size))
 
 
+def image_mean_and_se(image, stderr):
+    """(mean, standard error) of a rendered image's mean over its pixels and channels.
+
+    The pixels of a render are independent estimates, but the channels of one pixel are not:
+    one path gives all three, so for a grey scene they are the same number. Summing the
+    channels' variances as if independent makes the standard error up to √3 too small
+    (measured: the image mean of a grey box varied 1.6–1.9× more over seeds than that se
+    said). This treats a pixel's channels as fully correlated — the pixel's se is the mean of
+    its channels' — which is exact for grey and an upper bound otherwise (Cauchy–Schwarz).
+
+    Parameters
+    ----------
+    image, stderr : (H, W, C) or (N, C) arrays, or (N,) for one channel
+    """
+    img = np.asarray(image, dtype=np.float64)
+    se = np.asarray(stderr, dtype=np.float64)
+    if img.shape != se.shape:
+        raise ValueError(f"image and stderr shapes differ: {img.shape} vs {se.shape}")
+    if img.ndim == 1:
+        img, se = img[:, None], se[:, None]
+    se_px = se.reshape(-1, img.shape[-1]).mean(axis=1)
+    return float(img.mean()), float(np.sqrt(np.sum(se_px ** 2)) / se_px.size)
+
+
 def z_test(mean, se, expected):
     """z = (mean - expected)/se and its two-sided normal p-value."""
     if not se > 0.0:

@@ -20,6 +20,7 @@ from raylab.bench.metrics import block_mean, block_se
 from raylab.camera import project
 from raylab.render import render
 from raylab.scene import load
+from raylab.testing.stats import image_mean_and_se
 
 RES = 32
 SPP = 256
@@ -59,7 +60,7 @@ def reference_region(shared_dir):
     k = ref.shape[0] // RES
     rb, rs = block_mean(ref, k), block_se(se, k)
     mask = caustic_mask(load("caustic", width=RES, height=RES).camera)
-    return float(rb[mask].mean()), float(np.sqrt(np.sum(rs[mask] ** 2)) / rs[mask].size)
+    return image_mean_and_se(rb[mask], rs[mask])        # a pixel's channels counted once
 
 
 def caustic_z(runs, mask, ref):
@@ -78,8 +79,7 @@ def renders():
 
 
 def region_mean(res, mask):
-    x = res.image[mask]
-    return float(x.mean()), float(np.sqrt(np.sum(res.stderr[mask] ** 2)) / x.size)
+    return image_mean_and_se(res.image[mask], res.stderr[mask])
 
 
 def test_mask_covers_a_few_pixels(renders):

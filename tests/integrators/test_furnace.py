@@ -31,7 +31,6 @@ rounding se of ~1e-9). Per render:
 ``benchmarks/furnace_calibration.py`` reruns these statistics over many seeds and reports the
 spread of z, the tail fractions and how often a render fails.
 """
-import math
 import warnings
 
 import numpy as np
@@ -43,7 +42,7 @@ from raylab.integrators import registry
 from raylab.materials.params import diffuse
 from raylab.render import render
 from raylab.scene import Scene, SceneWarning, load
-from raylab.testing.stats import sidak_alpha
+from raylab.testing.stats import image_mean_and_se, sidak_alpha
 
 PT = registry.names(unbiased=True, kind="pixel")     # iterative methods: test_light_transport.py
 ALPHA = 1e-6              # per render, over its block z-scores
@@ -97,11 +96,10 @@ def furnace_statistics(res, mask, expected, region=None):
     xb, seb, exact = block_stats(res, mask, expected, region)
     noisy = ~exact
     z = (xb[noisy] - expected) / seb[noisy]
-    x = res.image[mask]
-    se_mean = math.sqrt(float(np.sum(res.stderr[mask] ** 2))) / x.size
+    mean, se_mean = image_mean_and_se(res.image[mask], res.stderr[mask])
     # z: the block-channel z-scores (one channel in grey scenes)
     return {"z": z, "n_blocks": int(z.size), "exact_err": float(np.max(np.abs(xb[exact] - expected), initial=0.0)),
-            "rel_error": abs(float(x.mean()) - expected) / expected, "rel_se": se_mean / expected,
+            "rel_error": abs(mean - expected) / expected, "rel_se": se_mean / expected,
             "mean_z2": float(np.mean(z * z)) if z.size else 0.0}
 
 

@@ -26,7 +26,7 @@ from raylab.integrators.bdpt import STRATEGIES_ALL, STRATEGIES_PT_LT, mis_weight
 from raylab.integrators.subpath import DELTA, NF, NI, PDF_FWD, PDF_REV
 from raylab.render import render
 from raylab.scene import load
-from raylab.testing.stats import sidak_alpha
+from raylab.testing.stats import image_mean_and_se, sidak_alpha
 
 ITERATIVE = registry.names(unbiased=True, kind="iterative")
 ALPHA = 1e-6
@@ -183,10 +183,9 @@ def test_white_furnace_sphere(integrator):
     fr = load("furnace-env", albedo=0.5, radiance=1.0, width=24, height=24)
     on, sky = _sphere_masks(fr)
     res = render(fr, integrator=integrator, spp=128, seed=3, progress=False)
-    x = res.image[on]
-    se = math.sqrt(float(np.sum(res.stderr[on] ** 2))) / x.size
-    z = (x.mean() - 0.5) / se
-    assert abs(z) < 5.3 and abs(x.mean() - 0.5) < 0.01, (integrator, x.mean(), z)
+    mean, se = image_mean_and_se(res.image[on], res.stderr[on])      # a pixel's channels counted once
+    z = (mean - 0.5) / se
+    assert abs(z) < 5.3 and abs(mean - 0.5) < 0.01, (integrator, mean, z)
     if "env-seen" not in registry.get(integrator).misses:
         assert np.all(res.image[sky] == 1.0), f"{integrator}: sky pixels must be exactly the environment"
 

@@ -18,6 +18,7 @@ comparison is below 192 · 3.8e-8 ≈ 7e-6; the mean of z² over the 192 blocks 
 [0.4, 2.2] (a 192-dof χ²/192 leaves that range with probability < 1e-9). A missing 1/π, a wrong
 pdf or dropped MIS weights move the global z by tens of standard errors.
 """
+import math
 import warnings
 
 import numpy as np
@@ -27,6 +28,7 @@ from raylab.bench.metrics import block_mean, block_se
 from raylab.integrators import registry
 from raylab.render import render
 from raylab.scene import load
+from raylab.testing.stats import image_mean_and_se
 
 Z_MAX = 5.5
 MEAN_Z2 = (0.4, 2.2)
@@ -158,6 +160,5 @@ def test_delta_materials_agree_and_pt_nee_loses_their_caustics():
         assert np.abs(z).max() <= Z_MAX and MEAN_Z2[0] <= np.mean(z * z) <= MEAN_Z2[1], \
             (name, np.abs(z).max(), np.mean(z * z))
     # the sky seen through the glass and in the mirror from the floor is a caustic: pt-nee misses it
-    x = runs["pt-nee"].image.mean()
-    se = np.sqrt(np.sum(runs["pt-nee"].stderr ** 2 + runs["pt-mis"].stderr ** 2)) / runs["pt-nee"].image.size
-    assert (runs["pt-mis"].image.mean() - x) / se > 10.0
+    (x, sx), (y, sy) = (image_mean_and_se(runs[k].image, runs[k].stderr) for k in ("pt-nee", "pt-mis"))
+    assert (y - x) / math.hypot(sx, sy) > 10.0

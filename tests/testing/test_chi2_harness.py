@@ -169,3 +169,25 @@ def test12_save_plot(tmp_path):
                       sample_count=10_000, res=8)
     t.save_plot(tmp_path / "chi2.png")
     assert (tmp_path / "chi2.png").stat().st_size > 1000
+
+
+def test13_image_mean_se_counts_a_pixels_channels_once():
+    # 400 "renders" of 200 pixels × 3 channels from 16 samples each; a sample's channels are one
+    # path's (grey: equal), so the image mean's spread over renders is √3 × the se that treats
+    # channels as independent, and equal to the se of image_mean_and_se
+    from raylab.testing.stats import image_mean_and_se
+    rng = np.random.default_rng(7)
+    x = rng.exponential(1.0, size=(400, 200, 16))               # heavy enough, not pathological
+    samples = np.repeat(x[..., None], 3, axis=-1) * np.array([1.0, 0.8, 0.6])
+    img = samples.mean(axis=2)
+    se = samples.std(axis=2, ddof=1) / 4.0
+    means, ses = zip(*(image_mean_and_se(img[k], se[k]) for k in range(400)))
+    spread = np.std(means, ddof=1)
+    naive = np.mean([math.sqrt(np.sum(s ** 2)) / s.size for s in se])
+    # the spread of a 400-run standard deviation is ±3.5 % (1σ); 15 % bounds are 4σ
+    assert abs(spread / np.mean(ses) - 1.0) < 0.15
+    assert abs(spread / naive - (1 + .8 + .6) / math.sqrt(1 + .64 + .36)) < 0.25    # 1.70, not 1
+    m, s = image_mean_and_se(np.ones(5), np.zeros(5))           # one channel, exact
+    assert m == 1.0 and s == 0.0
+    with pytest.raises(ValueError, match="shapes differ"):
+        image_mean_and_se(np.ones((2, 3)), np.ones((2, 2)))
