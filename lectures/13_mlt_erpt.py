@@ -21,6 +21,14 @@ The slides' claims, each measured:
    about 0 for the path tracer, clearly positive for the Metropolis methods, whose chains
    splat nearby pixels one after another — the blotches of a short MLT render.
 
+Asserted (every mode): the chain's histogram gets closer to f/∫f at N = 100, 1 000, 20 000
+(TV < 0.1 at the end); with T in the acceptance the asymmetric proposal samples f, without it f·T;
+both ways of recording estimate the exact E_f[1(0.6 ≤ x < 0.9)] (|z| < 5) and expected values
+have the lower variance; the noise of BDPT and PT is uncorrelated between neighbouring pixels
+(|corr| < 0.1), that of the three Metropolis renders positively (> 0.07). The equal-time relMSE of
+claim 2 is printed only: a few seconds are not the slide's 20 minutes, and the ranking depends on
+the machine's load.
+
 Run: ``python lectures/13_mlt_erpt.py [--fast] [--out DIR] [--seed S] [--time SECONDS]``
 (about 6 minutes by default after the Numba cache is warm; ``--fast`` about 30 s). Writes
 ``13_chain.png`` and ``13_equal_time.png``.
@@ -106,6 +114,7 @@ def main(argv=None):
     axes[0, 0].set_title("one chain, its first 2000 states")
     axes[0, 0].set_xlabel("step")
     marks = [100, 1000, n_max]
+    tvs = []
     for ax, n in zip((axes[0, 1], axes[0, 2], axes[1, 0]), marks):
         h, _ = np.histogram(states[:n], bins=bins, density=True)
         ax.bar(bins[:-1], h, width=np.diff(bins), align="edge", alpha=0.5, label=f"first {n} states")
@@ -114,9 +123,13 @@ def main(argv=None):
         ax.set_title(f"N = {n}: histogram vs f (TV distance {tv:.3f})")
         ax.legend(fontsize=8)
         print(f"  N = {n:6d}: total-variation distance of the histogram to f/∫f: {tv:.3f}")
+        tvs.append(tv)
+    # seeds 1-6 (--fast): 0.34-0.40, 0.11-0.13, 0.024-0.031 (each at least 2.6x below the one before)
+    assert tvs[0] > tvs[1] > tvs[2] and tvs[2] < 0.1, f"the chain's histogram should converge to f/∫f (TV {tvs})"
     # T matters for an asymmetric proposal: many chains, one state each (independent samples)
     n_chains = 50_000 if fast else 200_000
     x0 = np.random.default_rng(args.seed).random(n_chains)
+    errs = {}
     for ax, with_t in ((axes[1, 1], True), (axes[1, 2], False)):
         r = metropolis_hastings(target, lambda x, rng: independence(x, rng, with_t), x0, 100, seed=args.seed + 1)
         h, _ = np.histogram(r.x, bins=bins, density=True)
@@ -127,8 +140,17 @@ def main(argv=None):
         ax.set_title(f"independence proposal T(y|x) = 0.5 + y, {'with' if with_t else 'WITHOUT'} T in a")
         ax.legend(fontsize=8)
         err = np.abs(h - target(0.5 * (bins[1:] + bins[:-1])) / z).max()
+        c = 0.5 * (bins[1:] + bins[:-1])
+        fqc = target(c) * (0.5 + c)
+        err_fq = np.abs(h - fqc / (np.sum(fqc) * (bins[1] - bins[0]))).max()
+        errs[with_t] = (err, err_fq)
         print(f"  asymmetric proposal, {'with   ' if with_t else 'without'} T in the acceptance: "
-              f"largest histogram error {err:.3f} (of a density ~1)")
+              f"largest histogram error {err:.3f} (of a density ~1); against f·T normalised {err_fq:.3f}")
+    # seeds 1-6 (--fast): with T 0.058-0.091 off f (the histogram's noise); without T 0.71-0.83 off f and
+    # 0.06-0.08 off f·T (seeds 1-3)
+    assert errs[True][0] < 0.25, f"with T in the acceptance the chain should sample f (error {errs[True][0]:.3f})"
+    assert errs[False][0] > 0.4 and errs[False][1] < 0.25, \
+        f"without T the chain should sample f·T, not f (errors {errs[False]})"
     fig.tight_layout()
     fig.savefig(out / "13_chain.png", dpi=90)
     plt.close(fig)
@@ -148,6 +170,14 @@ def main(argv=None):
           f"{ests[False].std(ddof=1) / math.sqrt(n_ev):.4f}, expected values {ests[True].mean():.4f} ± "
           f"{ests[True].std(ddof=1) / math.sqrt(n_ev):.4f}; variance ratio EV / current "
           f"{ests[True].var(ddof=1) / ests[False].var(ddof=1):.2f}")
+    Phi = lambda u: 0.5 * (1.0 + math.erf(u / math.sqrt(2.0)))      # noqa: E731
+    exact = (FLOOR * (hi - lo) + sum(h * s * math.sqrt(2 * math.pi) * (Phi((hi - m) / s) - Phi((lo - m) / s))
+                                     for m, s, h in BUMPS)) / z
+    zs = [(ests[ev].mean() - exact) / (ests[ev].std(ddof=1) / math.sqrt(n_ev)) for ev in (False, True)]
+    print(f"  exact value {exact:.4f}: z = {zs[0]:+.2f} (current state), {zs[1]:+.2f} (expected values)")
+    # seeds 1-6 (--fast): |z| at most 2.2; the variance ratio 0.74-0.77 (the same chains, so it hardly varies)
+    assert max(abs(v) for v in zs) < 5, f"both ways of recording should estimate E_f (z = {zs})"
+    assert ests[True].var(ddof=1) < 0.9 * ests[False].var(ddof=1), "expected values should lower the variance"
 
     # ---- 2. equal time on the gap scene ----
     size = 64 if fast else 256
@@ -185,14 +215,23 @@ def main(argv=None):
         e = relmse(a.image, truth)
         corr = neighbour_correlation(a.image - b.image)
         acc = ", ".join(f"{k} {v:.3f}" for k, v in (a.extras or {}).items() if k.startswith("acceptance"))
-        rows.append((label, e, corr))
+        rows.append((label, e, corr, name))
         print(f"    {label:30s} relMSE {e:.4f}  neighbour correlation {corr:+.3f}  {acc}")
     e_pt = rows[-1][1]
     print("  relMSE of pt-mis / method (efficiency at equal time): "
-          + ", ".join(f"{lab} {e_pt / e:.2f}" for lab, e, _ in rows[:-1]))
+          + ", ".join(f"{lab} {e_pt / e:.2f}" for lab, e, _, _ in rows[:-1]))
+    # the equal-time relMSE ranking is printed only: at a few seconds it is not the slide's ~20 minutes
+    # (BDPT beats pt-mis 1.8-2.8x, the Metropolis methods lose, seeds 1-6 --fast) and depends on the load.
+    # The noise correlation does not: seeds 1-6 (--fast) gave -0.034..+0.032 for bdpt and pt-mis (noise
+    # ~0.02 for 4000 pixel pairs) and +0.144..+0.358 for the three Metropolis renders
+    independent = [c for lab, e, c, name in rows if name in ("bdpt", "pt-mis")]
+    metropolis = [c for lab, e, c, name in rows if name not in ("bdpt", "pt-mis")]
+    assert max(abs(c) for c in independent) < 0.1, f"BDPT's and PT's pixel noise should be uncorrelated ({independent})"
+    assert min(metropolis) > max(0.07, max(independent)), \
+        f"MLT's and ERPT's noise should be correlated between neighbouring pixels ({metropolis})"
     fig, axes = plt.subplots(1, len(runs) + 1, figsize=(3.2 * (len(runs) + 1), 3.7))
     from raylab.image import tonemap_srgb
-    for ax, (name, opts, label, a, b), (_, e, corr) in zip(axes, runs, rows):
+    for ax, (name, opts, label, a, b), (_, e, corr, _) in zip(axes, runs, rows):
         ax.imshow(tonemap_srgb(a.image, 1.0))
         ax.set_title(f"{label}\nrelMSE {e:.3f}, noise corr. {corr:+.2f}", fontsize=8)
         ax.axis("off")
