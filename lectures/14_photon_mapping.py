@@ -29,6 +29,16 @@ The slides' claims, each measured:
    ``encodeNormal``): bytes per photon, gather speed and the estimate's error against float32
    ("compression can slow the gather down!").
 
+Asserted (every mode): the roulette never changes a photon's largest channel; the z-test of
+E[β'] = β ⊙ w (|z| < 5); a path stores several photons and a caustic pass only caustic photons, at
+most one per path; the k nearest of ``locate_photons`` equal brute force, and it prunes; pm's error
+falls from one photon map to the equal-time render, and final gathering traces more rays per
+iteration (rays, not seconds); the caustic map carries most of the light around the focus; the cone
+filter leaks less light around the caustic than the box (with the reference); the records' sizes
+(40, 20, 24 bytes) and their small error. Printed only: the corner brightness and the equal-time
+winner of claim 3 (the corner bias is about the size of the noise at these sizes), the peaks of the
+k sweep (one noisy pixel each), and every timing.
+
 Run: ``python lectures/14_photon_mapping.py [--fast] [--out DIR] [--seed S]`` (under a minute on
 2 cores after the Numba cache is warm; ``--fast`` about 15 s). The gather speeds of claim 5 are
 one-thread timings: on a shared machine they move by tens of per cent between runs. Writes ``14_photons.png``,
@@ -281,6 +291,7 @@ def main(argv=None):
           f"(min {mx.min() / pmax:.6f}, max {mx.max() / pmax:.6f} of Φ): the roulette never changes the power, "
           f"coloured walls only filter the colour; the share stored again one bounce later is the walls' max-channel "
           f"albedo times the share that does not leave through the box's open front")
+    assert same.all(), "the roulette should never change a photon's largest channel"
 
     n_z = 40_000 if fast else 200_000
     for what, beta, w in (("grey surface (d = 0.5)", (1.0, 0.8, 0.6), (0.5, 0.5, 0.5)),
@@ -292,6 +303,8 @@ def main(argv=None):
         print(f"  z-test E[β'] = β⊙w, {what}, {n_z} photons: survival {rate:.4f} (q = {q:.4f}); mean β' "
               f"({m[0]:.4f}, {m[1]:.4f}, {m[2]:.4f}) vs β⊙w ({exp[0]:.4f}, {exp[1]:.4f}, {exp[2]:.4f}); "
               f"z = {zs[0]:+.2f}, {zs[1]:+.2f}, {zs[2]:+.2f} (|z| < 3: {all(abs(z) < 3 for z in zs)})")
+        # |z| at most 1.4 over seeds 1-3; asserted at 5 so that the check is not one flaky run in a few hundred
+        assert all(abs(z) < 5 for z in zs), f"E[β'] should be β⊙w on the {what} (z = {zs})"
 
     # the photons of a scene with glass, by flag
     glass = load("cornell-glass", width=256, height=256)
@@ -304,6 +317,9 @@ def main(argv=None):
           f"path): direct {nf[FLAG_DIRECT]}, caustic {nf[FLAG_CAUSTIC]}, indirect {nf[FLAG_INDIRECT]}; a "
           f"caustic-only pass of {4 * n_show} paths stores {ph_c.pos.shape[0]} caustic photons "
           f"({ph_c.rays / 4 / n_show:.2f} rays per path: it stops at the first diffuse hit)")
+    assert ph.pos.shape[0] > 1.2 * n_show, "a photon path should store several photons (1.54 per path, seeds 1-3)"
+    assert (ph_c.flag == FLAG_CAUSTIC).all() and ph_c.pos.shape[0] <= 4 * n_show, \
+        "a caustic pass should store only caustic photons, at most one per path (it stops at the first diffuse hit)"
     fig, axes = plt.subplots(1, 4, figsize=(14, 3.9))
     xy, ok = project_points(glass.camera, ph.pos + ph.origin)
     xyc, okc = project_points(glass.camera, ph_c.pos + ph_c.origin)
@@ -341,6 +357,8 @@ def main(argv=None):
     print(f"§14 claim 2: k-NN (k={k}) on {len(pts)} points in 2-D: {count['visit']} of {len(pts)} nodes visited, "
           f"{count.get('prune', 0)} subtrees pruned (δ² ≥ d²), {count.get('insert', 0)} heap insertions, "
           f"d² shrank {count.get('shrink', 0)} times; the k nearest equal brute force: {same}")
+    assert same, "locate_photons should find the k nearest points brute force finds"
+    assert count["visit"] < len(pts) and count.get("prune", 0) > 0, "the k-NN search should prune subtrees"
 
     # ---- 3. direct visualisation vs final gathering ----
     size = 64 if fast else 128
@@ -356,6 +374,8 @@ def main(argv=None):
         eq = render("cornell", integrator="pm", time=budget, width=size, height=size, seed=args.seed,
                     progress=False, fg=fg)
         runs[fg] = (one, eq)
+        if ref is not None:   # one map 0.049-0.076, equal time 0.0006-0.0009 (seeds 1-3)
+            assert relmse(eq.image, ref) < 0.5 * relmse(one.image, ref), "pm's error should fall with iterations"
         label = "final gathering (fg=True, 4 rays)" if fg else "direct visualisation (fg=False)"
         err = ""
         if ref is not None:
@@ -380,6 +400,13 @@ def main(argv=None):
         print(f"  at equal time the lower relMSE is {'final gathering' if e[True] < e[False] else 'direct visualisation'}"
               f" ({e[False]:.4f} direct vs {e[True]:.4f} FG); an FG iteration costs {cost:.1f}x a direct one "
               f"(direct light comes from shadow rays in both, so the map holds only the indirect light)")
+    # "about twice the cost": counted in rays, not seconds (8.2 vs 4.6 per pixel, seeds 1-3); the seconds
+    # per iteration are printed only (they move with the machine's load). The corner brightness and which
+    # method has the lower relMSE at equal time are printed only too: direct visualisation's corner bias
+    # (+1% to +6% over seeds 1-4, even at 48 iterations each) is about the size of the noise at this size
+    ray_ratio = runs[True][0].rays / runs[False][0].rays
+    print(f"  final gathering traces {ray_ratio:.2f}x the rays of direct visualisation per iteration")
+    assert ray_ratio > 1.3, f"final gathering should cost more rays per iteration ({ray_ratio:.2f}x)"
     fig, axes = plt.subplots(2, 5, figsize=(15, 6.4))
     panels = [("direct visualisation, one map", runs[False][0]), ("final gathering, one map", runs[True][0]),
               (f"direct visualisation, {budget:g} s", runs[False][1]), (f"final gathering, {budget:g} s", runs[True][1])]
@@ -420,9 +447,12 @@ def main(argv=None):
     full = render(caustic, **base)
     none = render(caustic, **base, caustic_radius=1e-9)
     part = full.image - none.image
+    share = luminance(part[cs]).sum() / max(luminance(full.image[cs]).sum(), 1e-12)
     print(f"  the caustic map's part (image − the same render with caustic_radius ≈ 0): "
-          f"{luminance(part[cs]).sum() / max(luminance(full.image[cs]).sum(), 1e-12) * 100:.1f}% of the light "
-          f"around the focus, {luminance(part).sum() / luminance(full.image).sum() * 100:.2f}% of the image")
+          f"{share * 100:.1f}% of the light around the focus, "
+          f"{luminance(part).sum() / luminance(full.image).sum() * 100:.2f}% of the image")
+    assert share > 0.5, f"the caustic map should carry the caustic ({share:.1%} of the light around the focus)"
+    leaks = {}
     sweep = {}
     ks = (10, 50, 200)
     for filt in ("box", "cone"):
@@ -435,9 +465,19 @@ def main(argv=None):
                 lr = luminance(cref[cs])
                 dark = lr < 0.1 * lr.max()          # the ball's shadow around the caustic
                 leak = luminance(r.image[cs])[dark].mean() / lr[dark].mean()
+                leaks[filt, kk] = leak
                 err = (f", peak / reference {peak / lr.max():.3f}, the dark pixels around it {leak:.2f}x the "
                        f"reference (blur), relMSE around the caustic {relmse(r.image[cs], cref[cs]):.4f}")
             print(f"  caustic_k = {kk:3d}, {filt:4s} filter: peak {peak:.3f}{err}")
+    # the cone filter sharpens: the same photons (same seed), so the comparison is paired; the cone leaks
+    # 0.13-0.20 less (in units of the reference) than the box at every k over seeds 1-3. The peaks are printed
+    # only: "small k is sharp" holds on average, but the box's k = 10 / k = 200 peak ratio went down to 1.04
+    # over seeds 1-9 (at 2 iterations a peak is one noisy pixel; and caustic_radius caps the disc, so k = 50
+    # and k = 200 often gather the same photons)
+    for kk in ks if leaks else ():
+        assert leaks["cone", kk] < leaks["box", kk], \
+            f"the cone filter should blur the caustic less than the box (k = {kk}: {leaks['cone', kk]:.2f} vs " \
+            f"{leaks['box', kk]:.2f})"
     peak_ref = luminance((cref if cref is not None else full.image)[cs]).max()
     ev = -math.log2(max(peak_ref, 1e-6))          # crops: the reference's peak at white
 
@@ -485,6 +525,11 @@ def main(argv=None):
         print(f"  {lname:9s} {row['bytes']:3d} bytes/photon, {row['MB']:5.1f} MB, gather {row['gather_qps'] / 1e3:6.1f} k "
               f"queries/s ({row['speed_vs_float32']:.2f}x float32), estimate error vs float32: mean "
               f"{row['rel_err_mean']:.1e}, max {row['rel_err_max']:.1e}")
+    # the bytes are the layouts' definition; the compressed estimates' mean error is at most 2.1e-4 (seeds 1-3);
+    # the gather speeds are printed only: they are one-thread timings on a shared machine
+    assert [b["layouts"][m]["bytes"] for m in ("float32", "jensen20", "normal24")] == [40, 20, 24], b["layouts"]
+    assert b["layouts"]["float32"]["rel_err_max"] == 0.0
+    assert all(row["rel_err_mean"] < 1e-3 for row in b["layouts"].values()), "compressed photons should be accurate"
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.2))
     names = list(b["layouts"])
     axes[0].bar(names, [b["layouts"][m]["bytes"] for m in names], color="tab:blue")
