@@ -19,6 +19,14 @@ The slides' claims, each measured on the caustic scene (a glass ball focusing a 
    which come from a caustic-only progressive photon map) against ``pt-mis`` and ``sppm`` at
    equal time, with relMSE on the whole image and on the caustic.
 
+Asserted (every mode): with the iterations, sppm's median radius shrinks and its relMSE falls (on
+the image and on the caustic), and every relMSE curve of claim 2 falls (ends and fitted slope);
+α = 0.3 converges more slowly than 2/3; the global rule's radius is r0·√∏(i + α)/(i + 1) in every
+pixel, the local rule's never exceeds r0 and is smallest in the caustic; PT + PPM beats path
+tracing at equal time on the image and on the caustic (a margin of about 5x). Printed only: which
+of local/global and α = 2/3/0.9 is lower at these few iterations, and sppm against pt-ppm at equal
+time (close, and the ranking moves with the load).
+
 Run: ``python lectures/15_ppm.py [--fast] [--out DIR] [--seed S]`` (about 2.5 minutes on 2 cores
 after the Numba cache is warm; ``--fast`` about 15 s). The equal-time comparison of claim 3 counts
 iterations per second, so on a shared machine its ratios move with the load (printed with the
@@ -100,6 +108,14 @@ def main(argv=None):
         rad = r.extras["radius"]
         print(f"  {n:5d} iterations ({n * photons / 1e6:7.3f} M photons) in {r.elapsed:6.1f} s, median radius "
               f"{np.median(rad):.5f}{err}")
+    # fixed iteration counts, so independent of the load: over seeds 1-3 every step cut the relMSE at least
+    # 2.2x (whole image and caustic) and the median radius at least 1.14x
+    med = [float(np.median(seq[n].extras["radius"])) for n in steps]
+    assert all(a > b for a, b in zip(med, med[1:])), f"the radius should shrink with the iterations ({med})"
+    if ref is not None:
+        for where, sl in (("the image", (slice(None), slice(None))), ("the caustic", cs)):
+            es = [relmse(seq[n].image[sl], ref[sl]) for n in steps]
+            assert all(a > b for a, b in zip(es, es[1:])), f"sppm's relMSE on {where} should fall ({es})"
     fig, axes = plt.subplots(2, len(steps) + 1, figsize=(3.0 * (len(steps) + 1), 6.2))
     for ax in axes.ravel():
         ax.axis("off")
@@ -121,11 +137,13 @@ def main(argv=None):
     print(f"§15 claim 2: relMSE vs iterations, sppm {csize}x{csize}, {csize * csize} photon paths per iteration, "
           f"iterations {', '.join(map(str, counts))}")
     last = None
+    final = {}
     for rule, alpha in variants:
         errs = []
         for n in counts:
             r = render("caustic", integrator="sppm", spp=n, width=csize, height=csize, seed=args.seed, progress=False,
                        photons=csize * csize, radius=rule, alpha=alpha)
+            final[rule, alpha] = r
             if cref is not None:
                 errs.append(relmse(r.image, cref))
             if (rule, alpha) == ("local", 2 / 3):
@@ -135,21 +153,44 @@ def main(argv=None):
             slope = loglog_slope(counts[fit:], errs[fit:])
             print(f"  radius={rule:6s} alpha={alpha:.3f}: relMSE " + ", ".join(f"{e:.4f}" for e in errs)
                   + f"; fitted slope (from {counts[fit]} iterations) {slope:+.2f}")
+            # the curve is noisy point to point (seeds 2 and 4: the local rule rose from 8 to 16 iterations),
+            # so its ends and its slope: the last relMSE was at most 0.46x the first over seeds 1-15 (alpha 0.3
+            # the slowest), the slopes -0.31 to -0.94 over seeds 1-5
+            assert errs[-1] < 0.8 * errs[0] and slope < 0, \
+                f"radius={rule}, alpha={alpha:.2f}: the relMSE should fall with the iterations ({errs})"
     if cref is not None:
         e = {v: curves[v][-1] for v in curves}
         print(f"  after {counts[-1]} iterations: local / global relMSE {e['local', 2 / 3] / e['global', 2 / 3]:.2f}; "
               f"global alpha 0.3 / 2/3 {e['global', 0.3] / e['global', 2 / 3]:.2f}, 0.9 / 2/3 "
               f"{e['global', 0.9] / e['global', 2 / 3]:.2f} (Knaus-Zwicker's asymptotic slope is -2/3 at "
               f"alpha = 2/3, -alpha below it and -2(1-alpha) above)")
+        # the same photons for every alpha (the same seed): alpha = 0.3 shrinks the radius too fast (its
+        # variance falls only as i^-0.3), 1.36x to 2.48x the error of 2/3 over seeds 1-15. Which of 2/3 and 0.9, local and global is lower after
+        # 16 iterations is printed only: the asymptotic order is not reached at --fast's counts
+        assert e["global", 0.3] > e["global", 2 / 3], "alpha = 0.3 should converge more slowly than 2/3"
+    for (rule, alpha), r in final.items():       # the radius sequence itself, exact up to float rounding
+        r0c = 0.01 * scene_radius(load("caustic").arrays)
+        rc = r.extras["radius"]
+        if rule == "global":
+            want = r0c * math.sqrt(np.prod([(i + alpha) / (i + 1) for i in range(1, counts[-1] + 1)]))
+            assert np.allclose(rc, want, rtol=1e-9), \
+                f"global rule, alpha={alpha:.2f}: r should be r0·sqrt(prod (i + α)/(i + 1)) in every pixel"
+        else:
+            assert rc.max() <= r0c * (1 + 1e-9), "the local rule should never grow the radius"
     rad = seq[steps[-1]].extras["radius"]
     r0 = 0.01 * scene_radius(scene.arrays)        # sppm's initial radius (relative 0.01)
-    k = np.prod([(i + 2 / 3) / (i + 1) for i in range(1, steps[-1])])
+    k = np.prod([(i + 2 / 3) / (i + 1) for i in range(1, steps[-1] + 1)])   # the radius after the last update
     iy, ix = np.unravel_index(np.argmin(rad), rad.shape)
     inside = cs[0].start <= iy < cs[0].stop and cs[1].start <= ix < cs[1].stop
+    box = np.zeros(rad.shape, bool)
+    box[cs] = True
     print(f"  local rule, radius map after {steps[-1]} iterations ({size}x{size}): min {rad.min() / r0:.3f}, median "
           f"{np.median(rad) / r0:.3f}, max {rad.max() / r0:.3f} of r0 = {r0:.4f} (the global rule: "
           f"{math.sqrt(k):.3f} r0 in every pixel); median in the caustic box {np.median(rad[cs]) / r0:.3f} r0, "
-          f"the smallest radius at pixel ({iy}, {ix}), {'inside' if inside else 'outside'} the caustic box")
+          f"the smallest radius at pixel ({iy}, {ix}), {'inside' if inside else 'outside'} the caustic box "
+          f"(the smallest outside it {rad[~box].min() / r0:.3f} r0)")
+    assert rad.max() <= r0 * (1 + 1e-9), "the local rule should never grow the radius"
+    assert inside, "the local rule should shrink the radius fastest where photons are densest: the caustic"
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.0))
     if cref is not None:
         ax = axes[0]
@@ -198,6 +239,10 @@ def main(argv=None):
         best = min(e, key=e.get)
         best_c = min(ec, key=ec.get)
         print(f"  lowest relMSE on the whole image: {best}; on the caustic: {best_c}")
+        # equal time, but the margin is large: pt-ppm beat pt-mis 4.2x to 7.0x on the image and 5.6x to 8.8x on
+        # the caustic over seeds 1-5 (--fast). sppm against pt-ppm (1.04x to 1.2x) and the winner are printed only
+        assert e["pt-ppm"] < e["pt-mis"] and ec["pt-ppm"] < ec["pt-mis"], \
+            "PT + PPM should beat path tracing at equal time, on the image and on the caustic"
     fig, axes = plt.subplots(2, len(methods) + 1, figsize=(3.0 * (len(methods) + 1), 6.2))
     for ax in axes.ravel():
         ax.axis("off")
