@@ -17,6 +17,14 @@ shown on the Cornell box or the caustic scene against Mitsuba 3's references:
 5. **"(PT + PM + FG + IC) + PPM for caustics"** (``pm-fg-ic-ppm``) against path tracing
    (``pt-mis``) at equal time on the caustic scene.
 
+Asserted (every mode): fewer records than pixels, and denser where R is small (the rank correlation
+of R and the distance to the nearest other record); a smaller a makes more records and a = 0.4 has
+the largest error; gradients lower the error at a = 0.4 and 0.2 (the same records); ic-fg computes
+its records with under half the rays at about ic's error. Printed only: a = 0.2 against 0.1 and
+the gradients at a = 0.1 (differences of 1-2%), and claim 5, the combined method against path
+tracing at equal time (it wins, but by 1.5x to 3.3x in --fast runs: too close for a timing-dependent
+check on a shared machine).
+
 Run: ``python lectures/16_irradiance_cache.py [--fast] [--out DIR] [--seed S]`` (about 3 minutes
 on 2 cores once the Numba cache is warm, 10 with other jobs running; ``--fast`` about 30 s). Writes
 ``16_records.png``, ``16_accuracy.png`` and ``16_equal_time.png``.
@@ -63,6 +71,15 @@ def main(argv=None):
     print(f"§16 claim 1: ic on the Cornell box {size}x{size}, {spp} iterations: {r1.extras['records']} records "
           f"({r1.extras['candidates']} candidates computed, {r1.extras['record_rays'] / 1e6:.1f} M rays for them); "
           f"R from {R.min():.3f} to {R.max():.3f} (median {np.median(R):.3f}) — {err(r1.image, ref)}")
+    # dense where R is small: the distance from each record to its nearest other record grows with R
+    from scipy.spatial import cKDTree
+    spacing = cKDTree(np.asarray(rec["p"])).query(np.asarray(rec["p"]), k=2)[0][:, 1]
+    rank = np.corrcoef(np.argsort(np.argsort(R)), np.argsort(np.argsort(spacing)))[0, 1]
+    print(f"  {r1.extras['records']} records for {size * size} pixels; rank correlation of R and the distance to the "
+          f"nearest other record {rank:+.2f} (records are dense where R is small)")
+    # seeds 1-6 (--fast): 1380-1395 records for 4096 pixels, rank correlation +0.75 to +0.77
+    assert r1.extras["records"] < size * size, "the irradiance cache should need fewer records than pixels"
+    assert rank > 0.4, f"records should be dense where R is small (rank correlation {rank:.2f})"
     fig, axes = plt.subplots(1, 2, figsize=(10, 5))
     axes[0].imshow(tonemap_srgb(r1.image))
     axes[0].set_title(f"ic, a = 0.15, {spp} iterations\n{err(r1.image, ref)}", fontsize=9)
@@ -95,6 +112,21 @@ def main(argv=None):
                                                                for a in (0.4, 0.2, 0.1)))
         print(f"  ic-fg / ic (a = 0.2): relMSE {relmse(r_fg.image, ref) / e[0.2, True]:.2f}, rays for the records "
               f"{r_fg.extras['record_rays'] / rows[2][3].extras['record_rays']:.2f}")
+        # the same seed, so the same paths: the comparisons are paired and vary little between seeds. Over seeds
+        # 1-6 (--fast): relMSE a=0.4 / a=0.1 1.08-1.15 with gradients, 1.28-1.49 without (a=0.2 / a=0.1 only
+        # 1.01-1.02: printed only); without / with gradients 1.14-1.30 at a=0.4, 1.02-1.035 at a=0.2 (at a=0.1,
+        # 1.00-1.01, the records are so dense that the gradients hardly matter: printed only); ic-fg / ic 0.98-1.00
+        for g in (True, False):
+            assert e[0.4, g] > max(e[0.2, g], e[0.1, g]), \
+                f"the error should fall as a shrinks ({'with' if g else 'without'} gradients)"
+        for a in (0.4, 0.2):
+            assert e[a, False] > e[a, True], f"gradients should lower the error (a = {a})"
+        assert relmse(r_fg.image, ref) < 1.25 * e[0.2, True], "final gathering should give the same cache's quality"
+    recs = [r.extras["records"] for _, a, g, r in rows[:-1] if g]
+    assert recs[0] < recs[1] < recs[2], f"a smaller a should make more records ({recs})"
+    # 0.15-0.16 over seeds 1-3
+    assert r_fg.extras["record_rays"] < 0.5 * rows[2][3].extras["record_rays"], \
+        "final gathering should compute the records with a fraction of the rays"
     fig, axes = plt.subplots(2, 4, figsize=(13, 6.8))
     shown = [rows[0], rows[1], rows[4], rows[6]]
     for j, (label, a, grad, r) in enumerate(shown):
@@ -124,6 +156,8 @@ def main(argv=None):
     if cref is not None:
         ratio = relmse(runs["pt-mis"].image, cref) / relmse(runs["pm-fg-ic-ppm"].image, cref)
         print(f"  relMSE pt-mis / pm-fg-ic-ppm at equal time: {ratio:.2f}")
+        # printed only: 1.45x to 3.3x over two runs each of seeds 1-3 (--fast), too small a margin for an equal-time check on a
+        # loaded machine (the combined method gets ~36 iterations in 3 s, its photon passes a fixed cost each)
     fig, axes = plt.subplots(1, 3, figsize=(12, 4.3))
     panels = [("path tracing", runs["pt-mis"].image), ("(PT + PM + FG + IC) + PPM", runs["pm-fg-ic-ppm"].image)]
     if cref is not None:
