@@ -28,10 +28,11 @@ checks the literal tests against the kernels and prints the speed ratio; ``02_un
 draws a triangle and a ray before and after T_Δ (the hit at the aimed barycentrics is asserted).
 
 Run: ``python lectures/02_triangle_intersection.py [--fast] [--out DIR] [--seed S]``.
-Writes ``02_precision.png`` (error distributions per case), ``02_condition.png`` (error against
-the condition number κ = |d||e1||e2|/|det[d e1 e2]|: every test stays below ~8·ε·κ, except
-Baldwin–Weber for triangles far from the origin), ``02_shared_edge.png`` (rays aimed exactly
-at a shared edge: which triangle each test reports, the leaks in red) and ``02_throughput.png``.
+Writes ``02_unit_triangle.png`` (the unit test's T_Δ drawn), ``02_precision.png`` (error
+distributions per case), ``02_condition.png`` (error against the condition number κ =
+|d||e1||e2|/|det[d e1 e2]|: every test stays below ~8·ε·κ, except Baldwin–Weber for triangles
+far from the origin), ``02_shared_edge.png`` (rays aimed exactly at a shared edge: which
+triangle each test reports, the leaks in red) and ``02_throughput.png``.
 """
 # %% [markdown]
 # # Lecture §2: ray–triangle intersection
@@ -345,8 +346,8 @@ def main(argv=None):
     fig.tight_layout()
     fig.savefig(out / "02_throughput.png", dpi=80)
     plt.close(fig)
-    print(f"  wrote {out / '02_precision.png'}, {out / '02_condition.png'}, {out / '02_shared_edge.png'} and "
-          f"{out / '02_throughput.png'}")
+    print(f"  wrote {out / '02_unit_triangle.png'}, {out / '02_precision.png'}, {out / '02_condition.png'}, "
+          f"{out / '02_shared_edge.png'} and {out / '02_throughput.png'}")
 
 
 # %%

@@ -31,14 +31,19 @@ dynamic one hands the next tile to whichever thread has done the least work so f
 uneven scene the busiest thread of the static split traces most of the rays (a speed-up bound of
 about 1.1x on 2 threads), while the dynamic schedule stays within a few per cent of 2x; on the
 Cornell box both are close to 2x. Those bounds are asserted (they depend on the seed only), and
-drawn over the measured samples/s, which on a quiet 2-core machine follow them.
+drawn over the measured speed-ups. Measured on a quiet 2-core machine (numba 0.68, its OpenMP
+threading layer): 1.96x on the Cornell box, but on the uneven scene about 1.4x with *either*
+schedule — the static one above its ray-count bound, since a sky sample costs more than its one
+ray, and the "dynamic" one far below its 2x: ``set_parallel_chunksize`` alone did not make
+Numba's threads take tiles as they finish. The bound shows what a schedule that does (a work
+queue, or tiles interleaved between the threads' static blocks) would gain.
 
 Timings are the best of several renders (``repeat``); on a busy machine they still vary, so the
 script asserts only what does not depend on timing (identical images, the ray-count bounds),
 and prints the rest.
 
 Run: ``python lectures/17_parallelism.py [--fast] [--out DIR] [--seed S] [--integrator NAME]``.
-Writes ``17_parallelism.png``: samples/s for 1 and 2 threads, samples/s on 2 threads against
+Writes ``17_parallelism.png``: samples/s for 1 and 2 threads, the 2-thread speed-up against
 tile size for the dynamic (one tile per chunk) and static (one block per thread) schedules, for
 the Cornell box and for the uneven scene, with the speed-up bound of each schedule from the ray
 counts; the uneven scene itself and its rays per pixel.

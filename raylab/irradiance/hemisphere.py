@@ -122,7 +122,7 @@ def record_from_samples(L, dist, sin_t, cos_t, phi, M, N, s, t, n, grad_r, grad_
             if j > 0:
                 o = i - N
                 rmin = min(dist[i], dist[o])
-                if rmin < np.inf:
+                if 0.0 < rmin < np.inf:
                     phc = dphi * (k + 0.5)
                     f = dphi * sin_m * cos_m * cos_m / rmin
                     ux = math.cos(phc) * f
@@ -134,7 +134,7 @@ def record_from_samples(L, dist, sin_t, cos_t, phi, M, N, s, t, n, grad_r, grad_
             # translational, φ boundary with cell (j, k−1), along v_k− = (−sin φₖ₋, cos φₖ₋, 0)
             o = j * N + (k - 1 if k > 0 else N - 1)
             rmin = min(dist[i], dist[o])
-            if rmin < np.inf:
+            if 0.0 < rmin < np.inf:     # a hit at distance 0 (a corner) has no finite gradient
                 phm = dphi * k
                 f = (sin_p - sin_m) / rmin
                 vx = -math.sin(phm) * f

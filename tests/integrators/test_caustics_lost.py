@@ -28,9 +28,13 @@ SPP = 256
 # (a small light seen through glass) is so heavy-tailed that the per-pixel standard errors stay
 # too small even at 2048 spp (z spread 1.65 over 30 seeds, measured; 1.5–2.3 at 256 spp), while
 # the spread of 16 batch means is honest: the batch t-statistic has 15 degrees of freedom.
+# Over 30 seeds its spread was 1.27 (1.07 expected for t(15): the heavy tail is not all gone;
+# 1.45 with 256 spp per batch, ``benchmarks/caustic_calibration.py``). With the bound at t(15)'s
+# 1e-6 quantile (7.9), a t statistic that much wider fails with probability 7e-6 (3e-5 at 1.45);
+# the batch se is ≈ 3.6 % of the caustic, so an error of 30 % of it fails.
 BATCHES = 16
 BATCH_SPP = 128
-Z_MAX = float(stats.t.isf(0.5e-5, BATCHES - 1))     # two-sided 1e-5 for a t(15) statistic: 6.6
+Z_MAX = float(stats.t.isf(0.5e-6, BATCHES - 1))     # two-sided 1e-6 for a t(15) statistic: 7.9
 
 
 def caustic_mask(cam):
@@ -95,7 +99,7 @@ def test_pt_nee_loses_the_caustic_and_pt_mis_keeps_it(renders, shared_dir):
     mis, mis_se = b.mean(), b.std(ddof=1) / np.sqrt(b.size)
     ref, _ = reference_region(shared_dir)
     # pt-mis keeps all of it (the old bound accepted a quarter of it): within 35 % of Mitsuba's,
-    # with a batch-means se ≤ 5 % (measured ≈ 2.7 %), so 35 % is beyond 7 se
+    # with a batch-means se ≤ 5 % (measured ≈ 3.6 %), so 35 % is beyond 7 se
     assert abs(mis / ref - 1.0) < 0.35 and mis_se < 0.05 * ref, \
         f"pt-mis caustic {mis:.4f} ± {mis_se:.4f} vs Mitsuba {ref:.4f}"
     assert nee < 0.05 * ref, f"pt-nee kept the caustic: {nee:.4f} vs Mitsuba {ref:.4f}"
@@ -104,7 +108,7 @@ def test_pt_nee_loses_the_caustic_and_pt_mis_keeps_it(renders, shared_dir):
 @pytest.mark.statistical
 def test_pt_mis_caustic_matches_mitsuba(renders, shared_dir):
     """The caustic pt-mis keeps is the right one: the batch-means t-statistic against Mitsuba's
-    region mean within the t(15) quantile at 1e-5 two-sided (``benchmarks/caustic_calibration.py``
+    region mean within the t(15) quantile at 1e-6 two-sided (``benchmarks/caustic_calibration.py``
     measures its spread over other seeds)."""
     mask, out = renders
     ref = reference_region(shared_dir)

@@ -1,51 +1,45 @@
-"""The Cornell box scaled by 1e-5 and moved 1e5 to 1e7 from the origin renders like the unscaled one.
+"""The Cornell box scaled by 1e-5 … 1e3 and moved up to 1e7 from the origin renders like the unit one.
 
-Two failures this guards (issue 13): shadow rays towards an area light hit the light's own
+Failures this guards (issue 13): shadow rays towards an area light hit the light's own
 triangles far from the origin when their end is only shortened relative to their length (16 %
-too dark with pt-nee / pt-mis; fixed by ``raylab.lights.sample.shadow_ray_tmax``), and photons
+too dark with pt-nee / pt-mis; fixed by ``raylab.lights.sample.shadow_ray_tmax``); photons
 stored in float32 world coordinates collapse onto a few float32 points there (22 % too dark with
-pm / sppm; fixed by storing them relative to the scene's centre). With the same seed the scaled
-and unscaled renders differ by rounding, which changes some random decisions of the photon
-paths: their image means agree within 1 % here, asserted within 5 % (the failures were 16–22 %).
-BDPT's vertex-to-vertex connections still lose about 5 % at 1e7 (issue 13, left open).
+pm / sppm; fixed by storing them relative to the scene's centre); light sub-paths whose Russian
+roulette depended on the light's power, so on the scene's scale (lt 1.4 % and bdpt 0.5 % low
+at scales below 1; fixed in ``raylab.integrators.subpath.random_walk``). The grid is
+``raylab.bench.precision``; ``benchmarks/bench_precision.py`` prints all of it.
 """
 import pathlib
-import shutil
 
 import pytest
 
-from raylab.render import render
+from raylab.bench.precision import OFFSETS, SCALES, precision_grid
+from raylab.bench.suite import radiance_integrators
 
 SCENES = pathlib.Path(__file__).resolve().parents[2].parent / "shared" / "scenes"
 
 
-def _scaled_cbox(tmp_path, scale, offset):
-    """``cbox.xml`` with every shape scaled by ``scale`` and moved by ``offset`` on each axis, the
-    camera moved with it (a camera transform may not scale) and its clip distances scaled."""
-    src = SCENES / "cbox.xml"
-    if not src.exists():
-        pytest.skip(f"{src} not found (the shared scenes)")
-    head, sep, rest = src.read_text().partition("</sensor>")
-    head = head.replace('origin="0, 0, 3.94"', f'origin="{offset}, {offset}, {3.94 * scale + offset}"')
-    head = head.replace('target="0, 0, 0"', f'target="{offset}, {offset}, {offset}"')
-    head = head.replace('<string name="fov_axis" value="x"/>',
-                        f'<string name="fov_axis" value="x"/><float name="near_clip" value="{0.01 * scale}"/>'
-                        f'<float name="far_clip" value="{1e4 * scale}"/>')
-    rest = rest.replace("</transform>", f'<scale value="{scale}"/>'
-                                        f'<translate x="{offset}" y="{offset}" z="{offset}"/></transform>')
-    shutil.copy(SCENES / "cube_unit.obj", tmp_path / "cube_unit.obj")
-    out = tmp_path / "cbox.xml"
-    out.write_text(head + sep + rest)
-    return str(out)
+# the grid's extreme row and column (the whole grid is benchmarks/bench_precision.py): the smallest
+# scale at every offset, every scale at the largest offset
+EDGE_CELLS = sorted({(1e-5, o) for o in OFFSETS} | {(s, 1e7) for s in SCALES})
 
 
-@pytest.mark.parametrize("integrator", ["pt-nee", "pt-mis", "pm", "sppm", "pt-ppm"])
-def test_tiny_box_far_from_the_origin_renders_like_the_unit_box(tmp_path, integrator):
-    kw = dict(integrator=integrator, spp=32, width=32, height=32, seed=1, progress=False)
-    base = render(str(SCENES / "cbox.xml") if (SCENES / "cbox.xml").exists() else _scaled_cbox(tmp_path, 1, 0),
-                  **kw).image.mean()
-    for offset in (1e5, 1e7):
-        d = tmp_path / f"o{offset:g}"
-        d.mkdir()
-        mean = render(_scaled_cbox(d, 1e-5, offset), **kw).image.mean()
-        assert abs(mean / base - 1.0) < 0.05, (integrator, offset, mean / base)
+@pytest.mark.parametrize("integrator", radiance_integrators())
+def test_precision_grid_edges_render_like_the_unit_box(tmp_path, integrator):
+    """Every method, on the scale × offset grid's edges, like the unit box at the same seed.
+
+    Scale alone (offset 0) changes nothing but rounding: within 0.1 % (measured ≤ 0.01 % for
+    every method; before light sub-paths' roulette was made relative to their starting
+    throughput, lt was 1.4 % and bdpt 0.5 % low at scales below 1). Far from the origin the
+    renders share their random numbers but rounding flips decisions, so the bound is the noise:
+    within 5 standard errors of the ratio (``ratio_se``, which treats the two renders as
+    independent: an upper bound, so a correct method fails with probability < 6e-7 per cell),
+    about 12 % at 64 spp — the failures this guards were 16–22 %. Measured far away: within
+    0.9 % for every method but pt-uniform (+2.5 %) and bdpt (−3.0 % at 1e-5 × 1e7, the same in
+    every seed: a bias of its MIS weights, README)."""
+    if not (SCENES / "cbox.xml").exists():
+        pytest.skip("the shared scenes are absent")
+    grid = precision_grid([integrator], size=32, spp=64, seed=1, src=SCENES / "cbox.xml", cells=EDGE_CELLS)
+    bad = {k: (round(r, 5), round(se, 5)) for k, (r, se) in grid[integrator].items()
+           if not abs(r - 1.0) < (1e-3 if k[1] == 0.0 else 5.0 * se)}
+    assert not bad, f"{integrator}: image mean / unit box's (ratio, se) out of bounds at {bad}"

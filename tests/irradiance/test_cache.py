@@ -101,6 +101,16 @@ def test_harmonic_mean_distance_and_strata():
     assert E[0] == pytest.approx(math.pi)           # E = π/(MN) Σ L for L = 1: the unit sky
     with pytest.raises(ValueError):
         strata(2)
+    # a ray that hits at distance 0 (a record in a corner, far from the origin where the origin's
+    # offset reaches the next wall) makes R = 0, which the integrator clamps, and no infinite
+    # gradient: before, its 1/0 times a zero radiance difference put NaN into the image
+    L = np.zeros((MN, 3))
+    L[1::3] = 1.0
+    dist = np.full(MN, 2.0)
+    dist[5] = 0.0
+    gr, gt = np.zeros((3, 3)), np.zeros((3, 3))
+    E, R = record_from_samples(L, dist, st, ct, ph, M, N, (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), gr, gt)
+    assert R == 0.0 and np.all(np.isfinite(gt)) and np.all(np.isfinite(gr)) and np.any(gt != 0.0)
 
 
 # ---- 2. Ward's weight -----------------------------------------------------------------------
