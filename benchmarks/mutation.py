@@ -175,6 +175,15 @@ MUTANTS = [
     ("ggx-no-pi", "GGX normal distribution without its 1/π", "raylab/materials/microfacet.py",
      "1.0 / (math.pi * au * av", "1.0 / (au * av",
      ["tests/materials/test_bsdf_energy.py"]),
+    ("light-rr-absolute", "light sub-paths' roulette on the absolute throughput (the light's power, so the scale)",
+     "raylab/integrators/subpath.py",
+     "q = min(bmax * inv_b0 * eta2, 0.95)", "q = min(bmax * eta2, 0.95)",
+     ["tests/integrators/test_far_from_origin.py::test_precision_grid_edges_render_like_the_unit_box[lt]"]),
+    ("channel-se-independent", "an image mean's se sums a pixel's channels as independent errors",
+     "raylab/testing/stats.py",
+     "se_px = se.reshape(-1, img.shape[-1]).mean(axis=1)",
+     "se_px = se.reshape(-1)",
+     ["tests/testing/test_chi2_harness.py"]),
 ]
 
 
@@ -198,6 +207,15 @@ def _failed_tests(junit):
         if case.find("failure") is not None or case.find("error") is not None:
             out.append(f"{case.get('classname', '').replace('.', '/')}.py::{case.get('name')}")
     return out
+
+
+def _ran_tests(junit):
+    """Test cases that ran (not skipped): a mutant whose tests all skip has not been tested."""
+    try:
+        root = ET.parse(junit).getroot()
+    except (OSError, ET.ParseError):
+        return 0
+    return sum(case.find("skipped") is None for case in root.iter("testcase"))
 
 
 def run_mutant(mid, what, path, old, new, tests, timeout):
@@ -226,6 +244,8 @@ def run_mutant(mid, what, path, old, new, tests, timeout):
         dt = time.perf_counter() - t0
         failed = _failed_tests(junit)
         status = {0: "survived", 1: "killed", -1: "timeout"}.get(rc, f"error (rc {rc})")
+        if rc == 0 and _ran_tests(junit) == 0:
+            status = "not tested (every test skipped)"
         return {"mutant": mid, "bug": what, "file": path, "status": status, "killed_by": " ".join(failed),
                 "seconds": round(dt, 1), "tests": " ".join(tests)}
 

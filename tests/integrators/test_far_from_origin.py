@@ -9,14 +9,13 @@ roulette depended on the light's power, so on the scene's scale (lt 1.4 % and bd
 at scales below 1; fixed in ``raylab.integrators.subpath.random_walk``). The grid is
 ``raylab.bench.precision``; ``benchmarks/bench_precision.py`` prints all of it.
 """
-import pathlib
-
 import pytest
 
 from raylab.bench.precision import OFFSETS, SCALES, precision_grid
 from raylab.bench.suite import radiance_integrators
+from tests.conftest import SHARED
 
-SCENES = pathlib.Path(__file__).resolve().parents[2].parent / "shared" / "scenes"
+SCENES = SHARED / "scenes"
 
 
 # the grid's extreme row and column (the whole grid is benchmarks/bench_precision.py): the smallest
