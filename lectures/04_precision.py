@@ -17,8 +17,11 @@ Run: ``python lectures/04_precision.py [--fast] [--out DIR] [--seed S]``.
 Writes ``04_acne.png`` (images for each spawning method and scale, with the measured acne and
 leak fractions, and for each the error map against the analytic visibility: red = acne, a lit
 point reported in shadow; blue = leak, a shadowed point reported lit — the ε = 1e-4 leak under
-the small sphere shows as the blue ring of its contact shadow) and ``04_offset_scale.png`` (offset size against |p| for the robust offset and
-for fixed ε).
+the small sphere shows as the blue ring of its contact shadow), ``04_offset_scale.png`` (offset
+size against |p| for the robust offset and for fixed ε) and ``04_precision_grid.png``: the whole
+renderer on the Cornell box at scales 1e-5…1e3 and offsets 0…1e7 (``raylab.bench.precision``;
+it needs ``../shared``). Asserted: the scale alone changes an image mean by < 0.1 %, and every
+cell is within 5 standard errors of the unit box.
 """
 # %% [markdown]
 # # Lecture §4: the precision problem
@@ -116,6 +119,47 @@ def main(argv=None):
     fig.savefig(out / "04_offset_scale.png", dpi=90)
     plt.close(fig)
     print(f"  wrote {out / '04_acne.png'} and {out / '04_offset_scale.png'}")
+    precision_grid_figure(plt, out, args.fast, args.seed)
+
+
+# %% [markdown]
+# ## The whole renderer at every scale: the Cornell box scaled and moved
+
+# %%
+def precision_grid_figure(plt, out, fast, seed):
+    """The Cornell box at scales 1e-5…1e3 and offsets 0…1e7 rendered by path tracers with and
+    without shadow rays, each image mean over the unit box's (``raylab.bench.precision``)."""
+    from raylab.bench.precision import OFFSETS, SCALES, cbox_path, precision_grid
+    if cbox_path() is None:
+        print("  precision grid: skipped (shared/scenes/cbox.xml not found)")
+        return
+    methods = ("pt-nee", "pt-mis") if fast else ("pt-cosine", "pt-nee", "pt-mis", "lt", "bdpt")
+    size, spp = (16, 16) if fast else (32, 64)
+    grid = precision_grid(methods, size=size, spp=spp, seed=seed)
+    fig, axes = plt.subplots(1, len(methods), figsize=(3.2 * len(methods), 3.2), squeeze=False)
+    for ax, m in zip(axes[0], methods):
+        dev = np.array([[100.0 * (grid[m][(sc, o)][0] - 1.0) for o in OFFSETS] for sc in SCALES])
+        im = ax.imshow(dev, cmap="RdBu", vmin=-5, vmax=5)
+        for i in range(len(SCALES)):
+            for j in range(len(OFFSETS)):
+                ax.text(j, i, f"{dev[i, j]:+.1f}", ha="center", va="center", fontsize=7)
+        ax.set_xticks(range(len(OFFSETS)), [f"{o:g}" for o in OFFSETS])
+        ax.set_yticks(range(len(SCALES)), [f"{sc:g}" for sc in SCALES])
+        ax.set_xlabel("offset from the origin")
+        ax.set_title(m, fontsize=9)
+    axes[0, 0].set_ylabel("scale")
+    fig.colorbar(im, ax=axes[0].tolist(), fraction=0.02, pad=0.02, label="image mean vs the unit box (%)")
+    fig.suptitle(f"The Cornell box scaled and moved ({size}², {spp} spp, same seed): every cell within "
+                 f"the renders' noise", fontsize=9)
+    fig.savefig(out / "04_precision_grid.png", dpi=90, bbox_inches="tight")
+    plt.close(fig)
+    for m in methods:
+        worst = max(abs(r - 1.0) / se for r, se in grid[m].values() if se > 0)
+        print(f"  precision grid, {m}: largest |ratio − 1| = {worst:.2f} standard errors of the ratio")
+        # far from the origin the renders differ only where rounding flips a decision: within noise
+        assert worst < 5.0, f"{m}: the scaled box does not render like the unit box"
+        assert all(abs(grid[m][(sc, 0.0)][0] - 1.0) < 1e-3 for sc in SCALES), f"{m}: the scale alone changed the image"
+    print(f"  wrote {out / '04_precision_grid.png'}")
 
 
 # %%

@@ -83,10 +83,10 @@ def precision_grid(integrators, scales=SCALES, offsets=OFFSETS, size=32, spp=32,
         paths = {(s, o): scaled_cbox(pathlib.Path(tmp) / f"s{s:g}_o{o:g}", s, o, src) for s, o in keys}
         for integ in integrators:
             base = render(str(src), integrator=integ, **kw)
+            mb = base.image.mean()
             out[integ] = {}
             for key, path in paths.items():
                 res = render(str(path), integrator=integ, **kw)
-                mb = base.image.mean()
                 ratio = res.image.mean() / mb if mb > 0 else math.nan
                 out[integ][key] = (ratio, ratio_se(res, base))
                 if progress:
