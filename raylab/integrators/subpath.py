@@ -183,20 +183,20 @@ def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o,
 
     Notes
     -----
-    pbrt-v4 ``RandomWalk`` with Mitsuba's roulette: survival q = min(max(β/β₀)·η², 0.95) from
-    ``rr_depth`` segments on, β /= q, where β₀ is the throughput the walk starts with. A camera
-    sub-path starts at β₀ = 1, as the path tracer's; a light sub-path starts at Le·cos/(p_A·p_ω),
-    which carries the light's power and so its units and scale: with q = max(β)·η² a Cornell box
-    scaled by 1e-3 gave its light paths q ≈ 1e-6 past ``rr_depth``, and light tracing lost 1.4 %
-    of the image in most renders (an unbiased estimator whose rare survivors carry 1e6× the
-    weight). Relative to β₀ the roulette follows the path's own attenuation at any scale. Each
-    new vertex stores its forward density converted to area (:func:`convert_density`) and sets
-    the reverse density of the vertex before it.
+    pbrt-v4 ``RandomWalk`` with Mitsuba's roulette: survival q = min(max(β)·η², 0.95) from
+    ``rr_depth`` segments on, β /= q. Each new vertex stores its forward density converted to
+    area (:func:`convert_density`) and sets the reverse density of the vertex before it.
+
+    On a light sub-path β carries the light's power, so the roulette depends on the scene's
+    units, as Mitsuba 0.6's and pbrt-v4's do: a Cornell box scaled by 1e-3 gives its light paths
+    q ≈ 1e-6 past ``rr_depth``, and light tracing rendered it 1.4 % dark (seed 1; BDPT 0.5 % in
+    each of 7 seeds) — unbiased, but the rare survivors carry 1e6× the weight; ``benchmarks/bench_precision.py``). Measured,
+    the scale-free rule q = min(max(β/β₀)·η², 0.95) fixes that but made BDPT 2× slower per sample
+    on ``caustic.xml`` at the same per-sample variance (its light paths grew longer for nothing),
+    so it is not used; a scale-free rule that keeps the efficiency is issue 13's open item.
     """
     rays = 0
     eta2 = 1.0
-    b0 = max_comp(beta)
-    inv_b0 = 1.0 / b0 if b0 > 0.0 else 1.0
     while True:
         prim, t, b1, b2 = intersect(scene, o, d, 0.0, np.inf)
         rays += 1
@@ -261,9 +261,9 @@ def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o,
         bmax = max_comp(beta)
         if not bmax > 0.0:
             return n, rays, 0
-        # ---- Russian roulette [Mitsuba path.cpp: q = min(max(beta)·eta², 0.95)], relative to β₀ ----
+        # ---- Russian roulette [Mitsuba path.cpp: q = min(max(beta)·eta², 0.95)] ----
         if n - 1 >= rr_depth:      # n − 1 surface vertices so far: the path tracer's depth
-            q = min(bmax * inv_b0 * eta2, 0.95)
+            q = min(bmax * eta2, 0.95)
             if sample_1d(smp, stream, index, dim + lobe_offset + 3) >= q:
                 return n, rays, 0
             beta = mul(beta, 1.0 / q)

@@ -23,22 +23,37 @@ SCENES = SHARED / "scenes"
 EDGE_CELLS = sorted({(1e-5, o) for o in OFFSETS} | {(s, 1e7) for s in SCALES})
 
 
+# light tracing and BDPT roulette their light sub-paths on the light's power, so on the scene's
+# scale (raylab.integrators.subpath.random_walk): unbiased, but not bit-for-bit scale-invariant
+LIGHT_SUBPATHS = {"lt", "bdpt", "pt-lt"}
+
+
 @pytest.mark.parametrize("integrator", radiance_integrators())
 def test_precision_grid_edges_render_like_the_unit_box(tmp_path, integrator):
     """Every method, on the scale × offset grid's edges, like the unit box at the same seed.
 
     Scale alone (offset 0) changes nothing but rounding: within 0.1 % (measured ≤ 0.01 % for
-    every method; before light sub-paths' roulette was made relative to their starting
-    throughput, lt was 1.4 % and bdpt 0.5 % low at scales below 1). Far from the origin the
-    renders share their random numbers but rounding flips decisions, so the bound is the noise:
-    within 5 standard errors of the ratio (``ratio_se``, which treats the two renders as
-    independent: an upper bound, so a correct method fails with probability < 6e-7 per cell),
-    about 12 % at 64 spp — the failures this guards were 16–22 %. Measured far away: within
-    0.9 % for every method but pt-uniform (+2.5 %) and bdpt (−3.0 % at 1e-5 × 1e7, the same in
-    every seed: a bias of its MIS weights, README)."""
+    every method but those with light sub-paths, below). Far from the origin the renders share
+    their random numbers but rounding flips decisions, so the bound is the noise: within 5
+    standard errors of the ratio (``ratio_se``, which treats the two renders as independent: an
+    upper bound, so a correct method fails with probability < 6e-7 per cell), about 12 % at 64
+    spp — the failures this guards were 16–22 %. Measured far away: within 0.9 % for every method
+    but pt-uniform (+2.8 %) and bdpt / pt-lt (−3.0 % / −3.3 % at 1e-5 × 1e7, the same in every
+    seed: a bias of BDPT's MIS weights there, README)."""
     if not (SCENES / "cbox.xml").exists():
         pytest.skip("the shared scenes are absent")
     grid = precision_grid([integrator], size=32, spp=64, seed=1, src=SCENES / "cbox.xml", cells=EDGE_CELLS)
+    exact = integrator not in LIGHT_SUBPATHS
     bad = {k: (round(r, 5), round(se, 5)) for k, (r, se) in grid[integrator].items()
-           if not abs(r - 1.0) < (1e-3 if k[1] == 0.0 else 5.0 * se)}
+           if not abs(r - 1.0) < (1e-3 if k[1] == 0.0 and exact else 5.0 * se)}
     assert not bad, f"{integrator}: image mean / unit box's (ratio, se) out of bounds at {bad}"
+
+
+@pytest.mark.xfail(strict=True, reason="light sub-paths' roulette follows the light's power, so the scene's scale "
+                                       "(issue 13: a scale-free rule measured 2x slower for BDPT)")
+def test_light_tracing_is_scale_invariant():
+    """lt on the box scaled by 1e-3 within 0.1 % of the unit box (it is 1.4 % dark)."""
+    if not (SCENES / "cbox.xml").exists():
+        pytest.skip("the shared scenes are absent")
+    r, _ = precision_grid(["lt"], size=32, spp=64, seed=1, src=SCENES / "cbox.xml", cells=[(1e-3, 0.0)])["lt"][(1e-3, 0.0)]
+    assert abs(r - 1.0) < 1e-3, r
