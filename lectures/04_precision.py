@@ -20,8 +20,10 @@ point reported in shadow; blue = leak, a shadowed point reported lit — the ε 
 the small sphere shows as the blue ring of its contact shadow), ``04_offset_scale.png`` (offset
 size against |p| for the robust offset and for fixed ε) and ``04_precision_grid.png``: the whole
 renderer on the Cornell box at scales 1e-5…1e3 and offsets 0…1e7 (``raylab.bench.precision``;
-it needs ``../shared``). Asserted: the scale alone changes an image mean by < 0.1 %, and every
-cell is within 5 standard errors of the unit box.
+it needs ``../shared``). Asserted: every cell is within 5 standard errors of the unit box, and
+the scale alone changes an image mean by < 0.1 % — except for lt and BDPT, whose light
+sub-paths' roulette follows the light's power and so the scene's units (1.4 % and 0.5 % at
+scale 1e-3: unbiased, heavy-tailed).
 """
 # %% [markdown]
 # # Lecture §4: the precision problem
@@ -158,7 +160,10 @@ def precision_grid_figure(plt, out, fast, seed):
         print(f"  precision grid, {m}: largest |ratio − 1| = {worst:.2f} standard errors of the ratio")
         # far from the origin the renders differ only where rounding flips a decision: within noise
         assert worst < 5.0, f"{m}: the scaled box does not render like the unit box"
-        assert all(abs(grid[m][(sc, 0.0)][0] - 1.0) < 1e-3 for sc in SCALES), f"{m}: the scale alone changed the image"
+        if m not in ("lt", "bdpt"):
+            # lt and bdpt roulette their light sub-paths on the light's power, so on the scene's units
+            # (raylab.integrators.subpath.random_walk): unbiased, but 1.4 % / 0.5 % off at scale 1e-3
+            assert all(abs(grid[m][(sc, 0.0)][0] - 1.0) < 1e-3 for sc in SCALES), f"{m}: the scale alone changed the image"
     print(f"  wrote {out / '04_precision_grid.png'}")
 
 
