@@ -38,8 +38,8 @@ def test_precision_grid_edges_render_like_the_unit_box(tmp_path, integrator):
     standard errors of the ratio (``ratio_se``, which treats the two renders as independent: an
     upper bound, so a correct method fails with probability < 6e-7 per cell), about 12 % at 64
     spp — the failures this guards were 16–22 %. Measured far away: within 0.9 % for every method
-    but pt-uniform (+2.8 %) and bdpt / pt-lt (−3.0 % / −3.3 % at 1e-5 × 1e7, the same in every
-    seed: a bias of BDPT's MIS weights there, README)."""
+    but pt-uniform (+2.8 %) and bdpt / pt-lt (−3.3 % / −3.9 % at 1e-5 × 1e7, −3 % in every seed
+    tried: a bias of BDPT's MIS weights there, README)."""
     if not (SCENES / "cbox.xml").exists():
         pytest.skip("the shared scenes are absent")
     grid = precision_grid([integrator], size=32, spp=64, seed=1, src=SCENES / "cbox.xml", cells=EDGE_CELLS)
