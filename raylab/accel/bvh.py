@@ -75,6 +75,7 @@ import math
 
 import numpy as np
 from numba import int64, prange, uint64
+from numba.extending import overload
 
 from raylab._jit import njit, pjit
 from raylab.accel.aabb import ray_box_flat, ray_box_tuple, safe_inv_dir, zero_mask
@@ -82,7 +83,7 @@ from raylab.accel.layout import BVH, MAX_DEPTH
 from raylab.accel.wide import ROW, collapse_bvh4, hit_prim, traverse4, traverse4_packet, traverse4_stream
 from raylab.core.intrinsics import data_ptr, data_ptr_f32, stack_f64, stack_i32, stack_i64
 from raylab.geometry.primitives import intersect_sdf_view, prim_bounds, sdf_view
-from raylab.scene.arrays import EM_NPARAM, MAT_DIFFUSE, MAT_NPARAM, SceneArrays, material_lobes
+from raylab.scene.arrays import EM_NPARAM, MAT_DIFFUSE, MAT_NPARAM, SceneArrays, material_lobes, scene_arrays, skips_sdf
 
 STACK_SIZE = 64
 """Entries of the binary traversal stack (> MAX_DEPTH: each level pushes at most one node)."""
@@ -160,8 +161,9 @@ def _build_kernel(plo, phi, max_leaf, n_bins, c_trav, c_isect, all_axes, max_dep
     t_end[0] = P
     t_parent[0] = -1
     t_depth[0] = 0
-    t_box[0, :] = rb
-    t_cbox[0, :] = rc
+    for k in range(6):   # element-wise: a slice copy compiles NumPy's shape-check error path (1.4 s)
+        t_box[0, k] = rb[k]
+        t_cbox[0, k] = rc[k]
     sp = 1
     n_nodes = 0
     while sp > 0:
@@ -557,7 +559,7 @@ def scene_from_triangles(v, spheres=None, max_leaf=4, n_bins=16, reorder=True, a
     mat_param[0, 0:3] = albedo
     blo = lo.min(axis=0)
     bhi = hi.max(axis=0)
-    scene = SceneArrays(
+    scene = scene_arrays(
         tri_p0=np.ascontiguousarray(p0), tri_e1=np.ascontiguousarray(e1), tri_e2=np.ascontiguousarray(e2),
         tri_ng=ng, tri_n=np.ascontiguousarray(np.repeat(ng[:, None, :], 3, axis=1)),
         tri_uv=np.zeros((n_tri, 3, 2)),
@@ -692,13 +694,28 @@ def _run(scene, o, d, tmin, tmax, any_hit, watertight):
         prim, t, b1, b2 = traverse4(data_ptr(scene.bvh4_node), data_ptr_f32(scene.bvh4_node),
                                     data_ptr(scene.bvh_prims), data_ptr(scene.tri_p0), data_ptr(scene.tri_e1),
                                     data_ptr(scene.tri_e2), data_ptr(scene.sph_c), data_ptr(scene.sph_r), uint64(nt),
-                                    uint64(ns), o, d, tmin, tmax, any_hit, watertight)
+                                    uint64(ns), o, d, tmin, tmax, bool(any_hit), bool(watertight))
+    # bool(): the flags reach traverse4 as run-time values, so closest-hit, any-hit and the
+    # watertight variants share one compiled traversal (3 s of compiling each; the run time was
+    # unchanged, cbox pt-mis 0.69 against 0.67 M samples/s on one thread).
+    return _sdf_pass(scene, nt + ns, o, d, tmin, tmax, prim, t, b1, b2, any_hit)
+
+
+def _sdf_pass(scene, base, o, d, tmin, tmax, prim, t, b1, b2, any_hit):
+    """The SDF objects after the BVH pass (``_run``); a :class:`SceneArraysNoSDF` compiles none of it."""
     if scene.sdf_code.shape[0] > 0 and not (any_hit and prim >= 0):
-        prim, t, b1, b2 = _sdf_closest(sdf_view(scene), nt + ns, o, d, tmin, t if prim >= 0 else tmax,
+        prim, t, b1, b2 = _sdf_closest(sdf_view(scene), base, o, d, tmin, t if prim >= 0 else tmax,
                                        prim, t, b1, b2, any_hit)
         if prim < 0:
             t = np.inf
     return prim, t, b1, b2
+
+
+@overload(_sdf_pass, inline="always")
+def _ov_sdf_pass(scene, base, o, d, tmin, tmax, prim, t, b1, b2, any_hit):
+    if skips_sdf(scene):
+        return lambda scene, base, o, d, tmin, tmax, prim, t, b1, b2, any_hit: (prim, t, b1, b2)
+    return _sdf_pass
 
 
 @njit(_nrt=False)

@@ -395,7 +395,8 @@ def _planes(inv):
 
 @njit(_nrt=False)
 def traverse4(pn, pf, pprims, pp0, pe1, pe2, psc, psr, nt, ns, o, d, tmin, tmax, any_hit, watertight):
-    """Closest (or any) hit by BVH4 stack traversal over raw pointers (flags: compile-time).
+    """Closest (or any) hit by BVH4 stack traversal over raw pointers (``any_hit``, ``watertight``:
+    run-time flags; see ``bvh._run``).
 
     ``pn``/``pf`` point at the node rows as int32 and as float32. At a node the 4 boxes are
     tested at once; the hit children are ordered near to far, the nearest is visited next and

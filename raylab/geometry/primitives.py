@@ -19,10 +19,13 @@ from typing import NamedTuple
 
 import numpy as np
 
+from numba.extending import overload
+
 from raylab._jit import njit
 from raylab.geometry.sdf import intersect_sdf_prim, sdf_prim_normal
 from raylab.geometry.sphere import intersect_sphere, sphere_area, sphere_surface
 from raylab.geometry.triangle import intersect_triangle_mt, intersect_triangle_watertight
+from raylab.scene.arrays import skips_sdf
 
 
 @njit(inline="always")
@@ -62,8 +65,21 @@ def _sdf_hit(scene, k, o, d, tmin, tmax):
 
 
 @njit(_nrt=True)
-def _sdf_normal(scene, k, p):
+def _sdf_normal_kernel(scene, k, p):
     return sdf_prim_normal(scene, k, p)
+
+
+def _sdf_normal(scene, k, p):
+    """Normal of SDF object ``k`` at ``p``; a :class:`~raylab.scene.arrays.SceneArraysNoSDF` compiles
+    none of the SDF code (it has no prim ids past its spheres, so the NaN it gets is unreachable)."""
+    return _sdf_normal_kernel(scene, k, p)
+
+
+@overload(_sdf_normal, inline="always")
+def _ov_sdf_normal(scene, k, p):
+    if skips_sdf(scene):
+        return lambda scene, k, p: (np.nan, np.nan, np.nan)
+    return lambda scene, k, p: _sdf_normal_kernel(scene, k, p)
 
 
 class SdfView(NamedTuple):

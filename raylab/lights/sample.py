@@ -111,7 +111,11 @@ def _bounding_sphere(scene):
 # next-event estimation
 # ---------------------------------------------------------------------------------------------
 
-@njit(_nrt=False)
+# Inlined into its callers: as a called function it received the scene by value, 255 machine
+# words pushed per shadow ray, and that push sequence was the path tracer's hottest code when
+# the stack frames fell badly (cbox pt-mis, one thread: 0.37 M samples/s with the call against
+# 0.85 M/s inlined, in the same build; perf with a JIT symbol map, see README "Compile time").
+@njit(inline="always")
 def sample_light(scene, p, u_sel, u1, u2):
     """Sample an emitter and a direction from the shading point ``p`` towards it.
 

@@ -188,3 +188,29 @@ class SceneArrays(NamedTuple):
     @property
     def n_prim(self):
         return self.prim_mat.shape[0]
+
+
+class SceneArraysNoSDF(SceneArrays):
+    """A :class:`SceneArrays` without signed-distance objects (``sdf_code`` has no rows).
+
+    The fields are the same; the class is what differs. Numba types a NamedTuple by its class,
+    so kernels compiled for this one leave out the SDF code entirely (the gates are overloads
+    that test :func:`skips_sdf` on the scene's Numba type, e.g. ``raylab.accel.bvh._sdf_pass``):
+    sphere tracing took 5.9 s of the Cornell box's 37 s cold compile, for a scene that has no
+    SDF object ("skip what a scene doesn't need", DESIGN.md). :func:`scene_arrays` picks the
+    class; a plain ``SceneArrays`` always works, compiling the SDF branches too.
+    """
+    __slots__ = ()
+
+
+def scene_arrays(**fields):
+    """A :class:`SceneArraysNoSDF` when ``fields["sdf_code"]`` has no rows, else a :class:`SceneArrays`."""
+    cls = SceneArraysNoSDF if np.asarray(fields["sdf_code"]).shape[0] == 0 else SceneArrays
+    return cls(**fields)
+
+
+def skips_sdf(scene_type):
+    """True when ``scene_type`` (a Numba type, inside an ``@overload``) is a :class:`SceneArraysNoSDF`:
+    the kernel may compile without its SDF branches."""
+    cls = getattr(scene_type, "instance_class", None)
+    return isinstance(cls, type) and issubclass(cls, SceneArraysNoSDF)

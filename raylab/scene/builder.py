@@ -888,7 +888,7 @@ def freeze(scene, build_accel=True, check_camera=True):
         bvh_offset = bvh_count = bvh_axis = bvh_prims = np.zeros(0, dtype=np.int32)
         bvh4_node = np.zeros((0, 32), np.int32)
 
-    arrays = A.SceneArrays(
+    arrays = A.scene_arrays(
         tri_p0=tri_p0, tri_e1=tri_e1, tri_e2=tri_e2, tri_ng=tri_ng, tri_n=tri_n, tri_uv=tri_uv,
         sph_c=sph_c, sph_r=sph_r, sph_flip=sph_flip,
         sdf_code=np.ascontiguousarray(sdf_code), sdf_lo=sdf_lo, sdf_hi=sdf_hi,
