@@ -57,8 +57,8 @@ def intervals(buf):
         out.append({"start": start, "depth": len(stack), "total": d, "self": d - child, "name": name})
     return sorted(out, key=lambda e: e["start"])
 
-comp = intervals(bufs[0])
-llvm = sum(e["total"] for e in intervals(bufs[1]) if e["depth"] == 0)
+comp = intervals(bufs[0].buffer)
+llvm = sum(e["total"] for e in intervals(bufs[1].buffer) if e["depth"] == 0)
 print(json.dumps({"import_s": t_import, "wall_s": wall, "compile_s": r.compile_time, "llvm_s": llvm,
                   "events": comp}))
 """
@@ -68,9 +68,11 @@ def profile(scene, integrator):
     """Run the child in a fresh process with an empty cache; return its JSON record."""
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, RAYLAB_CACHE_DIR=cache)
-        out = subprocess.run([sys.executable, "-c", CHILD, scene, integrator], env=env, check=True,
-                             capture_output=True, text=True).stdout
-    return json.loads(out.strip().splitlines()[-1])
+        proc = subprocess.run([sys.executable, "-c", CHILD, scene, integrator], env=env,
+                              capture_output=True, text=True)
+    if proc.returncode != 0:
+        sys.exit(f"bench_compile: the child process failed:\n{proc.stderr.strip()}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
 def report(rec, scene, integrator, min_seconds):

@@ -32,6 +32,7 @@ relMSE·t = const lines) and, with ``--json``, every point.
 import argparse
 import json
 import math
+import os
 import pathlib
 import sys
 import time
@@ -71,12 +72,19 @@ def mitsuba_peer(scene_path, size, spp_list, seeds, ref, variants=("scalar_rgb",
     import subprocess
     import tempfile
     from raylab.bench import metrics
+    import glob
+    from raylab.bench.suite import LLVM_GLOBS
+    env = dict(os.environ)
+    if "DRJIT_LIBLLVM_PATH" not in env:     # llvm_ad_rgb needs LLVM 19 (apt-get install libllvm19)
+        lib = next((p for g in LLVM_GLOBS for p in sorted(glob.glob(g))), None)
+        if lib:
+            env["DRJIT_LIBLLVM_PATH"] = lib
     rows = []
     with tempfile.TemporaryDirectory(prefix="raylab-mitsuba-") as tmp:
         for variant in variants:
             proc = subprocess.run([sys.executable, "-c", MITSUBA_CHILD, variant, str(scene_path), f"{tmp}/{variant}",
                                    json.dumps(list(spp_list)), json.dumps(list(seeds))],
-                                  capture_output=True, text=True)
+                                  capture_output=True, text=True, env=env)
             if proc.returncode != 0:
                 last = (proc.stderr.strip().splitlines() or ["?"])[-1]
                 print(f"mitsuba {variant}: not available ({last[:120]})")

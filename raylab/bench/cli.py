@@ -27,8 +27,8 @@ def add_parser(subparsers):
     p.add_argument("--reference-spp", type=positive_int, help="spp of a --make-reference render (default 4096)")
     p.add_argument("--sampler", default="independent", help="sample generator: independent, stratified, halton, sobol")
     p.add_argument("--threads", type=positive_int, help="Numba threads")
-    p.add_argument("--mitsuba", action="store_true", help="also run Mitsuba 3 (if installed) at the same spp; variant scalar_rgb, "
-                   "or $RAYLAB_MITSUBA_VARIANT")
+    p.add_argument("--mitsuba", action="store_true", help="also run Mitsuba 3 (if installed) at the same spp: llvm_ad_rgb when LLVM 19 is "
+                   "found, else scalar_rgb, or $RAYLAB_MITSUBA_VARIANT; the log says which")
     p.add_argument("--out", default="figures", help="output folder for CSV/JSON/tables/plots (default figures/)")
     p.add_argument("--prefix", default="bench", help="file name prefix of the outputs")
     p.add_argument("--dask", metavar="ADDRESS", help="run every (scene, integrator, budget, seed) as a task on this Dask "

@@ -251,6 +251,57 @@ def _point(scene, integ, kind, budget, seed, res, ref, compile_time):
     return p
 
 
+LLVM_GLOBS = ("/usr/lib/x86_64-linux-gnu/libLLVM.so.19*", "/usr/lib/aarch64-linux-gnu/libLLVM.so.19*",
+              "/usr/lib/llvm-19/lib/libLLVM.so.19*")
+"""Where Debian's ``libllvm19`` puts the library Mitsuba 3.9's ``llvm_ad_rgb`` works with."""
+
+
+def mitsuba_variant(log=print):
+    """The Mitsuba 3 variant the peer comparison runs: ``$RAYLAB_MITSUBA_VARIANT`` when set, else
+    ``llvm_ad_rgb`` (Mitsuba's fastest CPU mode) when an LLVM 19 library is found
+    (``$DRJIT_LIBLLVM_PATH``, or :data:`LLVM_GLOBS`) and a child process can load a scene with it,
+    else ``scalar_rgb``. The probe runs in a child because a mismatched LLVM takes the whole
+    process down instead of raising. Sets ``DRJIT_LIBLLVM_PATH`` for this process when it
+    chooses llvm, and logs the choice."""
+    if _VARIANT:
+        return _VARIANT[0]
+    _VARIANT.append(_choose_mitsuba_variant(log))
+    return _VARIANT[0]
+
+
+_VARIANT = []   # mitsuba_variant's choice, made once per process
+
+
+def _choose_mitsuba_variant(log):
+    chosen = os.environ.get("RAYLAB_MITSUBA_VARIANT")
+    if chosen:
+        log(f"[bench] mitsuba variant {chosen} ($RAYLAB_MITSUBA_VARIANT)")
+        return chosen
+    import glob
+    import subprocess
+    import sys
+    lib = os.environ.get("DRJIT_LIBLLVM_PATH") or next(
+        (p for g in LLVM_GLOBS for p in sorted(glob.glob(g))), None)
+    if lib:
+        probe = ("import mitsuba as mi; mi.set_variant('llvm_ad_rgb'); "
+                 "mi.render(mi.load_dict(mi.cornell_box()), spp=1)")
+        env = dict(os.environ, DRJIT_LIBLLVM_PATH=lib)
+        try:
+            ok = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True,
+                                timeout=300).returncode == 0
+        except (OSError, subprocess.TimeoutExpired):
+            ok = False
+        if ok:
+            os.environ["DRJIT_LIBLLVM_PATH"] = lib
+            log(f"[bench] mitsuba variant llvm_ad_rgb (LLVM: {lib})")
+            return "llvm_ad_rgb"
+        log(f"[bench] mitsuba llvm_ad_rgb does not start with {lib}; using scalar_rgb")
+    else:
+        log("[bench] mitsuba variant scalar_rgb (no LLVM 19 library found for llvm_ad_rgb: "
+            "apt-get install libllvm19)")
+    return "scalar_rgb"
+
+
 def run_mitsuba_peer(scene, width, height, spp_list, seeds, ref, log=print):
     """Mitsuba 3's ``path`` on the same XML file at the same spp, when the package is installed.
 
@@ -270,9 +321,7 @@ def run_mitsuba_peer(scene, width, height, spp_list, seeds, ref, log=print):
         if not path.is_file():
             log(f"[bench] mitsuba peer: no XML file for {scene}")
             return []
-    # scalar_rgb works as installed; llvm_ad_rgb needs a matching libLLVM and can take the whole
-    # process down when it does not find one, so it is used only when asked for.
-    variant = os.environ.get("RAYLAB_MITSUBA_VARIANT", "scalar_rgb")
+    variant = mitsuba_variant(log)
     if variant not in mi.variants():
         log(f"[bench] mitsuba: variant {variant} is not available ({', '.join(mi.variants())})")
         return []

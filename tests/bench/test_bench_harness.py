@@ -59,3 +59,20 @@ def test_biased_integrator_shows_error_floor(shared_dir):
     assert unbiased[64]["mse_over_var"] < 2.0
     assert biased[64]["relmse"] > biased[4]["relmse"] / 2
     assert biased[64]["mse_over_var"] > 20.0
+
+
+def test_mitsuba_variant_choice(monkeypatch):
+    """The peer comparison says which Mitsuba variant it runs: the environment's choice, else
+    scalar_rgb when no LLVM 19 library exists (llvm_ad_rgb is probed in a child process)."""
+    from raylab.bench import suite
+    logged = []
+    monkeypatch.setattr(suite, "_VARIANT", [])
+    monkeypatch.setenv("RAYLAB_MITSUBA_VARIANT", "scalar_spectral")
+    assert suite.mitsuba_variant(logged.append) == "scalar_spectral"
+    assert suite.mitsuba_variant(logged.append) == "scalar_spectral" and len(logged) == 1  # chosen once
+    monkeypatch.setattr(suite, "_VARIANT", [])
+    monkeypatch.delenv("RAYLAB_MITSUBA_VARIANT")
+    monkeypatch.delenv("DRJIT_LIBLLVM_PATH", raising=False)
+    monkeypatch.setattr(suite, "LLVM_GLOBS", ())
+    assert suite.mitsuba_variant(logged.append) == "scalar_rgb"
+    assert "libllvm19" in logged[-1]
