@@ -232,6 +232,26 @@ def test_spheres_and_sdf_prims_dispatch():
     assert np.array_equal(trace(scene, O, D, mode="stream")[1], t)
 
 
+def test_scenes_without_sdf_objects_have_a_type_of_their_own():
+    """A scene without SDF objects is a SceneArraysNoSDF, whose kernels compile without the SDF
+    code; the same arrays as a plain SceneArrays (SDF branches compiled in) hit the same
+    primitives at the same t, bit for bit."""
+    import raylab.geometry.sdf as sdf
+    from raylab.scene.arrays import SceneArrays, SceneArraysNoSDF
+    v = sphere_mesh(320) * 0.5
+    lean = scene_from_triangles(v, spheres=[((-1.5, 0.0, 0.0), 0.4)])
+    assert type(lean) is SceneArraysNoSDF
+    enc = sdf.translate(sdf.sphere(0.4), (1.5, 0.0, 0.0)).encode()
+    assert type(scene_from_triangles(v, sdfs=[enc])) is SceneArrays
+    full = SceneArrays(*lean)
+    rng = np.random.default_rng(52)
+    O = rng.uniform(-3, 3, (3000, 3))
+    D = -O + 0.3 * rng.normal(size=(3000, 3))
+    for a, b in zip(trace(lean, O, D, mode="single"), trace(full, O, D, mode="single")):
+        assert np.array_equal(a, b)
+    assert np.array_equal(trace_occluded(lean, O, D, 0.0, 2.0), trace_occluded(full, O, D, 0.0, 2.0))
+
+
 def test_trace_rejects_bad_rays():
     scene = scene_from_triangles(random_soup(10))
     with pytest.raises(ValueError, match="last axis"):
