@@ -82,7 +82,8 @@ def main(argv=None):
     ap.add_argument("--size", type=int, default=128, help="image width = height")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--no-compile", action="store_true", help="skip the cold/cached compile measurement")
-    ap.add_argument("--compile-integrator", default="ao", help="integrator of the compile measurement")
+    ap.add_argument("--compile-integrator", default="ao",
+                    help="integrator(s) of the compile measurement, comma-separated (each in fresh processes)")
     ap.add_argument("--json", help="also write the results here")
     args = ap.parse_args(argv)
 
@@ -104,13 +105,16 @@ def main(argv=None):
               f"{speedup:>8.2f}x")
 
     if not args.no_compile:
-        ct = compile_times(args.scene, args.compile_integrator, 64)
-        results["compile"] = {"integrator": args.compile_integrator, **ct}
-        print(f"\nfirst render of {args.scene} with {args.compile_integrator} in a fresh process "
-              f"(NUMBA_CACHE_DIR fresh, then reused):")
-        for label, rec in ct.items():
-            print(f"  {label:<6}: import {rec['import_s']:.2f} s, scene load {rec['load_s']:.2f} s, "
-                  f"first pass (compile/cache) {rec['compile_s']:.2f} s, process {rec['process_wall_s']:.2f} s")
+        results["compile"] = {}
+        for name in args.compile_integrator.split(","):
+            ct = compile_times(args.scene, name.strip(), 64)
+            results["compile"][name.strip()] = ct
+            print(f"\nfirst render of {args.scene} with {name.strip()} in a fresh process "
+                  f"(NUMBA_CACHE_DIR fresh, then reused):")
+            for label, rec in ct.items():
+                print(f"  {label:<6}: import {rec['import_s']:.2f} s, scene load {rec['load_s']:.2f} s, "
+                      f"first pass (compile/cache) {rec['compile_s']:.2f} s, process {rec['process_wall_s']:.2f} s",
+                      flush=True)
     if args.json:
         with open(args.json, "w") as f:
             json.dump(results, f, indent=2)
