@@ -96,9 +96,18 @@ class Progress:
             self._bar.close()
             self._bar = None
 
+    def discard(self):
+        """Close the bar and erase its line (the render failed: the error line stands alone)."""
+        if self._bar is not None:
+            self._bar.leave = False
+            self._bar.close()
+            self._bar = None
+
     def __enter__(self):
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, exc_type, *exc):
+        if exc_type is not None and not issubclass(exc_type, KeyboardInterrupt):
+            self.discard()
         self.close()
         return False

@@ -52,8 +52,8 @@ import numba
 import numpy as np
 
 from raylab._jit import cache_is_cold, cold_compile_estimate, record_cold_compile, set_threads
-from raylab.film import (Film, bad_sample_message, check_film_memory, finish_accumulators,  # noqa: F401
-                         mean_relative_error)
+from raylab.film import (PEAK_BYTES_PER_PIXEL, Film, bad_sample_message, check_film_memory,  # noqa: F401
+                         finish_accumulators, format_bytes, mean_relative_error)
 from raylab.integrators import registry
 from raylab.integrators.common import scene_features
 from raylab.progress import Progress
@@ -411,7 +411,14 @@ def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed
         run = _run_pixel_passes if integ.kind == "pixel" else _run_iterations
         if cold and progress:
             bar.note("compiling kernels…")
-        compile_time, elapsed, passes, state = run(integ, ctx, sched, bar, progress, tile, adaptive)
+        try:
+            compile_time, elapsed, passes, state = run(integ, ctx, sched, bar, progress, tile, adaptive)
+        except MemoryError as e:   # the integrator's own buffers (photons, chains, splats): one clear line
+            bar.discard()
+            opts_given = ", ".join(f"{k}={v!r}" for k, v in sorted(user_opts.items())) or "none"
+            raise ValueError(f"{integrator}: out of memory ({e}) for a {cam.width}x{cam.height} film (about "
+                             f"{format_bytes(film.n_pixels * PEAK_BYTES_PER_PIXEL)} for the film) with options "
+                             f"{opts_given}; expected smaller options or a smaller film") from None
         if cold and compile_time > 5.0:
             record_cold_compile(compile_time)
     finally:

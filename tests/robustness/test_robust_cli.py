@@ -46,6 +46,16 @@ def test_huge_width_says_how_much_memory(outdir):
     assert "width/height override" in line
 
 
+def test_integrator_state_beyond_memory(outdir):
+    """An integrator whose own buffers cannot be allocated (here lt's splat chunks for 10¹³ light
+    paths a pass) fails with one line naming the integrator and its options, no output written."""
+    line = assert_cli_fails(["render", "cornell", "-o", outdir / "new.png", "--integrator", "lt", "--width", "8",
+                             "--height", "8", "--spp", "1", "-q", "--opt", "light_paths=10000000000000"], outdir,
+                            status=1,
+                            expect=r"lt: out of memory .*light_paths=10000000000000.*expected smaller options")
+    assert "8x8 film" in line
+
+
 def test_adaptive_with_an_iterative_integrator(outdir):
     assert_cli_fails(["render", "cornell", "-o", outdir / "new.png", "--integrator", "bdpt", "--adaptive"], outdir,
                      status=1, expect="adaptive sampling needs a per-pixel integrator")
