@@ -83,7 +83,8 @@ from raylab.accel.layout import BVH, MAX_DEPTH
 from raylab.accel.wide import ROW, collapse_bvh4, hit_prim, traverse4, traverse4_packet, traverse4_stream
 from raylab.core.intrinsics import data_ptr, data_ptr_f32, stack_f64, stack_i32, stack_i64
 from raylab.geometry.primitives import intersect_sdf_view, prim_bounds, sdf_view
-from raylab.scene.arrays import EM_NPARAM, MAT_DIFFUSE, MAT_NPARAM, SceneArrays, material_lobes, scene_arrays, skips_sdf
+from raylab.scene.arrays import (EM_NPARAM, MAT_DIFFUSE, MAT_NPARAM, SceneArrays, SceneArraysNoSDF, material_lobes,
+                                 scene_arrays, skips_sdf)
 
 STACK_SIZE = 64
 """Entries of the binary traversal stack (> MAX_DEPTH: each level pushes at most one node)."""
@@ -944,6 +945,9 @@ def check_scene_arrays(scene):
     """Raise ValueError unless the arrays the traversal reads by pointer are C-contiguous and consistent."""
     if not isinstance(scene, SceneArrays):
         raise ValueError(f"expected a SceneArrays, got {type(scene).__name__}")
+    if isinstance(scene, SceneArraysNoSDF) and scene.sdf_code.shape[0]:
+        raise ValueError(f"a SceneArraysNoSDF holds {scene.sdf_code.shape[0]} SDF objects, which its kernels skip; "
+                         "expected raylab.scene.arrays.scene_arrays(...) or SceneArrays(...)")
     for f in _TRAVERSED:
         a = getattr(scene, f)
         if not isinstance(a, np.ndarray) or not a.flags.c_contiguous:

@@ -250,6 +250,8 @@ def test_scenes_without_sdf_objects_have_a_type_of_their_own():
     for a, b in zip(trace(lean, O, D, mode="single"), trace(full, O, D, mode="single")):
         assert np.array_equal(a, b)
     assert np.array_equal(trace_occluded(lean, O, D, 0.0, 2.0), trace_occluded(full, O, D, 0.0, 2.0))
+    with pytest.raises(ValueError, match="SceneArraysNoSDF holds 1 SDF objects"):
+        trace(lean._replace(sdf_code=np.zeros((1, lean.sdf_code.shape[1]))), O, D)
 
 
 def test_trace_rejects_bad_rays():
