@@ -410,24 +410,46 @@ def path_sample_mis(scene, cam, smp, params, pixel, index):
     return trace_path_mis(scene, smp, pixel, index, o, d, params.max_depth, params.rr_depth, params.nee)
 
 
+@njit(_nrt=False)
+def _pixel_samples(scene, cam, smp, params, pixel, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
+    """Samples ``start .. start + n − 1`` of one pixel, added to the accumulators.
+
+    The per-sample loop lives here, with the path inlined, rather than in the parallel loop:
+    a call passes the scene by value (~270 machine words), and that copy, made once per sample
+    from the parallel loop to ``trace_path``, was 43 % of pt-mis's run time (perf, cbox 128²).
+    Here it is made once per pixel and pass (about 6 samples at the default pass length).
+    """
+    for s in range(n):
+        index = start + s
+        o, d = camera_sample(cam, smp, pixel, index)
+        L = _trace(scene, smp, pixel, index, o, d, params.max_depth, params.rr_depth, params.strategy, params.nee,
+                   False, _NO_RECORDS, False)
+        accumulate(acc_sum, acc_sq, acc_bad, pixel, (L[0], L[1], L[2]))
+        acc_rays[pixel] += L[3]
+
+
+@njit(_nrt=False)
+def _pixel_samples_mis(scene, cam, smp, params, pixel, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
+    """``_pixel_samples`` with the strategy fixed to ``STRATEGY_MIS`` at compile time."""
+    for s in range(n):
+        index = start + s
+        o, d = camera_sample(cam, smp, pixel, index)
+        L = _trace(scene, smp, pixel, index, o, d, params.max_depth, params.rr_depth, STRATEGY_MIS, params.nee,
+                   False, _NO_RECORDS, False)
+        accumulate(acc_sum, acc_sq, acc_bad, pixel, (L[0], L[1], L[2]))
+        acc_rays[pixel] += L[3]
+
+
 @pjit
 def path_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
     """Render pass of every PT variant (registry contract): ``n`` samples for each listed pixel,
     the strategy read from ``params.strategy`` at run time."""
     for k in prange(pix.shape[0]):
-        pixel = pix[k]
-        for s in range(n):
-            L = path_sample(scene, cam, smp, params, pixel, start[k] + s)
-            accumulate(acc_sum, acc_sq, acc_bad, pixel, (L[0], L[1], L[2]))
-            acc_rays[pixel] += L[3]
+        _pixel_samples(scene, cam, smp, params, pix[k], start[k], n, acc_sum, acc_sq, acc_bad, acc_rays)
 
 
 @pjit
 def path_pass_mis(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
     """Render pass of ``pt-mis`` with the strategy compiled in (see module docstring)."""
     for k in prange(pix.shape[0]):
-        pixel = pix[k]
-        for s in range(n):
-            L = path_sample_mis(scene, cam, smp, params, pixel, start[k] + s)
-            accumulate(acc_sum, acc_sq, acc_bad, pixel, (L[0], L[1], L[2]))
-            acc_rays[pixel] += L[3]
+        _pixel_samples_mis(scene, cam, smp, params, pix[k], start[k], n, acc_sum, acc_sq, acc_bad, acc_rays)
