@@ -234,7 +234,7 @@ def _planar_pdf(scene, e):
 # one sample: both sub-paths and every connection
 # ---------------------------------------------------------------------------------------------
 
-@njit(_nrt=False)
+@njit(inline="always")
 def bdpt_sample(scene, cam, smp, prm, pixel, index, cv, ci, lv, li, rec_pix, rec_rgb, base, k, cap, strat):
     """Sample ``index`` of ``pixel``: the camera-side estimate, the light-tracing splats.
 
@@ -475,28 +475,39 @@ def _connect_to_camera(scene, cam, lv, li, qs, n_light):
 # the iteration: chunks of pixels in parallel, splats in chunk order
 # ---------------------------------------------------------------------------------------------
 
+@njit(_nrt=False)
+def _bdpt_chunk(scene, cam, smp, prm, order, lo, hi, index, frame, cvt, cit, lvt, lit, rec_pix, rec_rgb, base, cap,
+                strat):
+    """Pixels ``order[lo:hi]`` of one chunk; returns (records, rays, truncated sub-paths).
+
+    The pixel loop lives here, with ``bdpt_sample`` inlined, rather than in the parallel loop:
+    a call passes the scene by value (~370 machine words), so it is made once per chunk, not
+    once per sample (see ``_pathcommon._pixel_samples``)."""
+    k = 0
+    rays = 0
+    trunc = 0
+    for j in range(lo, hi):
+        pixel = order[j]
+        r, g, b, k, ry, tr = bdpt_sample(scene, cam, smp, prm, pixel, index, cvt, cit, lvt, lit, rec_pix, rec_rgb,
+                                         base, k, cap, strat)
+        frame[pixel, 0] = r       # assigned, not added: a re-run after a record overflow is exact
+        frame[pixel, 1] = g
+        frame[pixel, 2] = b
+        rays += ry
+        trunc += tr
+    return k, rays, trunc
+
+
 @pjit
 def _bdpt_chunks(scene, cam, smp, prm, order, index, frame, cv, ci, lv, li, rec_pix, rec_rgb, rec_base, cap,
                  rec_count, rays_c, trunc_c, strat):
     n = order.shape[0]
     for c in prange(rec_count.shape[0]):
         tid = numba.get_thread_id()
-        cvt = cv[tid]          # this thread's scratch sub-paths (views made once per chunk)
-        cit = ci[tid]
-        lvt = lv[tid]
-        lit = li[tid]
-        k = 0
-        rays = 0
-        trunc = 0
-        for j in range(c * CHUNK_PIXELS, min(n, (c + 1) * CHUNK_PIXELS)):
-            pixel = order[j]
-            r, g, b, k, ry, tr = bdpt_sample(scene, cam, smp, prm, pixel, index, cvt, cit, lvt, lit, rec_pix, rec_rgb,
-                                             rec_base[c], k, cap, strat)
-            frame[pixel, 0] = r       # assigned, not added: a re-run after a record overflow is exact
-            frame[pixel, 1] = g
-            frame[pixel, 2] = b
-            rays += ry
-            trunc += tr
+        # this thread's scratch sub-paths (views made once per chunk)
+        k, rays, trunc = _bdpt_chunk(scene, cam, smp, prm, order, c * CHUNK_PIXELS, min(n, (c + 1) * CHUNK_PIXELS),
+                                     index, frame, cv[tid], ci[tid], lv[tid], li[tid], rec_pix, rec_rgb, rec_base[c],
+                                     cap, strat)
         rec_count[c] = k
         rays_c[c] = rays
         trunc_c[c] = trunc
