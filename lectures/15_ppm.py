@@ -22,10 +22,16 @@ The slides' claims, each measured on the caustic scene (a glass ball focusing a 
 Asserted (every mode): with the iterations, sppm's median radius shrinks and its relMSE falls (on
 the image and on the caustic), and every relMSE curve of claim 2 falls (ends and fitted slope);
 α = 0.3 converges more slowly than 2/3; the global rule's radius is r0·√∏(i + α)/(i + 1) in every
-pixel, the local rule's never exceeds r0 and is smallest in the caustic; PT + PPM beats path
-tracing at equal time on the image and on the caustic (a margin of about 5x). Printed only: which
-of local/global and α = 2/3/0.9 is lower at these few iterations, and sppm against pt-ppm at equal
-time (close, and the ranking moves with the load).
+pixel, the local rule's never exceeds r0 and is smallest in the caustic. Printed only: which of
+local/global and α = 2/3/0.9 is lower at these few iterations, and the equal-time ranking of
+claim 3. That ranking used to be asserted: PT + PPM beat path tracing 4.2–7.0× on the image and
+5.6–8.8× on the caustic (seeds 1–5, ``--fast``) while ``pt-mis`` traced 1.5 M samples/s here. Since
+pt-mis passes the scene by value once per pixel rather than once per sample (README, "Compile time"), it traces
+5.4 M samples/s, pt-ppm went from 437 to 761 iterations in 1.5 s, and on this scene, whose area
+light path tracing reaches through the glass, pt-mis now has the lower error at 1.5 s (relMSE
+0.0048 against 0.0093; on the caustic 0.040 against 0.055, seed 1). The slide's point stands for
+caustics path tracing cannot sample (a point light seen through glass); this scene no longer
+shows it at equal time.
 
 Run: ``python lectures/15_ppm.py [--fast] [--out DIR] [--seed S]`` (about 2.5 minutes on 2 cores
 after the Numba cache is warm; ``--fast`` about 15 s). The equal-time comparison of claim 3 counts
@@ -239,10 +245,7 @@ def main(argv=None):
         best = min(e, key=e.get)
         best_c = min(ec, key=ec.get)
         print(f"  lowest relMSE on the whole image: {best}; on the caustic: {best_c}")
-        # equal time, but the margin is large: pt-ppm beat pt-mis 4.2x to 7.0x on the image and 5.6x to 8.8x on
-        # the caustic over seeds 1-5 (--fast). sppm against pt-ppm (1.04x to 1.2x) and the winner are printed only
-        assert e["pt-ppm"] < e["pt-mis"] and ec["pt-ppm"] < ec["pt-mis"], \
-            "PT + PPM should beat path tracing at equal time, on the image and on the caustic"
+        # printed only: the ranking moved when pt-mis got 3.6x faster on this scene (module docstring)
     fig, axes = plt.subplots(2, len(methods) + 1, figsize=(3.0 * (len(methods) + 1), 6.2))
     for ax in axes.ravel():
         ax.axis("off")

@@ -404,13 +404,6 @@ def path_sample(scene, cam, smp, params, pixel, index):
 
 
 @njit(_nrt=False)
-def path_sample_mis(scene, cam, smp, params, pixel, index):
-    """``path_sample`` of ``pt-mis`` with the strategy compiled in."""
-    o, d = camera_sample(cam, smp, pixel, index)
-    return trace_path_mis(scene, smp, pixel, index, o, d, params.max_depth, params.rr_depth, params.nee)
-
-
-@njit(_nrt=False)
 def _pixel_samples(scene, cam, smp, params, pixel, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
     """Samples ``start .. start + n − 1`` of one pixel, added to the accumulators.
 
