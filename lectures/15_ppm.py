@@ -25,13 +25,13 @@ the image and on the caustic), and every relMSE curve of claim 2 falls (ends and
 pixel, the local rule's never exceeds r0 and is smallest in the caustic. Printed only: which of
 local/global and α = 2/3/0.9 is lower at these few iterations, and the equal-time ranking of
 claim 3. That ranking used to be asserted: PT + PPM beat path tracing 4.2–7.0× on the image and
-5.6–8.8× on the caustic (seeds 1–5, ``--fast``) while ``pt-mis`` traced 1.5 M samples/s here. Since
-pt-mis passes the scene by value once per pixel rather than once per sample (README, "Compile time"), it traces
-5.4 M samples/s, pt-ppm went from 437 to 761 iterations in 1.5 s, and on this scene, whose area
-light path tracing reaches through the glass, pt-mis now has the lower error at 1.5 s (relMSE
-0.0048 against 0.0093; on the caustic 0.040 against 0.055, seed 1). The slide's point stands for
-caustics path tracing cannot sample (a point light seen through glass); this scene no longer
-shows it at equal time.
+5.6–8.8× on the caustic (seeds 1–5, ``--fast``) while ``pt-mis`` traced 1.5 M samples/s here.
+Since pt-mis passes the scene by value once per pixel rather than once per sample (README,
+"Compile time"), it traces 5.4 M samples/s, pt-ppm went from 437 to 761 iterations in 1.5 s, and
+on this scene, whose area light path tracing reaches through the glass, pt-mis now has the
+lower error at 1.5 s (relMSE 0.0048 against 0.0093; on the caustic 0.040 against 0.055, seed 1).
+The slide's point stands for caustics path tracing cannot sample (a point light seen through
+glass); this scene no longer shows it at equal time.
 
 Run: ``python lectures/15_ppm.py [--fast] [--out DIR] [--seed S]`` (about 2.5 minutes on 2 cores
 after the Numba cache is warm; ``--fast`` about 15 s). The equal-time comparison of claim 3 counts

@@ -79,7 +79,7 @@ def _sdf_normal(scene, k, p):
 def _ov_sdf_normal(scene, k, p):
     if skips_sdf(scene):
         return lambda scene, k, p: (np.nan, np.nan, np.nan)
-    return lambda scene, k, p: _sdf_normal_kernel(scene, k, p)
+    return _sdf_normal
 
 
 class SdfView(NamedTuple):

@@ -403,6 +403,17 @@ def path_sample(scene, cam, smp, params, pixel, index):
                       params.strategy, params.nee)
 
 
+@njit(inline="always")
+def _samples_of_pixel(scene, cam, smp, params, pixel, start, n, strategy, acc_sum, acc_sq, acc_bad, acc_rays):
+    for s in range(n):
+        index = start + s
+        o, d = camera_sample(cam, smp, pixel, index)
+        L = _trace(scene, smp, pixel, index, o, d, params.max_depth, params.rr_depth, strategy, params.nee,
+                   False, _NO_RECORDS, False)
+        accumulate(acc_sum, acc_sq, acc_bad, pixel, (L[0], L[1], L[2]))
+        acc_rays[pixel] += L[3]
+
+
 @njit(_nrt=False)
 def _pixel_samples(scene, cam, smp, params, pixel, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
     """Samples ``start .. start + n − 1`` of one pixel, added to the accumulators.
@@ -412,25 +423,13 @@ def _pixel_samples(scene, cam, smp, params, pixel, start, n, acc_sum, acc_sq, ac
     from the parallel loop to ``trace_path``, was 43 % of pt-mis's run time (perf, cbox 128²).
     Here it is made once per pixel and pass (about 6 samples at the default pass length).
     """
-    for s in range(n):
-        index = start + s
-        o, d = camera_sample(cam, smp, pixel, index)
-        L = _trace(scene, smp, pixel, index, o, d, params.max_depth, params.rr_depth, params.strategy, params.nee,
-                   False, _NO_RECORDS, False)
-        accumulate(acc_sum, acc_sq, acc_bad, pixel, (L[0], L[1], L[2]))
-        acc_rays[pixel] += L[3]
+    _samples_of_pixel(scene, cam, smp, params, pixel, start, n, params.strategy, acc_sum, acc_sq, acc_bad, acc_rays)
 
 
 @njit(_nrt=False)
 def _pixel_samples_mis(scene, cam, smp, params, pixel, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
     """``_pixel_samples`` with the strategy fixed to ``STRATEGY_MIS`` at compile time."""
-    for s in range(n):
-        index = start + s
-        o, d = camera_sample(cam, smp, pixel, index)
-        L = _trace(scene, smp, pixel, index, o, d, params.max_depth, params.rr_depth, STRATEGY_MIS, params.nee,
-                   False, _NO_RECORDS, False)
-        accumulate(acc_sum, acc_sq, acc_bad, pixel, (L[0], L[1], L[2]))
-        acc_rays[pixel] += L[3]
+    _samples_of_pixel(scene, cam, smp, params, pixel, start, n, STRATEGY_MIS, acc_sum, acc_sq, acc_bad, acc_rays)
 
 
 @pjit
