@@ -11,8 +11,9 @@ The slides' claims, each measured:
    only, as the variance of the same chains' estimates.
 2. **The four images BDPT / MLT / ERPT / MLT at equal time** on a room lit only through a slit
    in its wall (the built-in ``gap``, after Veach's door ajar): ``bdpt``, ``pssmlt`` (Kelemen's
-   large step 0.3 and small steps), ``erpt`` and ``pssmlt`` with longer chains (large step 0.1,
-   a tenth of the chains), with ``pt-mis`` beside them. The slide's renders took ~20 minutes on a
+   large step 0.3 and small steps, chains over ``pt-mis``), ``erpt`` and ``pssmlt-bdpt`` (the
+   chains over BDPT, with a lens perturbation that moves the film position and keeps the light
+   sub-path), with ``pt-mis`` beside them. The slide's renders took ~20 minutes on a
    CPU; here every method gets ``--time`` seconds (60 by default at 256×256; ``--fast``: 1.5 s at
    64×64, which says so on the figure). The relMSE against the cached long-BDPT reference
    (``benchmarks/make_gap_reference.py``) when it exists, else against the mean of all renders.
@@ -30,8 +31,8 @@ claim 2 is printed only: a few seconds are not the slide's 20 minutes, and the r
 the machine's load.
 
 Run: ``python lectures/13_mlt_erpt.py [--fast] [--out DIR] [--seed S] [--time SECONDS]``
-(about 6 minutes by default after the Numba cache is warm; ``--fast`` about 30 s). Writes
-``13_chain.png`` and ``13_equal_time.png``.
+(about 11 minutes by default, ten renders of 60 s, once the Numba cache is warm; ``--fast`` about
+30 s). Writes ``13_chain.png`` and ``13_equal_time.png``.
 """
 import math
 import pathlib
@@ -182,8 +183,8 @@ def main(argv=None):
     # ---- 2. equal time on the gap scene ----
     size = 64 if fast else 256
     budget = args.time if args.time is not None else (1.5 if fast else 60.0)
-    methods = (("bdpt", {}, "BDPT"), ("pssmlt", {}, "MLT (PSSMLT, large step 0.3)"),
-               ("erpt", {}, "ERPT"), ("pssmlt", dict(large_step=0.1, chains=100), "MLT, longer chains"),
+    methods = (("bdpt", {}, "BDPT"), ("pssmlt", {}, "MLT (PSSMLT over pt-mis)"),
+               ("erpt", {}, "ERPT"), ("pssmlt-bdpt", {}, "MLT over BDPT (pssmlt-bdpt)"),
                ("pt-mis", {}, "path tracing (pt-mis)"))
     print(f"§13 claim 2: equal time on the gap scene {size}x{size}, {budget:g} s per method "
           f"(the slide's ~20 min{'; --fast scales it down' if fast else ''})")

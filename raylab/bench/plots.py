@@ -121,11 +121,11 @@ def efficiency_table(result):
         records = f" ({r['records']:.0f} records)" if "records" in r else ""
         lines.append(f"| {pathlib.Path(r['scene']).stem} | {r['integrator']}{records} | {r['budget_kind']}={r['budget']:g} "
                      f"| {r['time']:.3f} | {r['spp']:.1f} | {r['samples_per_s'] / 1e6:.2f} | {r['rays_per_s'] / 1e6:.2f} | {r['relmse']:.3e}{spread} "
-                     f"| {r['mean_rel_se']:.3f} | {r['mse_over_var']:.2f} | {r['efficiency']:.1f} |")
+                     f"| {r['mean_rel_se']:.3f} | {r['mse_over_var']:.2f} | {r['efficiency']:.3g} |")
     for p in result.peers:
         lines.append(f"| {pathlib.Path(p['scene']).stem} | {p['peer']} | spp={p['spp']} | {p['time']:.3f} | {p['spp']} "
                      f"| {p['samples_per_s'] / 1e6:.2f} | | {p['relmse']:.3e} | | | "
-                     f"{1.0 / (p['relmse'] * p['time']) if p['relmse'] > 0 else float('nan'):.1f} |")
+                     f"{1.0 / (p['relmse'] * p['time']) if p['relmse'] > 0 else float('nan'):.3g} |")
     return "\n".join(lines)
 
 

@@ -34,7 +34,8 @@ SUITES = {
     # Lecture §13: Metropolis light transport and ERPT against path tracing and BDPT at equal time, on the
     # Mitsuba scenes and on the room lit through a slit (``gap``), whose reference is a long BDPT render
     # made once by benchmarks/make_gap_reference.py (``ref_*``; cached; 15 min) (≈ 9 min on 2 cores).
-    "mlt": dict(scenes=["cornell", "veach-mis", "caustic", "gap"], integrators=["pt-mis", "bdpt", "pssmlt", "erpt"],
+    "mlt": dict(scenes=["cornell", "veach-mis", "caustic", "gap"],
+                integrators=["pt-mis", "bdpt", "pssmlt", "pssmlt-bdpt", "erpt"],
                 spp=None, times=[2.0, 8.0], seeds=[0, 1], scale=4, make_ref=True, ref_integrator="bdpt",
                 ref_time=900.0),
     # Path tracing alone: the four estimators of Lecture §8–11 at equal time on the Mitsuba scenes (≈ 1 min).

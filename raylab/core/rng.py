@@ -94,6 +94,22 @@ def hash_u64(seed, stream, index, dim):
 
 
 @njit
+def hash_prefix(seed, stream, index):
+    """The part of ``hash_u64`` that does not depend on ``dim``: with it,
+    ``uniform01_at(hash_prefix(seed, stream, index), dim) == uniform01(seed, stream, index, dim)``
+    at a quarter of the cost per number (a mutation of a whole primary-sample vector)."""
+    h = mix64(np.uint64(seed) ^ _K0)
+    h = mix64(h ^ (np.uint64(stream) * _G1))
+    return mix64(h ^ (np.uint64(index) * _G2))
+
+
+@njit
+def uniform01_at(prefix, dim):
+    """``uniform01`` of the counters whose ``hash_prefix`` is ``prefix``, dimension ``dim``."""
+    return float(mix64(prefix ^ (np.uint64(dim) * _G3)) >> _S11) * _INV53
+
+
+@njit
 def hash_u32(seed, stream, index, dim):
     """The low 32 bits of ``hash_u64`` (for the 32-bit scrambles of ``raylab.sampling.qmc``)."""
     return hash_u64(seed, stream, index, dim) & _MASK32

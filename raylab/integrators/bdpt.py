@@ -235,18 +235,22 @@ def _planar_pdf(scene, e):
 # ---------------------------------------------------------------------------------------------
 
 @njit(inline="always")
-def bdpt_sample(scene, cam, smp, prm, pixel, index, cv, ci, lv, li, rec_pix, rec_rgb, base, k, cap, strat):
-    """Sample ``index`` of ``pixel``: the camera-side estimate, the light-tracing splats.
+def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li, rec_pix, rec_rgb, base, k, cap,
+                strat):
+    """Sample ``index`` of ``stream`` through pixel ``pixel``, with camera ray (``o``, ``d``): the
+    camera-side estimate, the light-tracing splats.
 
-    Returns (r, g, b, k, rays, truncated): the pixel's own contribution (strategies t ≥ 2), the
-    new record count of the chunk, the rays traced, 1 if a sub-path hit its vertex capacity.
-    With ``prm.pyramid`` > 0 every strategy's contribution also goes to ``strat`` (t ≥ 2, this
-    pixel) or to the records with the strategy's row encoded (t = 1).
+    ``stream`` is the sampler's (the pixel itself in ``bdpt``; a chain's row in ``pssmlt``, whose
+    camera ray comes from a film-wide position). Returns (r, g, b, k, rays, truncated): the
+    pixel's own contribution (strategies t ≥ 2), the new record count of the chunk, the rays
+    traced, 1 if a sub-path hit its vertex capacity. With ``prm.pyramid`` > 0 every strategy's
+    contribution also goes to ``strat`` (t ≥ 2, this pixel) or to the records with the
+    strategy's row encoded (t = 1).
     """
     n_pix = cam.width * cam.height
     md = prm.max_depth
     # ---- the light sub-path [Veach97 §10.2] ----
-    nl, rays, trunc = light_subpath(scene, smp, pixel, index, LIGHT_DIM0, lv, li, prm.cap_l, prm.rr_depth)
+    nl, rays, trunc = light_subpath(scene, smp, stream, index, LIGHT_DIM0, lv, li, prm.cap_l, prm.rr_depth)
     light_delta = False
     if nl >= 1:
         e0 = li[0, EM]
@@ -262,7 +266,6 @@ def bdpt_sample(scene, cam, smp, prm, pixel, index, cv, ci, lv, li, rec_pix, rec
                 lv[1, PDF_FWD] *= pa / pn
 
     # ---- the camera sub-path ----
-    o, d = camera_sample(cam, smp, pixel, index)
     set3(cv, 0, P, (cam.origin[0], cam.origin[1], cam.origin[2]))
     f_ = (cam.forward[0], cam.forward[1], cam.forward[2])
     set3(cv, 0, NG, f_)
@@ -277,7 +280,7 @@ def bdpt_sample(scene, cam, smp, prm, pixel, index, cv, ci, lv, li, rec_pix, rec
     ci[0, DELTA] = 0
     ci[0, PRIM] = -1
     pdf_c = camera_pdf_dir(cam, d) * prm.cam_scale
-    nc, rays_c, trunc_c = random_walk(scene, smp, pixel, index, CAMERA_DIM0, DIMS_PER_BOUNCE, 3, o, d,
+    nc, rays_c, trunc_c = random_walk(scene, smp, stream, index, CAMERA_DIM0, DIMS_PER_BOUNCE, 3, o, d,
                                       (1.0, 1.0, 1.0), pdf_c, cv, ci, 1, prm.cap_c, 0, prm.rr_depth,
                                       prm.has_env != 0)
     rays += rays_c
@@ -327,8 +330,8 @@ def bdpt_sample(scene, cam, smp, prm, pixel, index, cv, ci, lv, li, rec_pix, rec
                 if not connectible:
                     continue
                 dim = CAMERA_DIM0 + DIMS_PER_BOUNCE * (t - 2)
-                u_sel = sample_1d(smp, pixel, index, dim)
-                u1, u2 = sample_2d(smp, pixel, index, dim + 1)
+                u_sel = sample_1d(smp, stream, index, dim)
+                u1, u2 = sample_2d(smp, stream, index, dim + 1)
                 ok, e, wi, dist, Le, pdf_l, l_delta = sample_light(scene, p, u_sel, u1, u2)
                 if not ok or not pdf_l > 0.0:
                     continue
@@ -488,8 +491,9 @@ def _bdpt_chunk(scene, cam, smp, prm, order, lo, hi, index, frame, cvt, cit, lvt
     trunc = 0
     for j in range(lo, hi):
         pixel = order[j]
-        r, g, b, k, ry, tr = bdpt_sample(scene, cam, smp, prm, pixel, index, cvt, cit, lvt, lit, rec_pix, rec_rgb,
-                                         base, k, cap, strat)
+        o, d = camera_sample(cam, smp, pixel, index)
+        r, g, b, k, ry, tr = bdpt_sample(scene, cam, smp, prm, pixel, pixel, index, o, d, cvt, cit, lvt, lit, rec_pix,
+                                         rec_rgb, base, k, cap, strat)
         frame[pixel, 0] = r       # assigned, not added: a re-run after a record overflow is exact
         frame[pixel, 1] = g
         frame[pixel, 2] = b

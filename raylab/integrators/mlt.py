@@ -54,6 +54,11 @@ Options (``render(..., option=value)``, ``--opt key=value``):
                 numbers at every proposal (an independence move: still exact)
 ``expected_values``  record proposal and current state weighted by a, 1 − a (True) or the
                 state after the decision (False)
+``bidirectional``  run the chains over ``bdpt`` instead of ``pt-mis`` (False; ``pssmlt-bdpt`` is
+                ``pssmlt`` with True, Mitsuba 0.6's default): ``raylab.integrators._mltbdpt``
+``lens``, ``lens_s2``  with ``bidirectional``: probability of the lens perturbation (0.5; the film
+                position moved by Kelemen's step up to ``lens_s2`` = 1/4, every other number
+                kept) — the small step takes the rest, 1 − ``large_step`` − ``lens``
 
 Where it wins and where it does not: a chain that found a hard-to-sample path (light through a
 narrow gap, a caustic seen in a mirror) explores its neighbourhood with small steps, so such
@@ -70,7 +75,17 @@ a pt-mis sample while costing more: the chains make 36 % small-step and 3 % larg
 acceptances (35–85 % and 3–50 % over the scenes), and a mutation costs about 1.5× a pt-mis
 sample (the eager mutation and the splats). Its errors are honest: MSE/σ² 0.96–1.11 on cbox
 (4 renders of 4 s at 64², mean 1.02; relMSE 8e-3) and 0.94–1.04 on ``gap``.
-Not yet: ``pssmlt`` over ``bdpt``; lazy mutation. ``lectures/13_mlt_erpt.py`` shows it.
+
+Over BDPT (``pssmlt-bdpt``) the chains win on ``gap``: at its own 256² and 30 s each (``raylab
+bench --suite mlt --scene gap --scale 1 --time 30 --seeds 2 --integrator pt-mis --integrator
+bdpt --integrator pssmlt --integrator pssmlt-bdpt``, one run) relMSE 0.048 against pt-mis's
+0.156, bdpt's 0.056 and 0.124 over pt-mis: **3.1× pt-mis's efficiency** and 1.1× bdpt's. What
+makes the difference is the lens perturbation: it moves the film position and keeps the light
+sub-path, so the connections of a light path that passed the slit keep their value wherever
+the camera vertex goes (small-step acceptance 0.48, large 0.15); without it, the same chains
+had 0.6× the efficiency at 64². At 64² and 8 s (the ``mlt`` suite's scale) the chains have
+fewer pixels to cover per chain but pay the fixed bootstrap: 2.5× pt-mis, 0.8× bdpt.
+Not yet: lazy mutation. ``lectures/13_mlt_erpt.py`` shows it.
 
 References
 ----------
@@ -87,9 +102,9 @@ import numpy as np
 
 from raylab.film import add_splat_records
 from raylab.integrators import registry
-from raylab.integrators._mltcommon import (MUT_KELEMEN, N_STATS, ST_A_LARGE, ST_A_SMALL, ST_BAD, ST_N_LARGE,
-                                           ST_N_SMALL, ST_RAYS, bootstrap_paths, iteration_seed, n_cols_for,
-                                           resample, run_chains, start_chains)
+from raylab.integrators._mltcommon import (MUT_KELEMEN, N_STATS, ST_A_LARGE, ST_A_REST, ST_A_SMALL, ST_BAD,
+                                           ST_N_LARGE, ST_N_REST, ST_N_SMALL, ST_RAYS, bootstrap_paths, iteration_seed,
+                                           n_cols_for, resample, run_chains, start_chains)
 from raylab.integrators.common import check_opts, resolve_depths, scene_features
 from raylab.sampling.pss import S1, S2
 from raylab.sampling.sampler import make_pss_sampler
@@ -105,6 +120,10 @@ DEFAULT_BOOTSTRAP = 262_144
 """Bootstrap paths in all, drawn once and split evenly over the groups."""
 DEFAULT_MUTATIONS = 16
 """Mutations per pixel per iteration."""
+DEFAULT_LENS = 0.5
+"""Chains over bdpt: probability of the lens perturbation (``raylab.integrators._mltbdpt``)."""
+DEFAULT_LENS_S2 = 0.25
+"""Its largest step, a quarter of the film."""
 
 
 class MLTParams(NamedTuple):
@@ -121,6 +140,9 @@ class MLTParams(NamedTuple):
     n_boot: int           # bootstrap paths per group
     expected: int
     n_groups: int         # independent groups of chains (their spread is the standard error)
+    bidirectional: int    # 1: the chains run over bdpt (raylab.integrators._mltbdpt), 0: over pt-mis
+    p_lens: float         # bidirectional: probability of the lens perturbation (film position only)
+    s2_lens: float        # its largest step
 
 
 def _opt_int(opts, key, default, lo, name):
@@ -168,12 +190,11 @@ def path_options(frozen, opts, name):
     return max_depth, rr_depth, 1 if features["has_lights_for_nee"] else 0, s1, s2, n_cols_for(bounces)
 
 
-def make_mlt_params(frozen, opts):
+def make_mlt_params(frozen, opts, name="pssmlt"):
     """``MLTParams`` from the scene settings and ``opts`` (module docstring); ValueError for a bad
-    or unknown option."""
-    name = "pssmlt"
+    or unknown option (naming ``name``)."""
     check_opts(opts, ("mutations", "chains", "bootstrap", "large_step", "s1", "s2", "pss_bounces",
-                      "expected_values", "groups"), name)
+                      "expected_values", "groups", "bidirectional", "lens", "lens_s2"), name)
     max_depth, rr_depth, nee, s1, s2, n_cols = path_options(frozen, opts, name)
     npix = int(frozen.camera.width) * int(frozen.camera.height)
     m = _opt_int(opts, "mutations", DEFAULT_MUTATIONS, 1, name) * npix
@@ -185,9 +206,18 @@ def make_mlt_params(frozen, opts):
     n_boot = _opt_int(opts, "bootstrap", max(1, DEFAULT_BOOTSTRAP // groups), 1, name)
     p_large = _opt_float(opts, "large_step", 0.3, 0.0, 1.0, name)
     expected = _opt_bool(opts, "expected_values", True, name)
+    bidirectional = _opt_bool(opts, "bidirectional", False, name)
+    if not bidirectional and (opts.get("lens") is not None or opts.get("lens_s2") is not None):
+        raise ValueError(f"{name}: lens and lens_s2 need bidirectional=True (chains over bdpt)")
+    p_lens = _opt_float(opts, "lens", DEFAULT_LENS if bidirectional else 0.0, 0.0, 1.0, name)
+    if p_large + p_lens > 1.0:
+        raise ValueError(f"{name}: large_step + lens must be at most 1, got {p_large} + {p_lens}")
+    s2_lens = _opt_float(opts, "lens_s2", DEFAULT_LENS_S2, 0.0, 0.5, name, lo_open=True)
+    if not (s1 <= s2_lens < 0.5):
+        raise ValueError(f"{name}: need s1 <= lens_s2 < 1/2, got s1={s1}, lens_s2={s2_lens}")
     n_steps = -(-m // (per_group * groups))
     return MLTParams(max_depth, rr_depth, nee, s1, s2, p_large, n_cols, per_group * groups, n_steps, n_boot,
-                     int(expected), groups)
+                     int(expected), groups, int(bidirectional), p_lens, s2_lens)
 
 
 class ChainState:
@@ -209,6 +239,15 @@ class ChainState:
 
     def sampler(self, seed):
         return make_pss_sampler(self.u, seed)
+
+    def bootstrap(self, ctx, smp, n, fb, rays):
+        """f of ``n`` independent film-wide paths (``bootstrap_paths``)."""
+        bootstrap_paths(ctx.arrays, ctx.cam, smp, ctx.params, n, fb, rays)
+
+    def start(self, ctx, smp, n, src):
+        """Rows 0 .. n-1 start at the bootstrap paths of streams ``src`` (``start_chains``)."""
+        start_chains(ctx.arrays, ctx.cam, smp, ctx.params, n, src, 0, np.full(n, -1, dtype=np.int64), self.u,
+                     self.cur, self.fx, self.Lx, self.px, self.stats)
 
     def run(self, ctx, smp, n, t0, t1, scale, mode, p_choice, expected, sink=None):
         """Steps t0 .. t1-1 of chains 0 .. n-1, their splats added to the frame in chain order
@@ -234,8 +273,11 @@ class MLTState:
 
     def __init__(self, ctx):
         prm = ctx.params
-        steps = min(prm.n_steps, SEGMENT_STEPS)
-        self.chains = ChainState(prm.n_chains, prm.n_cols, steps, 2 if prm.expected else 1)
+        if prm.bidirectional:
+            from raylab.integrators._mltbdpt import BidirChains
+            self.chains = BidirChains(ctx, prm.n_chains, prm.n_cols)
+        else:
+            self.chains = ChainState(prm.n_chains, prm.n_cols, min(prm.n_steps, SEGMENT_STEPS), 2 if prm.expected else 1)
         G = prm.n_groups
         n = ctx.film.n_pixels
         self.fb = np.zeros(G * prm.n_boot)
@@ -253,6 +295,8 @@ class PSSMLTMethod:
 
     metropolis = True
     """The pixel values are visit frequencies: exact only in expectation, even in a furnace."""
+    bootstrap_normalised = True
+    """The whole image of a group is scaled by its b̂: every pixel shares b̂'s error."""
 
     def init_state(self, ctx):
         return MLTState(ctx)
@@ -266,7 +310,7 @@ class PSSMLTMethod:
         seed = iteration_seed(ctx.seed, 0)
         smp = ch.sampler(seed)
         nb = G * n_boot
-        bootstrap_paths(ctx.arrays, ctx.cam, smp, prm, nb, st.fb, st.rays_b)
+        ch.bootstrap(ctx, smp, nb, st.fb, st.rays_b)
         rays = int(st.rays_b[:nb].sum())
         src = np.zeros(G * per_group, dtype=np.int64)
         for g in range(G):
@@ -281,8 +325,7 @@ class PSSMLTMethod:
             src[g * per_group:(g + 1) * per_group] = MLT_STREAM0 + g * n_boot + pick
         n = G * per_group
         ch.stats[:n, ST_RAYS] = 0.0
-        start_chains(ctx.arrays, ctx.cam, smp, prm, n, src, 0, np.full(n, -1, dtype=np.int64), ch.u, ch.cur,
-                     ch.fx, ch.Lx, ch.px, ch.stats)
+        ch.start(ctx, smp, n, src)
         st.started = True
         return rays + int(ch.stats[:n, ST_RAYS].sum())
 
@@ -305,7 +348,10 @@ class PSSMLTMethod:
         ch.stats[:n, ST_RAYS] = 0.0
         scale = ctx.film.n_pixels / (per_group * n_steps)
         smp = ch.sampler(iteration_seed(ctx.seed, 0))
-        ch.run(ctx, smp, n, i * n_steps, (i + 1) * n_steps, scale, MUT_KELEMEN, prm.p_large, prm.expected, sink)
+        if prm.bidirectional:
+            ch.run(ctx, smp, n, i * n_steps, (i + 1) * n_steps, scale, sink)
+        else:
+            ch.run(ctx, smp, n, i * n_steps, (i + 1) * n_steps, scale, MUT_KELEMEN, prm.p_large, prm.expected, sink)
         st.acc += st.it
         frame = ctx.film.frame
         for g in range(G):
@@ -347,7 +393,11 @@ class PSSMLTMethod:
     def extras(self, ctx, st):
         s = st.chains.stats.sum(0)
         prm = ctx.params
-        return {
+        lens = {}
+        if prm.bidirectional:
+            lens = {"acceptance_lens": s[ST_A_REST] / s[ST_N_REST] if s[ST_N_REST] else math.nan,
+                    "lens_steps": int(s[ST_N_REST])}
+        return {**lens,
             "b": st.b.copy(),
             "acceptance_large": s[ST_A_LARGE] / s[ST_N_LARGE] if s[ST_N_LARGE] else math.nan,
             "acceptance_small": s[ST_A_SMALL] / s[ST_N_SMALL] if s[ST_N_SMALL] else math.nan,
@@ -363,6 +413,21 @@ registry.register(registry.Integrator(
     name="pssmlt", render_pass=None, make_params=make_mlt_params, unbiased=True,
     description="primary-sample-space Metropolis light transport over pt-mis: bootstrap, large and small "
                 "steps, expected values (Lecture §13; Kelemen et al. 2002)",
+    kind="iterative", method=PSSMLTMethod(),
+    spp_means="iterations: `mutations` (16) more mutations per pixel of the persistent chains (`chains`, in "
+              "`groups` independent groups, each bootstrapped once from `bootstrap` paths)"))
+
+
+def _make_bidir_params(frozen, opts):
+    if opts.get("bidirectional") is not None and opts.get("bidirectional") is not True:
+        raise ValueError(f"pssmlt-bdpt: bidirectional is always true here, got {opts['bidirectional']!r} "
+                         f"(use pssmlt for chains over pt-mis)")
+    return make_mlt_params(frozen, {**opts, "bidirectional": True}, "pssmlt-bdpt")
+
+
+registry.register(registry.Integrator(
+    name="pssmlt-bdpt", render_pass=None, make_params=_make_bidir_params, unbiased=True,
+    description="pssmlt over bidirectional path tracing (Kelemen et al. 2002; Mitsuba's pssmlt with bidirectional=true)",
     kind="iterative", method=PSSMLTMethod(),
     spp_means="iterations: `mutations` (16) more mutations per pixel of the persistent chains (`chains`, in "
               "`groups` independent groups, each bootstrapped once from `bootstrap` paths)"))

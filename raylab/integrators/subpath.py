@@ -152,7 +152,7 @@ def convert_density(scene, pdf_w, p_from, vf, vi, j):
 
 @njit(_nrt=False)
 def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o, d, beta, pdf_w, vf, vi, n,
-                n_max, mode, rr_depth, has_env):
+                n_max, mode, rr_depth, has_env, rr_scale=1.0):
     """Extend the sub-path ``vf, vi`` (``n`` vertices so far, the last one the origin of the ray
     (o, d)) by BSDF sampling until it leaves the scene, is absorbed, is stopped by Russian
     roulette or holds ``n_max`` vertices.
@@ -176,6 +176,8 @@ def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o,
         Russian roulette from this many segments on (Mitsuba's convention, as the path tracer).
     has_env : bool
         A camera ray that escapes becomes a ``V_ENV`` vertex (radiance mode only).
+    rr_scale : float
+        The roulette's unit of β: 1 for camera sub-paths, β₀ for light sub-paths (Notes).
 
     Returns
     -------
@@ -183,17 +185,20 @@ def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o,
 
     Notes
     -----
-    pbrt-v4 ``RandomWalk`` with Mitsuba's roulette: survival q = min(max(β)·η², 0.95) from
-    ``rr_depth`` segments on, β /= q. Each new vertex stores its forward density converted to
+    pbrt-v4 ``RandomWalk`` with Mitsuba's roulette: survival q = min(max(β)·η²/``rr_scale``, 0.95)
+    from ``rr_depth`` segments on, β /= q. Each new vertex stores its forward density converted to
     area (:func:`convert_density`) and sets the reverse density of the vertex before it.
 
-    On a light sub-path β carries the light's power, so the roulette depends on the scene's
-    units, as Mitsuba 0.6's and pbrt-v4's do: a Cornell box scaled by 1e-3 gives its light paths
-    q ≈ 1e-6 past ``rr_depth``, and light tracing rendered it 1.4 % dark (seed 1; BDPT 0.5 % in
-    each of 7 seeds) — unbiased, but the rare survivors carry 1e6× the weight; ``benchmarks/bench_precision.py``). Measured,
-    the scale-free rule q = min(max(β/β₀)·η², 0.95) fixes that but made BDPT 2× slower per sample
-    on ``caustic.xml`` at the same per-sample variance (its light paths grew longer for nothing),
-    so it is not used; a scale-free rule that keeps the efficiency is issue 13's open item.
+    ``rr_scale`` is 1 on camera sub-paths (β is their throughput) and the walk's starting β₀ on
+    light sub-paths (:func:`light_subpath`), whose β carries the light's power: the roulette
+    then weighs the throughput since the emission, β/β₀, like the camera's, and no longer depends
+    on the scene's units or the light's brightness. Mitsuba 0.6 and pbrt-v4 roulette on the power
+    itself: a Cornell box scaled by 1e-3 gave its light paths q ≈ 1e-6 past ``rr_depth`` (light
+    tracing 1.4 % dark for seed 1, unbiased but with survivors of 1e6× the weight), and the
+    bright light of ``gap`` (β₀ ≈ 1e3) made its light paths ~20 vertices long before the roulette
+    could act. Measured (``raylab bench --integrator bdpt``, one run): ``caustic.xml`` 256², 1 s /
+    4 s, efficiency 49.7 / 44.8 against 47.5 / 40.3 with the power rule (1.45 against 1.33 M
+    samples/s); ``gap`` 64², 4 s: 2.1× the samples per second and 1.7× the efficiency.
     """
     rays = 0
     eta2 = 1.0
@@ -263,7 +268,7 @@ def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o,
             return n, rays, 0
         # ---- Russian roulette [Mitsuba path.cpp: q = min(max(beta)·eta², 0.95)] ----
         if n - 1 >= rr_depth:      # n − 1 surface vertices so far: the path tracer's depth
-            q = min(bmax * eta2, 0.95)
+            q = min(bmax * eta2 / rr_scale, 0.95)
             if sample_1d(smp, stream, index, dim + lobe_offset + 3) >= q:
                 return n, rays, 0
             beta = mul(beta, 1.0 / q)
@@ -314,8 +319,10 @@ def light_subpath(scene, smp, stream, index, dim, vf, vi, n_max, rr_depth):
     beta = (Le[0] * k, Le[1] * k, Le[2] * k)
     o = offset_ray_origin(p, n, w) if not inf and vertex_on_surface(scene, vi, 0) else p
     from_dim = dim + 5
+    # the roulette weighs the throughput since the emission, β/β₀, not the light's power β: the
+    # same rule as the camera's, and independent of the scene's units (random_walk's notes)
     nv, rays, trunc = random_walk(scene, smp, stream, index, from_dim, 4, 0, o, w, beta, pdf_dir, vf, vi, 1,
-                                  n_max, MODE_IMPORTANCE, rr_depth, False)
+                                  n_max, MODE_IMPORTANCE, rr_depth, False, max_comp(beta))
     if inf and nv >= 2 and pmf > 0.0:
         vf[1, PDF_FWD] = pdf_a / pmf * abs(dot(get3(vf, 1, NG), w))
     return nv, rays, trunc

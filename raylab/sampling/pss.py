@@ -41,7 +41,7 @@ import math
 import numpy as np
 
 from raylab._jit import njit
-from raylab.core.rng import uniform01
+from raylab.core.rng import hash_prefix, uniform01_at
 
 S1 = 1.0 / 1024.0
 """Kelemen's smallest perturbation."""
@@ -70,9 +70,9 @@ def large_step(u_row, seed, chain, iteration):
     -----
     An independence proposal, T(x→y) = 1 on the hypercube [1]_.
     """
-    s = np.uint64(seed) ^ _TAG_LARGE
+    h = hash_prefix(np.uint64(seed) ^ _TAG_LARGE, chain, iteration)
     for j in range(u_row.shape[0]):
-        u_row[j] = uniform01(s, chain, iteration, j)
+        u_row[j] = uniform01_at(h, j)
 
 
 @njit
@@ -96,12 +96,12 @@ def small_step(u_row, out_row, seed, chain, iteration, s1=S1, s2=S2):
     [0, 1) [1]_. |dv| has density 1/(v·log(s2/s1)) on [s1, s2]; the transition density (module
     docstring) is symmetric, T(x→y) = T(y→x), and keeps the uniform distribution invariant.
     """
-    s = np.uint64(seed) ^ _TAG_SMALL
+    h = hash_prefix(np.uint64(seed) ^ _TAG_SMALL, chain, iteration)
     log_ratio = math.log(s2 / s1)
     for j in range(u_row.shape[0]):
-        dv = s2 * math.exp(-log_ratio * uniform01(s, chain, iteration, 2 * j))
+        dv = s2 * math.exp(-log_ratio * uniform01_at(h, 2 * j))
         v = u_row[j]
-        if uniform01(s, chain, iteration, 2 * j + 1) < 0.5:
+        if uniform01_at(h, 2 * j + 1) < 0.5:
             v += dv
             if v >= 1.0:
                 v -= 1.0

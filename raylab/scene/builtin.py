@@ -264,14 +264,15 @@ GAP_WIDTH = 0.04
 """Width of the slit in the wall between the two rooms of ``gap`` (the rooms are 2 units wide)."""
 
 
-def gap():
+def gap(slit=GAP_WIDTH):
     """Two rooms, side by side: the camera's room x ∈ [−1, 1] and, behind the wall x = 1, a lit
     room x ∈ [1, 3] with a small area light on its ceiling. The wall has a vertical slit of width
     ``GAP_WIDTH`` (a door ajar, after Veach's scene, thesis fig. 11.6): nearly all the light of the
     camera's room comes through it after a bounce in the lit room, so a path tracer must find
     the slit by chance at its first bounce and a light path must pass it too, while a
     Metropolis chain that found it explores its neighbourhood. The camera stands by the slit's
-    wall and looks away from it: everything it sees is lit through the slit."""
+    wall and looks away from it: everything it sees is lit through the slit. ``slit`` is the
+    slit's width (an override: ``load("gap", slit=0.01)``)."""
     s = Scene("gap", source="gap")
     _mitsuba_settings(s, 256, 256, 64)
     white = mp.twosided(mp.diffuse((0.7, 0.7, 0.7)))
@@ -284,7 +285,7 @@ def gap():
                     name="room left wall")
     s.add_rectangle(_tf(_rot((0, 1, 0), 90), T.translate((3, 0, 0))), white, name="lit room far wall")
     # the wall between the rooms, x = 1, cut by the slit z ∈ [zg − w/2, zg + w/2]
-    zg, w = 0.3, GAP_WIDTH
+    zg, w = 0.3, float(slit)
     for z0, z1, name in ((-1.0, zg - w / 2, "wall left of the slit"), (zg + w / 2, 1.0, "wall right of the slit")):
         s.add_rectangle(_tf(T.scale((0.5 * (z1 - z0), 1, 1)), _rot((0, 1, 0), -90), T.translate((1, 0, 0.5 * (z0 + z1)))),
                         white, name=name)
@@ -367,7 +368,7 @@ BUILTINS = {
     "cornell-glossy": (cornell_glossy, "Cornell box with a GGX sphere (alpha 0.15) and the short box: glossy "
                        "reflections of diffuse walls (the irradiance cache's glossy test)", ()),
     "cornell-spheres": (cornell_spheres, "Cornell box with a mirror and a glass sphere (Jensen's photon-map box)", ()),
-    "gap": (gap, "a room lit only through a narrow slit in the wall to a lit room (door ajar; Lecture §13)", ()),
+    "gap": (gap, "a room lit only through a narrow slit in the wall to a lit room (door ajar; Lecture §13)", ("slit",)),
     "spheres": (spheres, "Whitted's scene: glass, mirror, Phong, diffuse spheres on a checkered floor, point light",
                 ()),
     "teapot-in-stadium": (teapot_in_stadium, "a dense icosphere mesh on a huge ground ringed by far stands "

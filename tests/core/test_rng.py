@@ -6,7 +6,7 @@ from numba import prange
 from scipy import stats
 
 from raylab._jit import njit, pjit, set_threads
-from raylab.core.rng import hash_u64, permute_index, uniform01, uniform_array
+from raylab.core.rng import hash_prefix, hash_u64, permute_index, uniform01, uniform01_at, uniform_array
 from raylab.testing.stats import assert_uniform, sidak_alpha
 
 M64 = (1 << 64) - 1
@@ -34,6 +34,14 @@ def test01_hash_matches_documented_construction():
         h = int(hash_u64(*c))
         assert h == _hash_ref(*c)
         assert uniform01(*c) == (h >> 11) * 2.0 ** -53
+
+
+def test01b_prefix_then_dimension_is_the_same_number():
+    """``hash_prefix`` + ``uniform01_at`` (the mutations' fast path) is ``uniform01`` exactly."""
+    for seed, stream, index in [(0, 0, 0), (1, 2, 3), (2 ** 62 + 5, 2 ** 43 + 9, 2 ** 33), (12345, 7, 1)]:
+        h = np.uint64(hash_prefix(seed, stream, index))     # a Python int above 2⁶³ does not fit int64
+        for dim in (0, 1, 5, 91, 2 ** 16 + 3):
+            assert uniform01_at(h, dim) == uniform01(seed, stream, index, dim)
 
 
 def test02_range_and_determinism():

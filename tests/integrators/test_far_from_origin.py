@@ -6,7 +6,8 @@ too dark with pt-nee / pt-mis; fixed by ``raylab.lights.sample.shadow_ray_tmax``
 stored in float32 world coordinates collapse onto a few float32 points there (22 % too dark with
 pm / sppm; fixed by storing them relative to the scene's centre); light sub-paths whose Russian
 roulette depended on the light's power, so on the scene's scale (lt 1.4 % and bdpt 0.5 % low
-at scales below 1; fixed in ``raylab.integrators.subpath.random_walk``). The grid is
+at scale 1e-3; fixed by rouletting on the throughput since the emission,
+``raylab.integrators.subpath.random_walk``). The grid is
 ``raylab.bench.precision``; ``benchmarks/bench_precision.py`` prints all of it.
 """
 import pytest
@@ -23,17 +24,12 @@ SCENES = SHARED / "scenes"
 EDGE_CELLS = sorted({(1e-5, o) for o in OFFSETS} | {(s, 1e7) for s in SCALES})
 
 
-# light tracing and BDPT roulette their light sub-paths on the light's power, so on the scene's
-# scale (raylab.integrators.subpath.random_walk): unbiased, but not bit-for-bit scale-invariant
-LIGHT_SUBPATHS = {"lt", "bdpt", "pt-lt"}
-
 
 @pytest.mark.parametrize("integrator", radiance_integrators())
 def test_precision_grid_edges_render_like_the_unit_box(tmp_path, integrator):
     """Every method, on the scale × offset grid's edges, like the unit box at the same seed.
 
-    Scale alone (offset 0) changes nothing but rounding: within 0.1 % (measured ≤ 0.01 % for
-    every method but those with light sub-paths, below). Far from the origin the renders share
+    Scale alone (offset 0) changes nothing but rounding: within 0.1 % (measured ≤ 0.01 %). Far from the origin the renders share
     their random numbers but rounding flips decisions, so the bound is the noise: within 5
     standard errors of the ratio (``ratio_se``, which treats the two renders as independent: an
     upper bound, so a correct method fails with probability < 6e-7 per cell), about 12 % at 64
@@ -43,16 +39,14 @@ def test_precision_grid_edges_render_like_the_unit_box(tmp_path, integrator):
     if not (SCENES / "cbox.xml").exists():
         pytest.skip("the shared scenes are absent")
     grid = precision_grid([integrator], size=32, spp=64, seed=1, src=SCENES / "cbox.xml", cells=EDGE_CELLS)
-    exact = integrator not in LIGHT_SUBPATHS
     bad = {k: (round(r, 5), round(se, 5)) for k, (r, se) in grid[integrator].items()
-           if not abs(r - 1.0) < (1e-3 if k[1] == 0.0 and exact else 5.0 * se)}
+           if not abs(r - 1.0) < (1e-3 if k[1] == 0.0 else 5.0 * se)}
     assert not bad, f"{integrator}: image mean / unit box's (ratio, se) out of bounds at {bad}"
 
 
-@pytest.mark.xfail(strict=True, reason="light sub-paths' roulette follows the light's power, so the scene's scale "
-                                       "(issue 13: a scale-free rule measured 2x slower for BDPT)")
 def test_light_tracing_is_scale_invariant():
-    """lt on the box scaled by 1e-3 within 0.1 % of the unit box (it is 1.4 % dark)."""
+    """lt on the box scaled by 1e-3 within 0.1 % of the unit box (it was 1.4 % dark when the
+    roulette followed the light's power)."""
     if not (SCENES / "cbox.xml").exists():
         pytest.skip("the shared scenes are absent")
     r, _ = precision_grid(["lt"], size=32, spp=64, seed=1, src=SCENES / "cbox.xml", cells=[(1e-3, 0.0)])["lt"][(1e-3, 0.0)]

@@ -31,11 +31,12 @@ from raylab.integrators import registry
 from raylab.render import render
 from raylab.scene import load
 
-METHODS = ["pssmlt", "erpt"]
+METHODS = ["pssmlt", "pssmlt-bdpt", "erpt"]
 Z_MAX = 5.5
 MEAN_Z2 = (0.4, 2.2)
 # options that give both methods a comparable amount of work per iteration on a tiny film
 REF_OPTS = {"pssmlt": dict(mutations=64, groups=64, bootstrap=8192),
+            "pssmlt-bdpt": dict(mutations=64, groups=64, bootstrap=8192),
             "erpt": dict(samples=16, chains_per_sample=1.0, chain_length=8)}
 
 
@@ -44,7 +45,8 @@ REF_OPTS = {"pssmlt": dict(mutations=64, groups=64, bootstrap=8192),
 @pytest.mark.parametrize("name,opts", [
     ("pssmlt", dict(large_step=1.5)), ("pssmlt", dict(mutations=0)), ("pssmlt", dict(s1=0.1, s2=0.05)),
     ("pssmlt", dict(chains="many")), ("pssmlt", dict(expected_values=1)), ("pssmlt", dict(chain_length=3)),
-    ("pssmlt", dict(groups=1)), ("pssmlt", dict(groups=8, chains=4)),
+    ("pssmlt", dict(groups=1)), ("pssmlt", dict(groups=8, chains=4)), ("pssmlt", dict(bidirectional=1)),
+    ("pssmlt-bdpt", dict(bidirectional=False)), ("pssmlt-bdpt", dict(large_step=-0.1)),
     ("erpt", dict(chain_length=0)), ("erpt", dict(lens=2.0)), ("erpt", dict(large_step=0.3)),
     ("erpt", dict(chains_per_sample=0.0))])
 def test01_bad_options_are_clear_errors(name, opts):
@@ -60,7 +62,7 @@ def test02_registered_as_unbiased_iterative_methods():
 
 # ---- 2. exactness -------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("name,opts", [("pssmlt", {}), ("erpt", dict(chains_per_sample=1.0))])
+@pytest.mark.parametrize("name,opts", [("pssmlt", {}), ("pssmlt-bdpt", {}), ("erpt", dict(chains_per_sample=1.0))])
 def test03_closed_furnace_of_one_segment_is_exact(name, opts):
     """Inside an emitting sphere with max_depth = 1 every path has L = Le: f is constant, so
     b̂ = f exactly, every proposal is accepted and every iteration deposits exactly Le per pixel
@@ -96,6 +98,7 @@ def test04_white_furnace_sphere(name):
 
 # pssmlt: 2 groups of 4 chains, 2048 steps each per iteration (8 segments), continued in iteration 2
 @pytest.mark.parametrize("name,opts", [("pssmlt", dict(mutations=64, chains=8, groups=2)),
+                                       ("pssmlt-bdpt", dict(mutations=64, chains=8, groups=2)),
                                        ("erpt", dict(chain_length=300, chains_per_sample=0.5))])
 def test05_bit_identical_at_1_and_2_threads(name, opts, monkeypatch):
     """Long chains (flushed in segments of 256 steps) and, for ERPT, chains run in batches of 8:
@@ -109,8 +112,26 @@ def test05_bit_identical_at_1_and_2_threads(name, opts, monkeypatch):
     c = render(fr, integrator=name, spp=2, seed=5, threads=2, progress=False, **opts)
     assert not np.array_equal(a.image, c.image)
     assert repr(a.extras) == repr(b.extras)
-    if name == "pssmlt":       # the chains persisted: two iterations' steps each
+    if name.startswith("pssmlt"):       # the chains persisted: two iterations' steps each
         assert a.extras["mutations_per_chain"] == 2 * a.extras["mutations_per_chain_per_iteration"] == 4096
+
+
+def test05b_bidirectional_chains_redo_a_step_that_does_not_fit(monkeypatch):
+    """Over BDPT a state has several records: a chain stops before a step whose records do not
+    fit its slice or whose state does not fit its slot, the buffers grow and the step is redone
+    from its own numbers. Starting from one-record slots and 4-record slices (steps redone until
+    both have grown, segments of a few steps) the chains make exactly the same steps as with the
+    defaults; the image differs only by the rounding of the current state's weight, flushed at
+    other steps."""
+    import raylab.integrators._mltbdpt as mb
+    fr = load("cornell", width=16, height=16)
+    opts = dict(mutations=16, chains=8, groups=2, seed=4, progress=False)
+    a = render(fr, integrator="pssmlt-bdpt", spp=2, **opts)
+    monkeypatch.setattr(mb, "SLOT0", 1)
+    monkeypatch.setattr(mb, "SEGMENT_RECORDS", 4)
+    b = render(fr, integrator="pssmlt-bdpt", spp=2, **opts)
+    assert repr(a.extras) == repr(b.extras)
+    np.testing.assert_allclose(b.image, a.image, rtol=1e-12, atol=1e-15)
 
 
 # ---- 4. Mitsuba references -----------------------------------------------------------------------

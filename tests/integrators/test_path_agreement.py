@@ -49,6 +49,19 @@ def _budget(name):
     return (32, 256) if registry.get(name).kind == "iterative" else (32, 64)
 
 
+def _opts(name):
+    # pssmlt's image is b̂ times the chains' splats, so every block shares b̂'s relative error (1.5 %
+    # over BDPT with the default 8 192 bootstrap paths a group, measured): a common shift that the
+    # per-block statistics below, which take the blocks as independent, do not allow for. Four
+    # times the bootstrap in all makes it a small part of each block's error, and 64 groups give
+    # the error estimate 63 degrees of freedom (as tests/integrators/test_mlt.py does). Measured
+    # for pssmlt-bdpt, seeds 15, 1, 2, 3: mean z² 0.63 / 1.61 / 0.59 / 0.73; with the defaults
+    # (32 groups of 8 192) 2.65 / 3.33 / 1.11 / 0.90, global z −3.0 at seed 15 from b̂ alone.
+    if getattr(registry.get(name).method, "bootstrap_normalised", False):
+        return dict(bootstrap=32768, groups=64)
+    return {}
+
+
 UNBIASED = registry.names(unbiased=True)
 BUDGET = {name: _budget(name) for name in UNBIASED}
 SEEDS = {name: 11 + i for i, name in enumerate(UNBIASED)}          # independent renders
@@ -73,7 +86,8 @@ def renders(cbox):
     for name, (res, spp) in BUDGET.items():
         with warnings.catch_warnings():
             warnings.simplefilter("error", RuntimeWarning)     # no non-finite samples
-            r = render(cbox, integrator=name, spp=spp, width=res, height=res, seed=SEEDS[name], progress=False)
+            r = render(cbox, integrator=name, spp=spp, width=res, height=res, seed=SEEDS[name], progress=False,
+                       **_opts(name))
         k = res // BLOCKS
         out[name] = (block_mean(r.image, k), block_se(r.stderr, k), r)
     return out
