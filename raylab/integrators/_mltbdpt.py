@@ -116,7 +116,7 @@ def bootstrap_bdpt(scene, cam, smp, bprm, n, fb, rays, cv, cvi, lv, lvi, spix, s
     """f of ``n`` independent points (stream ``MLT_STREAM0 + j``, index 0): the bootstrap."""
     for j in prange(n):
         tid = numba.get_thread_id()
-        res = bdpt_at(scene, cam, smp, bprm, MLT_STREAM0 + j, 0, cv[tid], cvi[tid], lv[tid], lvi[tid], spix, srgb,
+        res = bdpt_at(scene, cam, smp, bprm, MLT_STREAM0 + j, np.int64(0), cv[tid], cvi[tid], lv[tid], lvi[tid], spix, srgb,
                       tid * scap, scap, strat)
         fb[j] = res[1]
         rays[j] = res[2]
@@ -136,7 +136,7 @@ def start_chains_bdpt(scene, cam, smp, bprm, n, src_stream, u, cur, fx, cur_pix,
         for col in range(row.shape[0]):
             row[col] = uniform01(smp.seed, s, 0, _dim_of_column(col))
         sb = tid * scap
-        nr, f, ry, bad, tr = bdpt_at(scene, cam, smp, bprm, s, 0, cv[tid], cvi[tid], lv[tid], lvi[tid], spix, srgb,
+        nr, f, ry, bad, tr = bdpt_at(scene, cam, smp, bprm, s, np.int64(0), cv[tid], cvi[tid], lv[tid], lvi[tid], spix, srgb,
                                      sb, scap, strat)
         cur[c] = c
         fx[c] = f

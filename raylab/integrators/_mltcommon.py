@@ -106,7 +106,7 @@ def bootstrap_paths(scene, cam, smp, prm, n, fb, rays):
     W = float(cam.width)
     H = float(cam.height)
     for j in prange(n):
-        res = pss_path(scene, cam, smp, prm, MLT_STREAM0 + j, 0, 0.0, 0.0, W, H)
+        res = pss_path(scene, cam, smp, prm, MLT_STREAM0 + j, np.int64(0), 0.0, 0.0, W, H)
         fb[j] = res[3]
         rays[j] = res[5]
 

@@ -52,7 +52,7 @@ from raylab.geometry.offset import offset_ray_origin, segment_tmax
 from raylab.integrators import registry
 from raylab.integrators.common import camera_sample, check_opts, resolve_depths
 from raylab.integrators.subpath import (BETA, DELTA, EM, MAT, NG, NI, NF, NS, P, PDF_FWD, PDF_REV, PRIM, TYPE, V_CAMERA,
-                                        V_ENV, V_SURFACE, WO, convert_density, get3, light_at_infinity,
+                                        MODE_RADIANCE, V_ENV, V_SURFACE, WO, convert_density, get3, light_at_infinity,
                                         light_subpath, random_walk, set3, subpath_capacity, vertex_on_surface)
 from raylab.lights.sample import (SHADOW_EPS, emission_pdf, emitted, emitter_is_delta_dir, emitter_is_delta_pos,
                                  env_radiance, light_pdf_w, sample_light, shadow_ray_tmax)
@@ -280,9 +280,10 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
     ci[0, DELTA] = 0
     ci[0, PRIM] = -1
     pdf_c = camera_pdf_dir(cam, d) * prm.cam_scale
-    nc, rays_c, trunc_c = random_walk(scene, smp, stream, index, CAMERA_DIM0, DIMS_PER_BOUNCE, 3, o, d,
-                                      (1.0, 1.0, 1.0), pdf_c, cv, ci, 1, prm.cap_c, 0, prm.rr_depth,
-                                      prm.has_env != 0)
+    # every argument typed as the light sub-path's call types it (no literals): one compiled walk
+    nc, rays_c, trunc_c = random_walk(scene, smp, stream, index, np.int64(CAMERA_DIM0), np.int64(DIMS_PER_BOUNCE),
+                                      np.int64(3), o, d, (1.0, 1.0, 1.0), pdf_c, cv, ci, np.int64(1), prm.cap_c,
+                                      np.int64(MODE_RADIANCE), prm.rr_depth, prm.has_env != 0, 1.0)
     rays += rays_c
     trunc = max(trunc, trunc_c)
 
@@ -323,7 +324,7 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
                     ptm_rev = convert_density(scene, pw, p, cv, ci, pt - 1) * (pa / pn if pn > 0.0 else 0.0)
                 if Le[0] == 0.0 and Le[1] == 0.0 and Le[2] == 0.0:
                     continue
-                w = mis_weight(cv, ci, t, lv, li, 0, pt_rev, ptm_rev, 0.0, 0.0, 0.0, False, prm.strategies) if prm.mis else 1.0
+                w = mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, 0.0, 0.0, 0.0, bool(0), prm.strategies) if prm.mis else 1.0
                 c = (beta[0] * Le[0] * w, beta[1] * Le[1] * w, beta[2] * Le[2] * w)
             elif s == 1:
                 # ---- s = 1: a shadow ray to a sampled light point (next-event estimation) ----
@@ -335,7 +336,7 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
                 ok, e, wi, dist, Le, pdf_l, l_delta = sample_light(scene, p, u_sel, u1, u2)
                 if not ok or not pdf_l > 0.0:
                     continue
-                f = bsdf_eval(scene, m, wo, wi, ng, ns, 0)
+                f = bsdf_eval(scene, m, wo, wi, ng, ns, np.int64(0))
                 if f[0] == 0.0 and f[1] == 0.0 and f[2] == 0.0:
                     continue
                 rays += 1
@@ -369,7 +370,7 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
                 ptm_rev = 0.0
                 if t >= 3:
                     ptm_rev = convert_density(scene, bsdf_pdf(scene, m, wi, wo, ng, ns), p, cv, ci, pt - 1)
-                w = mis_weight(cv, ci, t, lv, li, 1, pt_rev, ptm_rev, qs_fwd, qs_rev, 0.0, l_delta,
+                w = mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, qs_fwd, qs_rev, 0.0, l_delta,
                                prm.strategies) if prm.mis else 1.0
                 k_ = w / pdf_l
                 c = (beta[0] * f[0] * Le[0] * k_, beta[1] * f[1] * Le[1] * k_, beta[2] * f[2] * Le[2] * k_)
@@ -391,10 +392,10 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
                 ngq = get3(lv, qs, NG)
                 nsq = get3(lv, qs, NS)
                 woq = get3(lv, qs, WO)
-                fc = bsdf_eval(scene, m, wo, w_, ng, ns, 0)
+                fc = bsdf_eval(scene, m, wo, w_, ng, ns, np.int64(0))
                 if fc[0] == 0.0 and fc[1] == 0.0 and fc[2] == 0.0:
                     continue
-                fl = bsdf_eval(scene, mq, woq, neg(w_), ngq, nsq, 1)
+                fl = bsdf_eval(scene, mq, woq, neg(w_), ngq, nsq, np.int64(1))
                 if fl[0] == 0.0 and fl[1] == 0.0 and fl[2] == 0.0:
                     continue
                 rays += 1
@@ -442,7 +443,7 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
         qs_rev = pdf_cam * abs(dot(ngq, wi)) / (c[4] * c[4])
         qsm_rev = convert_density(scene, bsdf_pdf(scene, mq, wi, get3(lv, qs, WO), ngq, get3(lv, qs, NS)),
                                   get3(lv, qs, P), lv, li, qs - 1)
-        w = mis_weight(cv, ci, 1, lv, li, s, 0.0, 0.0, lv[qs, PDF_FWD], qs_rev, qsm_rev, light_delta,
+        w = mis_weight(cv, ci, np.int64(1), lv, li, s, 0.0, 0.0, lv[qs, PDF_FWD], qs_rev, qsm_rev, light_delta,
                        prm.strategies) if prm.mis else 1.0
         rgb = (c[0] * w, c[1] * w, c[2] * w)
         code = k_pix
@@ -463,7 +464,7 @@ def _connect_to_camera(scene, cam, lv, li, qs, n_light):
     if not ok:
         return False, 0, zero, 0
     ng = get3(lv, qs, NG)
-    f = bsdf_eval(scene, li[qs, MAT], get3(lv, qs, WO), wi, ng, get3(lv, qs, NS), 1)
+    f = bsdf_eval(scene, li[qs, MAT], get3(lv, qs, WO), wi, ng, get3(lv, qs, NS), np.int64(1))
     if f[0] == 0.0 and f[1] == 0.0 and f[2] == 0.0:
         return False, 0, zero, 0
     if occluded(scene, offset_ray_origin(q, ng, wi), wi, 0.0, t_vis * (1.0 - SHADOW_EPS)):

@@ -109,7 +109,7 @@ def pixel_samples(scene, cam, smp, prm, n, fs, rays):
         p = s // prm.samples
         y = p // W
         x = p - y * W
-        res = pss_path(scene, cam, smp, prm, MLT_STREAM0 + s, 1, float(x), float(y), 1.0, 1.0)
+        res = pss_path(scene, cam, smp, prm, MLT_STREAM0 + s, np.int64(1), float(x), float(y), 1.0, 1.0)
         fs[s] = res[3]
         rays[s] = res[5]
 

@@ -44,6 +44,7 @@ from raylab.geometry.primitives import surface_at
 from raylab.lights.sample import sample_emission
 from raylab.materials.bsdf import bsdf_pdf, bsdf_sample
 from raylab.sampling.sampler import sample_1d, sample_2d
+from raylab.sampling.streams import LIGHT_DIMS_PER_BOUNCE
 from raylab.scene.arrays import EM_CONSTANT, EM_DIRECTIONAL, EM_POINT, EM_SPOT
 
 # ---- vertex layout ----
@@ -321,8 +322,9 @@ def light_subpath(scene, smp, stream, index, dim, vf, vi, n_max, rr_depth):
     from_dim = dim + 5
     # the roulette weighs the throughput since the emission, β/β₀, not the light's power β: the
     # same rule as the camera's, and independent of the scene's units (random_walk's notes)
-    nv, rays, trunc = random_walk(scene, smp, stream, index, from_dim, 4, 0, o, w, beta, pdf_dir, vf, vi, 1,
-                                  n_max, MODE_IMPORTANCE, rr_depth, False, max_comp(beta))
+    nv, rays, trunc = random_walk(scene, smp, stream, index, from_dim, np.int64(LIGHT_DIMS_PER_BOUNCE), np.int64(0), o,
+                                  w, beta, pdf_dir, vf, vi, np.int64(1), n_max, np.int64(MODE_IMPORTANCE), rr_depth,
+                                  bool(0), max_comp(beta))
     if inf and nv >= 2 and pmf > 0.0:
         vf[1, PDF_FWD] = pdf_a / pmf * abs(dot(get3(vf, 1, NG), w))
     return nv, rays, trunc
