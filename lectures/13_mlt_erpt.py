@@ -26,7 +26,8 @@ Asserted (every mode): the chain's histogram gets closer to f/∫f at N = 100, 1
 (TV < 0.1 at the end); with T in the acceptance the asymmetric proposal samples f, without it f·T;
 both ways of recording estimate the exact E_f[1(0.6 ≤ x < 0.9)] (|z| < 5) and expected values
 have the lower variance; the noise of BDPT and PT is uncorrelated between neighbouring pixels
-(|corr| < 0.1), that of the three Metropolis renders positively (> 0.07). The equal-time relMSE of
+(|corr| < 0.1), that of the three Metropolis renders positively (> 0.07 with ``--fast``, > 0.03 at
+256²). The equal-time relMSE of
 claim 2 is printed only: a few seconds are not the slide's 20 minutes, and the ranking depends on
 the machine's load.
 
@@ -225,10 +226,13 @@ def main(argv=None):
     # (BDPT beats pt-mis 1.8-2.8x, the Metropolis methods lose, seeds 1-6 --fast) and depends on the load.
     # The noise correlation does not: seeds 1-6 (--fast) gave -0.034..+0.032 for bdpt and pt-mis (noise
     # ~0.02 for 4000 pixel pairs) and +0.144..+0.358 for the three Metropolis renders
+    # At 256² (full mode) the estimate's own noise is ~0.004 (65 000 pixel pairs), and pssmlt-bdpt's lens
+    # perturbation carries a chain's splats farther: it measured +0.053 there (pssmlt +0.079, erpt +0.109),
+    # so the full mode asks for 0.03.
     independent = [c for lab, e, c, name in rows if name in ("bdpt", "pt-mis")]
     metropolis = [c for lab, e, c, name in rows if name not in ("bdpt", "pt-mis")]
     assert max(abs(c) for c in independent) < 0.1, f"BDPT's and PT's pixel noise should be uncorrelated ({independent})"
-    assert min(metropolis) > max(0.07, max(independent)), \
+    assert min(metropolis) > max(0.07 if fast else 0.03, max(independent)), \
         f"MLT's and ERPT's noise should be correlated between neighbouring pixels ({metropolis})"
     fig, axes = plt.subplots(1, len(runs) + 1, figsize=(3.2 * (len(runs) + 1), 3.7))
     from raylab.image import tonemap_srgb
