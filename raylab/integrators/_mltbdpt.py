@@ -116,8 +116,8 @@ def bootstrap_bdpt(scene, cam, smp, bprm, n, fb, rays, cv, cvi, lv, lvi, spix, s
     """f of ``n`` independent points (stream ``MLT_STREAM0 + j``, index 0): the bootstrap."""
     for j in prange(n):
         tid = numba.get_thread_id()
-        res = bdpt_at(scene, cam, smp, bprm, MLT_STREAM0 + j, np.int64(0), cv[tid], cvi[tid], lv[tid], lvi[tid], spix, srgb,
-                      tid * scap, scap, strat)
+        res = bdpt_at(scene, cam, smp, bprm, MLT_STREAM0 + j, np.int64(0), cv[tid], cvi[tid], lv[tid], lvi[tid],
+                      spix, srgb, tid * scap, scap, strat)
         fb[j] = res[1]
         rays[j] = res[2]
 
@@ -136,8 +136,8 @@ def start_chains_bdpt(scene, cam, smp, bprm, n, src_stream, u, cur, fx, cur_pix,
         for col in range(row.shape[0]):
             row[col] = uniform01(smp.seed, s, 0, _dim_of_column(col))
         sb = tid * scap
-        nr, f, ry, bad, tr = bdpt_at(scene, cam, smp, bprm, s, np.int64(0), cv[tid], cvi[tid], lv[tid], lvi[tid], spix, srgb,
-                                     sb, scap, strat)
+        nr, f, ry, bad, tr = bdpt_at(scene, cam, smp, bprm, s, np.int64(0), cv[tid], cvi[tid], lv[tid], lvi[tid],
+                                     spix, srgb, sb, scap, strat)
         cur[c] = c
         fx[c] = f
         wcur[c] = 0.0
@@ -330,8 +330,8 @@ class BidirChains:
         return make_pss_sampler(self.u, seed)
 
     def bootstrap(self, ctx, smp, n, fb, rays):
-        bootstrap_bdpt(ctx.arrays, ctx.cam, smp, self.bprm, n, fb, rays, self.cv, self.cvi, self.lv, self.lvi, self.spix,
-                       self.srgb, self.scap, self.strat)
+        bootstrap_bdpt(ctx.arrays, ctx.cam, smp, self.bprm, n, fb, rays, self.cv, self.cvi, self.lv, self.lvi,
+                       self.spix, self.srgb, self.scap, self.strat)
 
     def start(self, ctx, smp, n, src):
         while True:

@@ -324,7 +324,8 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
                     ptm_rev = convert_density(scene, pw, p, cv, ci, pt - 1) * (pa / pn if pn > 0.0 else 0.0)
                 if Le[0] == 0.0 and Le[1] == 0.0 and Le[2] == 0.0:
                     continue
-                w = mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, 0.0, 0.0, 0.0, bool(0), prm.strategies) if prm.mis else 1.0
+                w = mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, 0.0, 0.0, 0.0, bool(0),
+                               prm.strategies) if prm.mis else 1.0
                 c = (beta[0] * Le[0] * w, beta[1] * Le[1] * w, beta[2] * Le[2] * w)
             elif s == 1:
                 # ---- s = 1: a shadow ray to a sampled light point (next-event estimation) ----

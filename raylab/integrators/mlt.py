@@ -277,7 +277,8 @@ class MLTState:
             from raylab.integrators._mltbdpt import BidirChains
             self.chains = BidirChains(ctx, prm.n_chains, prm.n_cols)
         else:
-            self.chains = ChainState(prm.n_chains, prm.n_cols, min(prm.n_steps, SEGMENT_STEPS), 2 if prm.expected else 1)
+            self.chains = ChainState(prm.n_chains, prm.n_cols, min(prm.n_steps, SEGMENT_STEPS),
+                                     2 if prm.expected else 1)
         G = prm.n_groups
         n = ctx.film.n_pixels
         self.fb = np.zeros(G * prm.n_boot)
@@ -427,7 +428,8 @@ def _make_bidir_params(frozen, opts):
 
 registry.register(registry.Integrator(
     name="pssmlt-bdpt", render_pass=None, make_params=_make_bidir_params, unbiased=True,
-    description="pssmlt over bidirectional path tracing (Kelemen et al. 2002; Mitsuba's pssmlt with bidirectional=true)",
+    description="pssmlt over bidirectional path tracing, with a lens perturbation (Kelemen et al. 2002; Mitsuba's "
+                "pssmlt with bidirectional=true)",
     kind="iterative", method=PSSMLTMethod(),
     spp_means="iterations: `mutations` (16) more mutations per pixel of the persistent chains (`chains`, in "
               "`groups` independent groups, each bootstrapped once from `bootstrap` paths)"))
