@@ -38,10 +38,10 @@ import numpy as np
 
 from raylab._jit import njit
 from raylab.accel.bvh import intersect
-from raylab.core.vec import dot, hadamard, max_comp, mul, neg, sub
+from raylab.core.vec import dot, hadamard, max_comp, mul, neg, normalize, sub
 from raylab.geometry.offset import offset_ray_origin
 from raylab.geometry.primitives import surface_at
-from raylab.lights.sample import sample_emission
+from raylab.lights.sample import emission_pdf, sample_emission
 from raylab.materials.bsdf import bsdf_pdf, bsdf_sample
 from raylab.sampling.sampler import sample_1d, sample_2d
 from raylab.sampling.streams import LIGHT_DIMS_PER_BOUNCE
@@ -71,6 +71,10 @@ V_ENV = 3
 
 MODE_RADIANCE = 0
 MODE_IMPORTANCE = 1
+
+DRIFT_TOL = 1e-9
+"""Largest difference, per component, between a ray's unit direction and the unit direction
+between the two vertices it joins that :func:`random_walk` lets its densities keep (see there)."""
 
 UNLIMITED_VERTICES = 1024
 """Vertex capacity of a sub-path when ``max_depth`` is unlimited. A walk that reaches it stops
@@ -152,6 +156,24 @@ def convert_density(scene, pdf_w, p_from, vf, vi, j):
 # ---------------------------------------------------------------------------------------------
 
 @njit(_nrt=False)
+def _densities_along(scene, vf, vi, q, w, pdf_w):
+    """Solid-angle density with which vertex ``q`` sends its walk along the unit direction ``w``
+    (towards the next vertex, computed from the two positions), and the reverse density of the
+    vertex before ``q`` through ``q`` recomputed with ``w`` (set in ``vf``). ``pdf_w`` is the
+    density the walk sampled with, returned unchanged for a vertex whose lobe was a delta."""
+    if vi[q, TYPE] == V_LIGHT:
+        return emission_pdf(scene, vi[q, EM], get3(vf, q, P), get3(vf, q, NG), w)[1]
+    ng = get3(vf, q, NG)
+    if vi[q, DELTA] != 0:
+        return abs(dot(w, ng))           # the geometry term's cosine (random_walk's delta rule)
+    wo = get3(vf, q, WO)
+    ns = get3(vf, q, NS)
+    m = vi[q, MAT]
+    vf[q - 1, PDF_REV] = convert_density(scene, bsdf_pdf(scene, m, w, wo, ng, ns), get3(vf, q, P), vf, vi, q - 1)
+    return bsdf_pdf(scene, m, wo, w, ng, ns)
+
+
+@njit(_nrt=False)
 def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o, d, beta, pdf_w, vf, vi, n,
                 n_max, mode, rr_depth, has_env, rr_scale=1.0):
     """Extend the sub-path ``vf, vi`` (``n`` vertices so far, the last one the origin of the ray
@@ -200,6 +222,17 @@ def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o,
     could act. Measured (``raylab bench --integrator bdpt``, one run): ``caustic.xml`` 256², 1 s /
     4 s, efficiency 49.7 / 44.8 against 47.5 / 40.3 with the power rule (1.45 against 1.33 M
     samples/s); ``gap`` 64², 4 s: 2.1× the samples per second and 1.7× the efficiency.
+
+    The densities are functions of the vertex positions, so that every strategy computes the
+    same density for the same path. A ray leaves its vertex from an offset origin
+    (:func:`raylab.geometry.offset.offset_ray_origin`), so its direction differs from the
+    direction between the two vertices by about offset / length; where that exceeds
+    ``DRIFT_TOL`` (a small scene far from the origin: at scale 1e-5 and offset 1e7 the offset is
+    2.4 % of the Cornell box) the new vertex's ``WO``, its forward density and the reverse
+    density through the previous vertex are recomputed from the positions
+    (:func:`_densities_along`). Without it BDPT rendered that box 3 % dark, with every strategy
+    right on its own: the MIS weights no longer summed to one. The throughput keeps the ray's
+    own numbers, which are the ones it was sampled with.
     """
     rays = 0
     eta2 = 1.0
@@ -227,6 +260,11 @@ def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o,
             return n, rays, 1 if n_max >= UNLIMITED_VERTICES else 0
         p, ng, ns, uv = surface_at(scene, prim, o, d, t, b1, b2)
         wo = neg(d)
+        if vi[n - 1, TYPE] == V_SURFACE or (vi[n - 1, TYPE] == V_LIGHT and vertex_on_surface(scene, vi, n - 1)):
+            dn = normalize(sub(p, get3(vf, n - 1, P)))
+            if max(abs(dn[0] - d[0]), abs(dn[1] - d[1]), abs(dn[2] - d[2])) > DRIFT_TOL:
+                wo = neg(dn)
+                pdf_w = _densities_along(scene, vf, vi, n - 1, dn, pdf_w)
         m = scene.prim_mat[prim]
         set3(vf, n, P, p)
         set3(vf, n, NG, ng)
