@@ -83,7 +83,7 @@ def bdpt_at(scene, cam, smp, bprm, stream, index, cv, cvi, lv, lvi, spix, srgb, 
     """
     W = cam.width
     H = cam.height
-    u0, u1 = sample_2d(smp, stream, index, 0)
+    u0, u1 = sample_2d(smp, stream, index, np.int64(0))
     fx = u0 * W
     fy = u1 * H
     px = min(max(int(fx), 0), W - 1)

@@ -79,7 +79,7 @@ def pss_path(scene, cam, smp, prm, stream, index, fx0, fy0, sx, sy):
     pixel (x, y). Returns (r, g, b, f, pixel, rays, bad): the radiance, its luminance f (0 for a
     non-finite sample, flagged ``bad``), the flat pixel and the rays traced.
     """
-    u0, u1 = sample_2d(smp, stream, index, 0)
+    u0, u1 = sample_2d(smp, stream, index, np.int64(0))
     fx = fx0 + u0 * sx
     fy = fy0 + u1 * sy
     o, d = generate_ray(cam, fx, fy)

@@ -204,7 +204,7 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee, 
     all_delta = True          # every sampled lobe so far was delta (camera, mirrors, glass)
     prev_pdf = 0.0            # solid-angle pdf of the direction that led here
     prev_p = o
-    dim = FIRST_BOUNCE_DIM
+    dim = np.int64(FIRST_BOUNCE_DIM)   # not a literal: the sampler compiles once (README, compile time)
     rays = 0                  # rays traced (closest-hit and shadow), for the benchmarks
     n_rec = 0                 # vertices recorded (cut_caustics)
     left_recorded = False     # the last lobe sampled was a non-delta one at a recorded vertex
@@ -240,7 +240,7 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee, 
         wo = neg(d)
 
         # ---- emission found by the sampled ray (implicit path) ----
-        e = scene.prim_light[prim]
+        e = np.int64(scene.prim_light[prim])   # int64 like env_em: the light kernels compile once
         if e >= 0:
             w = 1.0
             if do_nee and scene.em_pmf[e] > 0.0:

@@ -96,7 +96,7 @@ def camera_sample(cam, smp, pixel, index):
     """
     y = pixel // cam.width
     x = pixel - y * cam.width
-    u, v = sample_2d(smp, pixel, index, 0)
+    u, v = sample_2d(smp, pixel, index, np.int64(0))
     return generate_ray(cam, x + u, y + v)
 
 

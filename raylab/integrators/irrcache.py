@@ -274,7 +274,7 @@ def _record_at(scene, smp, prm, gmap, imap, iteration, pixel, X, NG, NS, WO, FOO
         for k in range(prm.N):
             i = j * prm.N + k
             index = iteration * MAX_RECORD_RAYS + i
-            u1, u2 = sample_2d(smp, stream, index, 0)
+            u1, u2 = sample_2d(smp, stream, index, np.int64(0))
             wl, sin_t, cos_t, phi = cell_direction(j, k, prm.M, prm.N, u1, u2)
             st[i] = sin_t
             ct[i] = cos_t

@@ -254,7 +254,7 @@ def sample_1d(smp, stream, index, dim):
         return min((s + uniform01(smp.seed, stream, index, dim)) / n, 1.0 - 2.0 ** -53)
     if kind == SAMPLER_HALTON:
         if dim < N_PRIMES:
-            key = hash_u64(np.uint64(smp.seed) ^ _TAG_HALTON, stream, 0, dim)
+            key = hash_u64(np.uint64(smp.seed) ^ _TAG_HALTON, stream, np.int64(0), dim)
             return owen_scrambled_radical_inverse(PRIMES[dim], index, key)
         return uniform01(smp.seed, stream, index, dim)
     if kind == SAMPLER_SOBOL:
