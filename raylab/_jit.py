@@ -11,15 +11,21 @@ reference counts of all ~30 arrays in the tuple, which measured as most of the t
 ray query (949 ns -> 183 ns per ray without it). Such a kernel cannot create arrays; the
 vectorised ``*_batch`` entry points that do stay on plain ``@njit``.
 
+Python's cyclic garbage collector is paused while Numba compiles (:class:`_GCPausedWhileCompiling`):
+typing and lowering allocate millions of objects, and the collections they set off took a fifth
+to a quarter of a cold start.
+
 ``NUMBA_DISABLE_JIT=1`` turns every kernel into plain Python for debugging; each jitted
 function keeps its ``.py_func`` so tests can compare the two.
 """
 import functools
+import gc
 import hashlib
 import os
 import pathlib
 
 import numba
+from numba.core import event as _numba_event
 
 
 def _source_digest():
@@ -94,6 +100,37 @@ def cache_is_cold(dispatcher=None):
         if any(f.endswith(".nbi") for f in files):
             return False
     return True
+
+
+class _GCPausedWhileCompiling(_numba_event.Listener):
+    """Turns Python's cyclic garbage collector off from the start of an outermost Numba compile
+    to its end, and back on if it was on (nested compiles, one per callee, count as one; Numba
+    compiles under one lock, so they never interleave).
+
+    A cold compile of pt-mis on cornell allocates about 3.7 M objects; the collections they set
+    off traverse everything that survived so far, again and again. Measured (32², 1 spp, fresh
+    kernel cache, alternating runs): 40–48 s with the collector on, 33–34 s paused; peak memory
+    850 MB against 400 MB, given back at the first collection after the compile. Raising the
+    thresholds to (20000, 10, 10) gained half as much, and ``gc.freeze()`` nothing.
+    """
+
+    def __init__(self):
+        self.depth = 0
+        self.resume = False
+
+    def on_start(self, event):
+        if self.depth == 0:
+            self.resume = gc.isenabled()
+            gc.disable()
+        self.depth += 1
+
+    def on_end(self, event):
+        self.depth -= 1
+        if self.depth == 0 and self.resume:
+            gc.enable()
+
+
+_numba_event.register("numba:compile", _GCPausedWhileCompiling())
 
 
 # no_cfunc_wrapper: Numba builds a C-ABI wrapper for every compiled function, used only when a

@@ -32,3 +32,61 @@ def test_cold_cache_is_detected_without_compiling(monkeypatch, tmp_path):
     uniform01(1, 2, 3, 4)                      # now in the real cache folder
     monkeypatch.setattr(_jit, "CACHE_DIR", numba.config.CACHE_DIR)
     assert not _jit.cache_is_cold(uniform01)
+
+
+def _fresh_kernels():
+    """Two kernels never compiled before (no cache), the first calling the second."""
+    @numba.njit
+    def inner(x):
+        return x + 1
+
+    @numba.njit
+    def outer(x):
+        return inner(x) * 2
+
+    return outer
+
+
+def test_garbage_collector_is_paused_while_numba_compiles_and_restored():
+    """The collector is off during a compile (nested callees included) and back on after it,
+    also when the compile fails; a collector the caller had turned off stays off."""
+    import gc
+    from numba.core import event, errors
+
+    seen = []
+
+    class Spy(event.Listener):
+        def on_start(self, ev):
+            seen.append(gc.isenabled())
+
+        def on_end(self, ev):
+            seen.append(gc.isenabled())
+
+    spy = Spy()
+    event.register("numba:compile", spy)
+    try:
+        assert gc.isenabled()
+        assert _fresh_kernels()(1) == 4
+        # outer's start, its callee's start and end; the pause ends before a listener registered
+        # after raylab's hears outer's end
+        assert seen == [False, False, False, True]
+        assert gc.isenabled()
+
+        @numba.njit
+        def bad(x):
+            return x + "a"
+
+        try:
+            bad(1)
+        except errors.TypingError:
+            pass
+        assert gc.isenabled()
+
+        gc.disable()
+        try:
+            assert _fresh_kernels()(2) == 6
+            assert not gc.isenabled()
+        finally:
+            gc.enable()
+    finally:
+        event.unregister("numba:compile", spy)
