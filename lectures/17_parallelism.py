@@ -6,10 +6,12 @@ close to N× the speed-up gets:
 
 1. **Load balance.** Pixels cost very different amounts (a ray into the sky vs. a path that
    bounces ten times). Numba's default ``prange`` schedule gives each thread one contiguous
-   block of iterations; with ``numba.set_parallel_chunksize`` threads instead take small
-   chunks (here: one tile) as they finish, so no thread waits at the end of a pass.
-2. **Granularity.** Tiny chunks balance best but pay a scheduling cost per chunk; big tiles
-   balance worse. Tile order also keeps neighbouring rays (coherent, touching the same BVH
+   block of iterations; raylab's path tracers instead run a work queue
+   (:func:`raylab._jit.parallel_blocks`): each thread takes the next chunk of pixels (here: one
+   tile) when it finishes the last, so no thread waits at the end of a pass.
+2. **Granularity.** Tiny chunks balance best, and each costs a scheduling step (here one
+   atomic add, so even a chunk of one pixel is cheap; a queue served from Python paid 90 %
+   there); big tiles balance worse. Tile order also keeps neighbouring rays (coherent, touching the same BVH
    nodes) on the same thread.
 
 And one thing must *not* change: the image. raylab's random numbers are a hash of
@@ -31,12 +33,13 @@ dynamic one hands the next tile to whichever thread has done the least work so f
 uneven scene the busiest thread of the static split traces most of the rays (a speed-up bound of
 about 1.1x on 2 threads), while the dynamic schedule stays within a few per cent of 2x; on the
 Cornell box both are close to 2x. Those bounds are asserted (they depend on the seed only), and
-drawn over the measured speed-ups. Measured on a quiet 2-core machine (numba 0.68, its OpenMP
-threading layer): 1.96x on the Cornell box, but on the uneven scene about 1.4x with *either*
-schedule — the static one above its ray-count bound, since a sky sample costs more than its one
-ray, and the "dynamic" one far below its 2x: ``set_parallel_chunksize`` alone did not make
-Numba's threads take tiles as they finish. The bound shows what a schedule that does (a work
-queue, or tiles interleaved between the threads' static blocks) would gain.
+drawn over the measured speed-ups. Measured on a 2-core machine (numba 0.68; 128², 16 spp, best
+of 3): 1.88x on the Cornell box with either schedule, and on the uneven scene about 1.95x with
+the work queue against 1.1x static — both at their ray-count bounds, at every tile size from 1²
+to 64² (the queue's counter is an atomic add in compiled code, so a chunk of one pixel costs no
+more than a tile). Numba's own ``prange`` with ``set_parallel_chunksize``, which this lecture
+measured before, reached about 1.4x there with *either* schedule: it did not make the threads
+take chunks as they finished.
 
 Timings are the best of several renders (``repeat``); on a busy machine they still vary, so the
 script asserts only what does not depend on timing (identical images, the ray-count bounds),
@@ -104,8 +107,8 @@ def schedule_speedup(cost, tile, threads, static):
 
     ``cost`` holds the rays of each pixel in the order the renderer visits them (tiles of
     ``tile``² pixels, :func:`raylab.schedule.tile_order`). The static schedule (Numba's default
-    ``prange`` split) gives thread k the k-th contiguous block of pixels; the dynamic one
-    (``set_parallel_chunksize`` of one tile) gives each tile, in order, to the thread that has
+    ``prange`` split) gives thread k the k-th contiguous block of pixels; the dynamic one (the
+    work queue, one tile a chunk) gives each tile, in order, to the thread that has
     done the least work so far — greedy list scheduling. Either way the render takes as long as
     its busiest thread: the bound is total work / busiest thread's work.
     """

@@ -18,6 +18,7 @@ to a quarter of a cold start.
 ``NUMBA_DISABLE_JIT=1`` turns every kernel into plain Python for debugging; each jitted
 function keeps its ``.py_func`` so tests can compare the two.
 """
+import concurrent.futures
 import functools
 import gc
 import hashlib
@@ -25,7 +26,10 @@ import os
 import pathlib
 
 import numba
+import numpy as np
 from numba.core import event as _numba_event
+
+from raylab.core.intrinsics import fetch_add
 
 
 def _source_digest():
@@ -153,3 +157,55 @@ def set_threads(n=None):
         raise ValueError(f"threads must be between 1 and {numba.config.NUMBA_NUM_THREADS}, got {n}")
     numba.set_num_threads(n)
     return n
+
+
+_POOL = None
+
+
+def parallel_blocks(kernel, n, head, tail):
+    """Run the work-queue kernel ``kernel(*head, counter, size, *tail)`` on
+    ``numba.get_num_threads()`` threads (``--threads``) over ``range(n)`` in blocks of ``size``
+    items, and return when all are done.
+
+    The blocks are ``numba.get_parallel_chunksize()`` items long (the renderer's ``chunk``, one
+    tile by default; 0: one block per thread). Every thread calls ``kernel`` once; the kernel
+    takes block after block with :func:`take_block` on the shared ``counter`` (an atomic add)
+    until none is left, so a thread that drew cheap pixels takes more of them. ``kernel`` must
+    write only what its own items own (pixel rows of an accumulator): the result is then the
+    same at any thread count and chunk size. It must be a ``nogil`` kernel (raylab's ``njit``),
+    or the threads would take turns.
+
+    This is the parallel loop ``prange`` would give, without the parallel-loop compile (about
+    3 s of pt-mis's 30 s cold start, measured in alternating runs), and with a schedule that
+    balances, which ``prange`` with ``set_parallel_chunksize`` did not (lecture 17). A queue
+    served from Python, one kernel call per block, lost 5–10 % at one tile a block and 90 % at
+    one pixel (threads waiting for the GIL between blocks); here Python is left once per thread
+    and pass. If a thread raises, the error is raised here after every thread has finished.
+    """
+    global _POOL
+    threads = numba.get_num_threads()
+    chunk = numba.get_parallel_chunksize()
+    size = max(1, -(-n // threads) if chunk <= 0 else chunk)
+    counter = np.zeros(1, dtype=np.int64)
+    workers = min(threads, -(-n // size))
+    if workers <= 1:
+        kernel(*head, counter, size, *tail)
+        return
+    if _POOL is None:
+        _POOL = concurrent.futures.ThreadPoolExecutor(max_workers=max(1, numba.config.NUMBA_NUM_THREADS - 1),
+                                                      thread_name_prefix="raylab")
+    helpers = [_POOL.submit(kernel, *head, counter, size, *tail) for _ in range(workers - 1)]
+    try:
+        kernel(*head, counter, size, *tail)     # the calling thread is one of the workers
+    finally:
+        concurrent.futures.wait(helpers)
+    for f in helpers:
+        f.result()
+
+
+@njit(inline="always")
+def take_block(counter, size, n):
+    """The next block [lo, hi) of a :func:`parallel_blocks` queue over ``range(n)``; lo ≥ n when
+    the queue is empty."""
+    lo = fetch_add(counter, 0, 1) * size
+    return lo, min(n, lo + size)

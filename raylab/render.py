@@ -19,12 +19,14 @@ later passes where σ/mean is high (:func:`adaptive_allocation`).
 
 Parallelism (§17)
 -----------------
-A pass is one call of the integrator's ``prange`` loop over a list of pixel ids ordered tile by
+A pass is one call of the integrator's parallel loop over a list of pixel ids ordered tile by
 tile (16×16 by default, :func:`tile_order`), so neighbouring iterations trace coherent rays.
-Numba's default schedule splits a ``prange`` into one equal block per thread, which leaves a
-thread idle when its half of the image is cheap (sky) and the other half expensive (glass);
-the renderer therefore sets ``numba.set_parallel_chunksize`` to one tile, and threads take tiles
-dynamically. Every pixel's samples are numbered by the pixel's own counter and the random
+The path tracers' pass is a work queue (:func:`raylab._jit.parallel_blocks`): threads take
+the next block of ``chunk`` pixels (one tile by default; 0: one block per thread) as they
+finish, so a thread whose pixels are cheap (sky) takes more of them than one whose pixels are
+expensive (glass). The other per-pixel passes (whitted, the AOVs) are Numba ``prange`` loops
+with ``numba.set_parallel_chunksize`` set to the same chunk, a schedule that did not balance
+(lecture 17). Every pixel's samples are numbered by the pixel's own counter and the random
 numbers depend on (seed, pixel, sample index, dimension) only, so the image is bit-identical
 whatever the thread count, tile size or pass schedule (for adaptive sampling: as long as the
 schedule is fixed, i.e. when it stops at a sample count alone).
@@ -322,8 +324,9 @@ def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed
     tile : int
         Tile edge in pixels for the pixel order (0: scanlines).
     chunk : int, optional
-        Pixels a thread takes at a time (``numba.set_parallel_chunksize``); default one tile,
-        0 is Numba's static split into one block per thread.
+        Pixels a thread takes at a time (``numba.set_parallel_chunksize``, which the path
+        tracers' work queue reads too); default one tile, 0 is the static split into one block
+        per thread.
     pass_seconds : float
         Target duration of a pass.
     min_spp : int
@@ -399,7 +402,9 @@ def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed
     try:
         n_threads = set_threads(threads)
         prev_chunk = numba.set_parallel_chunksize(tile * tile if chunk is None and tile else (chunk or 0))
-        cold = cache_is_cold(integ.render_pass if integ.kind == "pixel" else None)
+        # a pass run by raylab._jit.parallel_blocks names its compiled kernel
+        kernel = getattr(integ.render_pass, "kernel", integ.render_pass) if integ.kind == "pixel" else None
+        cold = cache_is_cold(kernel)
         if cold and progress:   # the first render of this version of raylab: say why it is silent for a while
             print(f"raylab: compiling kernels (first run only, about {cold_compile_estimate()} s)…",
                   file=sys.stderr, flush=True)

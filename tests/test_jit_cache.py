@@ -1,5 +1,7 @@
 """The kernel cache folder is keyed by the whole source tree, so a changed callee in another
 file can never leave a stale compiled caller behind."""
+import threading
+
 import numba
 
 from raylab import _jit
@@ -90,3 +92,54 @@ def test_garbage_collector_is_paused_while_numba_compiles_and_restored():
             gc.enable()
     finally:
         event.unregister("numba:compile", spy)
+
+
+@numba.njit(nogil=True)
+def _mark_blocks(counter, size, out, who):
+    n = out.shape[0]
+    lo, hi = _jit.take_block(counter, size, n)
+    while lo < n:
+        for i in range(lo, hi):
+            out[i] += 1
+            who[i] = lo
+        lo, hi = _jit.take_block(counter, size, n)
+
+
+def test_parallel_blocks_covers_every_item_once_in_blocks_of_the_chunk():
+    """The work queue behind the path tracers' pass: every item exactly once, in blocks of
+    ``get_parallel_chunksize()`` (chunk 0: one block per thread), at 1 and 2 threads."""
+    import numpy as np
+    prev_threads, prev_chunk = numba.get_num_threads(), numba.get_parallel_chunksize()
+    try:
+        for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
+            numba.set_num_threads(threads)
+            for n, chunk in ((0, 4), (1, 0), (7, 0), (1000, 0), (100_000, 256), (1000, 1), (5, 16)):
+                numba.set_parallel_chunksize(chunk)
+                out, who = np.zeros(n, np.int64), np.full(n, -1, np.int64)
+                _jit.parallel_blocks(_mark_blocks, n, (), (out, who))
+                assert (out == 1).all(), (threads, n, chunk)
+                size = max(1, chunk if chunk > 0 else -(-n // threads))
+                assert (who == (np.arange(n) // size) * size).all(), (threads, n, chunk)
+    finally:
+        numba.set_num_threads(prev_threads)
+        numba.set_parallel_chunksize(prev_chunk)
+
+
+def test_parallel_blocks_raises_an_error_after_all_threads_stop():
+    import numpy as np
+    import pytest
+
+    def kernel(counter, size, out):
+        if threading.current_thread() is threading.main_thread():
+            raise ValueError("the calling thread failed")
+        _mark_blocks(counter, size, out, np.zeros(out.shape[0], np.int64))
+
+    prev_threads, prev_chunk = numba.get_num_threads(), numba.get_parallel_chunksize()
+    try:
+        numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+        numba.set_parallel_chunksize(10)
+        with pytest.raises(ValueError, match="the calling thread failed"):
+            _jit.parallel_blocks(kernel, 100, (), (np.zeros(100, np.int64),))
+    finally:
+        numba.set_num_threads(prev_threads)
+        numba.set_parallel_chunksize(prev_chunk)

@@ -11,7 +11,8 @@ bit casts.
 * :func:`data_ptr`, :func:`data_ptr_f32`: the data pointer of a C-contiguous array (one machine
   word instead of an array's 7–9 per call);
 * :func:`prefetch`: ``llvm.prefetch`` of ``ptr[index]``;
-* :func:`f64_bits`, :func:`bits_f64`: reinterpret float64 ↔ int64 (C++ ``float_as_int``).
+* :func:`f64_bits`, :func:`bits_f64`: reinterpret float64 ↔ int64 (C++ ``float_as_int``);
+* :func:`fetch_add`: an atomic add on an int64 array element (a work queue's counter).
 """
 from llvmlite import ir
 from numba import types
@@ -154,3 +155,25 @@ def bits_f64(typingctx, i):
         return builder.bitcast(v, ir.DoubleType())
 
     return types.float64(i), codegen
+
+
+# ---- atomics ---------------------------------------------------------------------------------------
+
+@intrinsic
+def fetch_add(typingctx, arr, index, value):
+    """``fetch_add(arr, i, v)``: add ``v`` to the int64 element ``arr[i]`` atomically and return
+    the value it had (LLVM ``atomicrmw add``, sequentially consistent): the shared counter of a
+    work queue whose threads run compiled code (:func:`raylab._jit.parallel_blocks`)."""
+    if not (isinstance(arr, types.Array) and arr.dtype == types.int64 and isinstance(index, types.Integer)
+            and isinstance(value, types.Integer)):
+        return None
+
+    def codegen(context, builder, signature, args):
+        a, i, v = args
+        ary = context.make_array(signature.args[0])(context, builder, a)
+        i = context.cast(builder, i, signature.args[1], types.intp)
+        v = context.cast(builder, v, signature.args[2], types.int64)
+        ptr = cgutils.get_item_pointer(context, builder, signature.args[0], ary, [i])
+        return builder.atomic_rmw("add", ptr, v, "seq_cst")
+
+    return types.int64(arr, index, value), codegen

@@ -80,7 +80,9 @@ class Integrator:
     name : str
         The name users type (``--integrator NAME``).
     render_pass : callable
-        The module-level ``@pjit`` pass (contract in the module docstring).
+        The pass (contract in the module docstring): a module-level ``@pjit`` ``prange`` loop,
+        or a function that runs a compiled block kernel over ``raylab._jit.parallel_blocks``
+        and names it in its ``kernel`` attribute (the path tracers).
     make_params : callable
         ``make_params(frozen, opts) -> NamedTuple`` of the pass's parameters.
     unbiased : bool
