@@ -156,11 +156,11 @@ def convert_density(scene, pdf_w, p_from, vf, vi, j):
 # ---------------------------------------------------------------------------------------------
 
 @njit(_nrt=False)
-def _densities_along(scene, vf, vi, q, w, pdf_w):
+def _densities_along(scene, vf, vi, q, w):
     """Solid-angle density with which vertex ``q`` sends its walk along the unit direction ``w``
-    (towards the next vertex, computed from the two positions), and the reverse density of the
-    vertex before ``q`` through ``q`` recomputed with ``w`` (set in ``vf``). ``pdf_w`` is the
-    density the walk sampled with, returned unchanged for a vertex whose lobe was a delta."""
+    (towards the next vertex, computed from the two positions; for a delta lobe the cosine that
+    stands for it), and the reverse density of the vertex before ``q`` through ``q`` recomputed
+    with ``w`` (set in ``vf``)."""
     if vi[q, TYPE] == V_LIGHT:
         return emission_pdf(scene, vi[q, EM], get3(vf, q, P), get3(vf, q, NG), w)[1]
     ng = get3(vf, q, NG)
@@ -264,7 +264,7 @@ def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o,
             dn = normalize(sub(p, get3(vf, n - 1, P)))
             if max(abs(dn[0] - d[0]), abs(dn[1] - d[1]), abs(dn[2] - d[2])) > DRIFT_TOL:
                 wo = neg(dn)
-                pdf_w = _densities_along(scene, vf, vi, n - 1, dn, pdf_w)
+                pdf_w = _densities_along(scene, vf, vi, n - 1, dn)
         m = scene.prim_mat[prim]
         set3(vf, n, P, p)
         set3(vf, n, NG, ng)
