@@ -203,6 +203,22 @@ def parallel_blocks(kernel, n, head, tail):
         f.result()
 
 
+def block_pass(kernel, doc):
+    """A render pass (the registry's contract) that runs the work-queue kernel
+    ``kernel(scene, cam, smp, params, pix, start, n, counter, size, acc_sum, acc_sq, acc_bad,
+    acc_rays)`` over the listed pixels with :func:`parallel_blocks`; the compiled kernel is the
+    pass's ``kernel`` attribute (what :func:`cache_is_cold` asks about)."""
+    def render_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
+        parallel_blocks(kernel, pix.shape[0], (scene, cam, smp, params, pix, start, n),
+                        (acc_sum, acc_sq, acc_bad, acc_rays))
+
+    render_pass.kernel = kernel
+    render_pass.__doc__ = doc
+    render_pass.__name__ = render_pass.__qualname__ = kernel.__name__.lstrip("_").replace("_blocks", "_pass")
+    render_pass.__module__ = kernel.__module__
+    return render_pass
+
+
 @njit(inline="always")
 def take_block(counter, size, n):
     """The next block [lo, hi) of a :func:`parallel_blocks` queue over ``range(n)``; lo ≥ n when

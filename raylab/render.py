@@ -21,12 +21,10 @@ Parallelism (§17)
 -----------------
 A pass is one call of the integrator's parallel loop over a list of pixel ids ordered tile by
 tile (16×16 by default, :func:`tile_order`), so neighbouring iterations trace coherent rays.
-The path tracers' pass is a work queue (:func:`raylab._jit.parallel_blocks`): threads take
-the next block of ``chunk`` pixels (one tile by default; 0: one block per thread) as they
-finish, so a thread whose pixels are cheap (sky) takes more of them than one whose pixels are
-expensive (glass). The other per-pixel passes (whitted, the AOVs) are Numba ``prange`` loops
-with ``numba.set_parallel_chunksize`` set to the same chunk, a schedule that did not balance
-(lecture 17). Every pixel's samples are numbered by the pixel's own counter and the random
+A pass is a work queue (:func:`raylab._jit.parallel_blocks`): threads take the next block of
+``chunk`` pixels (one tile by default; 0: one block per thread) as they finish, so a thread
+whose pixels are cheap (sky) takes more of them than one whose pixels are expensive (glass).
+Every pixel's samples are numbered by the pixel's own counter and the random
 numbers depend on (seed, pixel, sample index, dimension) only, so the image is bit-identical
 whatever the thread count, tile size or pass schedule (for adaptive sampling: as long as the
 schedule is fixed, i.e. when it stops at a sample count alone).
@@ -324,9 +322,8 @@ def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed
     tile : int
         Tile edge in pixels for the pixel order (0: scanlines).
     chunk : int, optional
-        Pixels a thread takes at a time (``numba.set_parallel_chunksize``, which the path
-        tracers' work queue reads too); default one tile, 0 is the static split into one block
-        per thread.
+        Pixels a thread takes at a time (``numba.set_parallel_chunksize``, which the passes'
+        work queue reads); default one tile, 0 is the static split into one block per thread.
     pass_seconds : float
         Target duration of a pass.
     min_spp : int

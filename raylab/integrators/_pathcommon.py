@@ -54,7 +54,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from raylab._jit import njit, parallel_blocks, take_block
+from raylab._jit import block_pass, njit, take_block
 from raylab.accel.bvh import intersect, occluded
 from raylab.core.vec import dot, hadamard, madd, max_comp, mul, neg, to_world
 from raylab.core.frame import onb_duff
@@ -433,41 +433,26 @@ def _pixel_samples_mis(scene, cam, smp, params, pixel, start, n, acc_sum, acc_sq
 
 @njit(_nrt=False)
 def _path_blocks(scene, cam, smp, params, pix, start, n, counter, size, acc_sum, acc_sq, acc_bad, acc_rays):
-    m = pix.shape[0]
-    lo, hi = take_block(counter, size, m)
-    while lo < m:
+    lo, hi = take_block(counter, size, pix.shape[0])
+    while lo < hi:
         for k in range(lo, hi):
             _pixel_samples(scene, cam, smp, params, pix[k], start[k], n, acc_sum, acc_sq, acc_bad, acc_rays)
-        lo, hi = take_block(counter, size, m)
+        lo, hi = take_block(counter, size, pix.shape[0])
 
 
 @njit(_nrt=False)
 def _path_blocks_mis(scene, cam, smp, params, pix, start, n, counter, size, acc_sum, acc_sq, acc_bad, acc_rays):
-    m = pix.shape[0]
-    lo, hi = take_block(counter, size, m)
-    while lo < m:
+    lo, hi = take_block(counter, size, pix.shape[0])
+    while lo < hi:
         for k in range(lo, hi):
             _pixel_samples_mis(scene, cam, smp, params, pix[k], start[k], n, acc_sum, acc_sq, acc_bad, acc_rays)
-        lo, hi = take_block(counter, size, m)
+        lo, hi = take_block(counter, size, pix.shape[0])
 
 
-def path_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
-    """Render pass of every PT variant (registry contract): ``n`` samples for each listed pixel,
-    the strategy read from ``params.strategy`` at run time, the pixels taken in blocks by the
-    threads (:func:`raylab._jit.parallel_blocks`: no parallel-loop compile, a balanced
-    schedule, the same image at any thread count)."""
-    parallel_blocks(_path_blocks, pix.shape[0], (scene, cam, smp, params, pix, start, n),
-                    (acc_sum, acc_sq, acc_bad, acc_rays))
+path_pass = block_pass(_path_blocks, """Render pass of every PT variant (registry contract): ``n``
+samples for each listed pixel, the strategy read from ``params.strategy`` at run time, the
+pixels taken in blocks by the threads (:func:`raylab._jit.parallel_blocks`: no parallel-loop
+compile, a balanced schedule, the same image at any thread count).""")
 
-
-path_pass.kernel = _path_blocks
-"""The compiled kernel behind the pass (what ``raylab._jit.cache_is_cold`` asks about)."""
-
-
-def path_pass_mis(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
-    """Render pass of ``pt-mis`` with the strategy compiled in (see module docstring)."""
-    parallel_blocks(_path_blocks_mis, pix.shape[0], (scene, cam, smp, params, pix, start, n),
-                    (acc_sum, acc_sq, acc_bad, acc_rays))
-
-
-path_pass_mis.kernel = _path_blocks_mis
+path_pass_mis = block_pass(_path_blocks_mis, """Render pass of ``pt-mis`` with the strategy compiled
+in (see module docstring).""")

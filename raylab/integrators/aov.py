@@ -4,8 +4,8 @@ Arbitrary output variables show what the first camera hit sees, so a scene's geo
 normals and materials can be checked before any light transport runs. They are also the worked
 example of the render-pass pattern in :mod:`raylab.integrators.common`: a module-level
 radiance-like function (:func:`aov_sample`, ``inline="always"``), a per-pixel sample loop
-(:func:`aov_pixel`) and one ``@pjit`` pass (:func:`aov_pass`) that loops ``prange`` over the
-listed pixels.
+(:func:`aov_pixel`) and one pass (:func:`aov_pass`) whose threads take the listed pixels in
+blocks (:func:`raylab._jit.parallel_blocks`).
 
 The four share one pass and one parameter tuple (``AOVParams.mode`` picks the quantity), so all
 four cost a single Numba compile; the branch is uniform over a pass, which costs nothing
@@ -31,9 +31,8 @@ import math
 from functools import partial
 from typing import NamedTuple
 
-from numba import prange
 
-from raylab._jit import njit, pjit
+from raylab._jit import block_pass, njit, take_block
 from raylab.accel.bvh import intersect, occluded
 from raylab.camera import camera_tmax
 from raylab.core.frame import onb_duff
@@ -108,14 +107,18 @@ def aov_pixel(scene, cam, smp, params, pixel, start, n, acc_sum, acc_sq, acc_bad
         acc_rays[pixel] += rays
 
 
-@pjit
-def aov_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
-    """Render pass of the AOV integrators (contract: ``raylab.integrators.registry``).
+@njit(_nrt=False)
+def _aov_blocks(scene, cam, smp, params, pix, start, n, counter, size, acc_sum, acc_sq, acc_bad, acc_rays):
+    lo, hi = take_block(counter, size, pix.shape[0])
+    while lo < hi:
+        for k in range(lo, hi):
+            aov_pixel(scene, cam, smp, params, pix[k], start[k], n, acc_sum, acc_sq, acc_bad, acc_rays)
+        lo, hi = take_block(counter, size, pix.shape[0])
 
-    Adds ``n`` samples to each pixel in ``pix``; sample ``start[k] + j`` of pixel ``pix[k]``.
-    """
-    for k in prange(pix.shape[0]):
-        aov_pixel(scene, cam, smp, params, pix[k], start[k], n, acc_sum, acc_sq, acc_bad, acc_rays)
+
+aov_pass = block_pass(_aov_blocks, """Render pass of the AOV integrators (contract:
+``raylab.integrators.registry``): ``n`` samples for each pixel in ``pix``, sample ``start[k] + j``
+of pixel ``pix[k]``, the pixels in blocks over the threads (:func:`raylab._jit.parallel_blocks`).""")
 
 
 def _default_ao_distance(arrays):

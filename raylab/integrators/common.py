@@ -2,16 +2,16 @@
 
 Lecture §9 ("what to accumulate and when to stop"): a pixel keeps the sum of its samples and
 the sum of their squares, so its mean, its sample variance D and its standard error
-σ = sqrt(D / n) can be read at any time. Lecture §17: the pass is parallel over pixels with
-``prange``; because each pixel's samples are numbered by the pixel's own sample count and the
-random numbers depend only on (seed, pixel, sample index, dimension), the image is the same for
-any number of threads.
+σ = sqrt(D / n) can be read at any time. Lecture §17: the pass is parallel over pixels (a
+work queue of pixel blocks, :func:`raylab._jit.parallel_blocks`); because each pixel's samples
+are numbered by the pixel's own sample count and the random numbers depend only on (seed,
+pixel, sample index, dimension), the image is the same for any number of threads.
 
 Writing an integrator pass
 --------------------------
 Numba does not cache a dispatcher passed as an argument, nor a closure made by a factory, so
 there is no generic pass that takes a radiance function. Each integrator module writes its own
-small ``@pjit`` pass and per-pixel loop around its own module-level radiance function::
+small block kernel and per-pixel loop around its own module-level radiance function::
 
     @njit(inline="always")
     def my_radiance(scene, smp, pixel, index, o, d, params):   # dims 2, 3, ... -> (RGB, rays)
@@ -26,11 +26,18 @@ small ``@pjit`` pass and per-pixel loop around its own module-level radiance fun
             accumulate(acc_sum, acc_sq, acc_bad, pixel, L)
             acc_rays[pixel] += rays             # rays traced, for the benchmarks
 
-    @pjit
-    def my_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
-        for k in prange(pix.shape[0]):          # one listed pixel per iteration: no write races
-            my_pixel(scene, cam, smp, params, pix[k], start[k], n, acc_sum, acc_sq, acc_bad, acc_rays)
+    @njit
+    def _my_blocks(scene, cam, smp, params, pix, start, n, counter, size, acc_sum, acc_sq, acc_bad, acc_rays):
+        lo, hi = take_block(counter, size, pix.shape[0])    # this thread's next block of pixels
+        while lo < hi:
+            for k in range(lo, hi):             # a listed pixel is in one block only: no write races
+                my_pixel(scene, cam, smp, params, pix[k], start[k], n, acc_sum, acc_sq, acc_bad, acc_rays)
+            lo, hi = take_block(counter, size, pix.shape[0])
 
+    my_pass = block_pass(_my_blocks, "Render pass of my integrator.")
+
+(``block_pass`` and ``take_block`` from :mod:`raylab._jit`; a ``@pjit`` function with a
+``prange`` loop over the pixels fulfils the same contract, as ``examples/my_integrator.py`` shows)
 and the module registers it::
 
     register(Integrator("my", my_pass, make_my_params, unbiased=True, description="..."))
@@ -38,10 +45,9 @@ and the module registers it::
 Why three levels (measured on the AOVs, cornell 128², 1 thread): with the radiance function
 called, not inlined, a ``normals`` sample took twice as long (1.5 vs 3.0 M samples/s) — a
 Numba call passes the ``SceneArrays`` tuple (≈ 30 arrays, hundreds of scalars) as flattened
-arguments, and LLVM does not inline a function that big. ``inline="always"`` inlines at Numba's IR level, and IR-inlining a tuple-returning
-function straight into a ``prange`` body trips Numba's parfor array analysis ("Dimension
-mismatch"), so the inlining happens in the serial per-pixel function, which the parallel loop
-calls once per pixel. For the same reason ``camera_sample`` and ``accumulate`` are plain
+arguments, and LLVM does not inline a function that big. ``inline="always"`` inlines at Numba's
+IR level, into the per-pixel function, which the block kernel calls once per pixel (in a
+``prange`` body that inlining trips Numba's parfor array analysis, "Dimension mismatch"). For the same reason ``camera_sample`` and ``accumulate`` are plain
 ``@njit`` (small arguments: LLVM inlines them).
 
 ``raylab/integrators/aov.py`` is the worked example. The renderer decides which pixels a pass

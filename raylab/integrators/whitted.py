@@ -44,9 +44,8 @@ References
 from typing import NamedTuple
 
 import numpy as np
-from numba import prange
 
-from raylab._jit import njit, pjit
+from raylab._jit import block_pass, njit, take_block
 from raylab.accel.bvh import intersect, occluded
 from raylab.core.vec import dot, hadamard, max_comp, mul, neg
 from raylab.geometry.offset import offset_ray_origin
@@ -243,22 +242,29 @@ def whitted_radiance(scene, smp, stream, index, o, d, params, so, sd, sw, sdep):
     return (r, g, b, rays)
 
 
-@pjit
-def whitted_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
-    """Render pass of ``whitted`` (contract: ``raylab.integrators.registry``)."""
+@njit
+def _whitted_blocks(scene, cam, smp, params, pix, start, n, counter, size, acc_sum, acc_sq, acc_bad, acc_rays):
     cap = params.max_depth + 2   # depth-first: at most one pending sibling per level
-    for k in prange(pix.shape[0]):
-        so = np.empty((cap, 3))
-        sd = np.empty((cap, 3))
-        sw = np.empty((cap, 3))
-        sdep = np.empty(cap, dtype=np.int64)
-        pixel = pix[k]
-        for j in range(n):
-            index = start[k] + j
-            o, d = camera_sample(cam, smp, pixel, index)
-            L = whitted_radiance(scene, smp, pixel, index, o, d, params, so, sd, sw, sdep)
-            accumulate(acc_sum, acc_sq, acc_bad, pixel, (L[0], L[1], L[2]))
-            acc_rays[pixel] += L[3]
+    so = np.empty((cap, 3))      # this thread's ray stack, reused for every pixel it takes
+    sd = np.empty((cap, 3))
+    sw = np.empty((cap, 3))
+    sdep = np.empty(cap, dtype=np.int64)
+    lo, hi = take_block(counter, size, pix.shape[0])
+    while lo < hi:
+        for k in range(lo, hi):
+            pixel = pix[k]
+            for j in range(n):
+                index = start[k] + j
+                o, d = camera_sample(cam, smp, pixel, index)
+                L = whitted_radiance(scene, smp, pixel, index, o, d, params, so, sd, sw, sdep)
+                accumulate(acc_sum, acc_sq, acc_bad, pixel, (L[0], L[1], L[2]))
+                acc_rays[pixel] += L[3]
+        lo, hi = take_block(counter, size, pix.shape[0])
+
+
+whitted_pass = block_pass(_whitted_blocks, """Render pass of ``whitted`` (contract:
+``raylab.integrators.registry``; the pixels in blocks over the threads,
+:func:`raylab._jit.parallel_blocks`).""")
 
 
 def make_whitted_params(frozen, opts):
