@@ -176,7 +176,7 @@ def parallel_blocks(kernel, n, head, tail):
     or the threads would take turns.
 
     This is the parallel loop ``prange`` would give, without the parallel-loop compile (about
-    3 s of pt-mis's 30 s cold start, measured in alternating runs), and with a schedule that
+    2 s of pt-mis's 28 s cold start, measured in alternating runs), and with a schedule that
     balances, which ``prange`` with ``set_parallel_chunksize`` did not (lecture 17). A queue
     served from Python, one kernel call per block, lost 5–10 % at one tile a block and 90 % at
     one pixel (threads waiting for the GIL between blocks); here Python is left once per thread
@@ -221,7 +221,7 @@ def block_pass(kernel, doc):
 
 @njit(inline="always")
 def take_block(counter, size, n):
-    """The next block [lo, hi) of a :func:`parallel_blocks` queue over ``range(n)``; lo ≥ n when
-    the queue is empty."""
+    """The next block [lo, hi) of a :func:`parallel_blocks` queue over ``range(n)``; empty
+    (lo ≥ hi) when none is left."""
     lo = fetch_add(counter, 0, 1) * size
     return lo, min(n, lo + size)
