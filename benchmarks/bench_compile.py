@@ -5,6 +5,7 @@ Usage::
     python benchmarks/bench_compile.py                          # cornell, pt-mis
     python benchmarks/bench_compile.py --integrator bdpt --scene caustic
     python benchmarks/bench_compile.py --markdown figures/compile_profile.md
+    python benchmarks/bench_compile.py --write-plans              # raylab/compile_plans.json
 
 A fresh Python process with an empty kernel cache (``RAYLAB_CACHE_DIR``) renders 32² at one sample
 per pixel while Numba's event API records every ``numba:compile`` event (one per compiled
@@ -13,6 +14,9 @@ the LLVM lock. The report gives each dispatcher's total and *self* time (its tot
 callees compiled inside it), the tree down to ``--min-seconds``, and the split between LLVM and
 Numba's own typing and lowering. ``bench_render.py`` measures the cold and cached first render
 as a user sees it; this script says which kernels to attack.
+
+``--write-plans`` records, from such a cold compile of each of ``PLAN_INTEGRATORS``, the plan
+``raylab._prewarm`` splits a cold start with between two processes.
 
 Functions compiled with ``inline="always"`` do not appear on their own: Numba types them again
 inside every caller, so their cost is in the caller's self time.
@@ -25,7 +29,7 @@ import sys
 import tempfile
 
 CHILD = r"""
-import json, sys, time
+import base64, json, pickle, sys, time
 from numba.core import event
 t0 = time.perf_counter()
 from raylab.render import render
@@ -50,29 +54,99 @@ def intervals(buf):
         d = ts - start
         if stack:
             stack[-1][2] += d
-        name = ""
+        name, module, qualname, args = "", "", "", None
         if ev.data and "dispatcher" in ev.data:
             f = ev.data["dispatcher"].py_func
-            name = f.__module__ + "." + f.__qualname__
-        out.append({"start": start, "depth": len(stack), "total": d, "self": d - child, "name": name})
+            module, qualname = f.__module__, f.__qualname__
+            name = module + "." + qualname
+            try:                # the argument types, for a compile plan (raylab._prewarm)
+                args = base64.b64encode(pickle.dumps(tuple(ev.data["args"]))).decode()
+            except Exception:   # e.g. a type that refers to a function object
+                args = None
+        out.append({"start": start, "depth": len(stack), "total": d, "self": d - child, "name": name,
+                    "module": module, "qualname": qualname, "args": args,
+                    "signature": str(tuple(ev.data["args"])) if args else ""})
     return sorted(out, key=lambda e: e["start"])
 
 comp = intervals(bufs[0].buffer)
 llvm = sum(e["total"] for e in intervals(bufs[1].buffer) if e["depth"] == 0)
+from raylab.render import prepare_scene
 print(json.dumps({"import_s": t_import, "wall_s": wall, "compile_s": r.compile_time, "llvm_s": llvm,
-                  "events": comp}))
+                  "arrays": type(prepare_scene(sys.argv[1]).arrays).__name__, "events": comp}))
 """
 
 
 def profile(scene, integrator):
     """Run the child in a fresh process with an empty cache; return its JSON record."""
     with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, RAYLAB_CACHE_DIR=cache)
+        env = dict(os.environ, RAYLAB_CACHE_DIR=cache, RAYLAB_COMPILE_HELPER="0")
         proc = subprocess.run([sys.executable, "-c", CHILD, scene, integrator], env=env,
                               capture_output=True, text=True)
     if proc.returncode != 0:
         sys.exit(f"bench_compile: the child process failed:\n{proc.stderr.strip()}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+PLAN_INTEGRATORS = ["pt-mis", "whitted", "bdpt"]
+"""Integrators with a compile plan: the README's first render and the lectures' most common ones."""
+
+
+def children(events, k):
+    """Indices of the events compiled directly inside event ``k``."""
+    e = events[k]
+    end = e["start"] + e["total"]
+    return [j for j in range(k + 1, len(events)) if events[j]["depth"] == e["depth"] + 1
+            and e["start"] <= events[j]["start"] <= end]
+
+
+def make_plan(rec, share=0.5):
+    """A compile plan (``raylab._prewarm``) from a cold compile's events.
+
+    From the longest top-level compile, follow the *chain* of callees that each hold more than
+    ``share`` of their caller's time and spend more than ``share`` of theirs in their own
+    callees; the other raylab callees of every chain member (those with
+    picklable argument types) are the units, which two processes can compile apart. The chain
+    itself is left to the render's own compile."""
+    events = rec["events"]
+    k = max((j for j, e in enumerate(events) if e["depth"] == 0), key=lambda j: events[j]["total"])
+    top = events[k]
+    picked = []
+    chain = [top]
+    while True:
+        kids = children(events, k)
+        big = max(kids, key=lambda j: events[j]["total"], default=None)
+        # go down into a callee that holds most of the time and spends it in its own callees
+        deeper = (big is not None and events[big]["total"] > share * events[k]["total"]
+                  and events[big]["self"] < share * events[big]["total"])
+        picked += [j for j in kids if not (deeper and j == big)]
+        if not deeper:
+            break
+        k = big
+        chain.append(events[k])
+    units = []
+    for j in sorted(picked):
+        e = events[j]
+        if e["module"].startswith("raylab.") and "<locals>" not in e["qualname"] and e["args"]:
+            units.append({"row": len(units), "module": e["module"], "qualname": e["qualname"],
+                          "signature": e["signature"], "args": e["args"], "seconds": round(e["total"], 3)})
+    bvh = sum(e["total"] for e in events if e["depth"] == 0 and e["module"].startswith("raylab.accel"))
+    return {"top": {"module": top["module"], "qualname": top["qualname"]}, "arrays": rec["arrays"],
+            "chain": [e["name"] for e in chain], "bvh_seconds": round(bvh, 3), "units": units}
+
+
+def write_plans(integrators, scene, path):
+    """Record a plan per integrator (each from a cold compile in a fresh process) into ``path``."""
+    import numba
+    plans = {}
+    for name in integrators:
+        rec = profile(scene, name)
+        plans[name] = make_plan(rec)
+        print(f"{name}: {len(plans[name]['units'])} units, "
+              f"{sum(u['seconds'] for u in plans[name]['units']):.1f} s of {rec['compile_s']:.1f} s compiling")
+    with open(path, "w") as fh:
+        json.dump({"numba": numba.__version__, "scene": scene, "plans": plans}, fh, indent=1)
+        fh.write("\n")
+    print(f"wrote {path}")
 
 
 def report(rec, scene, integrator, min_seconds):
@@ -107,7 +181,13 @@ def main(argv=None):
     ap.add_argument("--integrator", default="pt-mis")
     ap.add_argument("--min-seconds", type=float, default=0.25, help="smallest tree entry shown")
     ap.add_argument("--markdown", help="also write the report to this file")
+    ap.add_argument("--write-plans", action="store_true",
+                    help="record the compile plans of PLAN_INTEGRATORS into raylab/compile_plans.json")
     args = ap.parse_args(argv)
+    if args.write_plans:
+        from raylab._prewarm import PLANS_FILE
+        write_plans(PLAN_INTEGRATORS, args.scene, PLANS_FILE)
+        return
     text = report(profile(args.scene, args.integrator), args.scene, args.integrator, args.min_seconds)
     print(text)
     if args.markdown:

@@ -59,10 +59,10 @@ def _cache_dir():
 CACHE_DIR = _cache_dir()
 numba.config.CACHE_DIR = CACHE_DIR
 
-COLD_COMPILE_SECONDS = 60
+COLD_COMPILE_SECONDS = 20
 """What the first render costs in compiling when this machine has not measured it yet: the
-compile probe of ``raylab render cornell`` (pt-mis) took 57–59 s on 2 cores with other work
-running, and 122 s under a load average of 5; see :func:`cold_compile_estimate`."""
+compile of ``raylab render cornell`` (pt-mis, with the compile helper of ``raylab._prewarm``)
+took 15–17 s on 2 cores, and twice that on a loaded machine; see :func:`cold_compile_estimate`."""
 
 
 def _compile_record():

@@ -51,6 +51,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
+from raylab import _prewarm
 from raylab._jit import cache_is_cold, cold_compile_estimate, record_cold_compile, set_threads
 from raylab.film import (PEAK_BYTES_PER_PIXEL, Film, bad_sample_message, check_film_memory,  # noqa: F401
                          finish_accumulators, format_bytes, mean_relative_error)
@@ -370,29 +371,35 @@ def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed
     if adaptive and integ.kind != "pixel":
         raise ValueError(f"render: adaptive sampling needs a per-pixel integrator; {integrator!r} is "
                          f"iterative ({integ.spp_means})")
-    frozen = prepare_scene(scene, width, height, max_depth, rr_depth)
-    cam = frozen.camera
+    # a cold start: a helper process compiles part of the kernels while the scene is built
+    helper = _prewarm.start(integrator, builds_scene=not hasattr(scene, "arrays"), threads=threads)
     try:
-        check_film_memory(cam.width, cam.height)
-    except ValueError as e:
-        src = getattr(frozen, "source", None) or getattr(frozen, "name", None)
-        if width is not None or height is not None:
-            raise ValueError(f"{src}: {e} (the size set by the width/height override)") from None
-        film = ' <film type="hdrfilm">:' if str(src).lower().endswith(".xml") else ""
-        raise ValueError(f"{src}:{film} {e}") from None
-    check_clip_planes(frozen)
-    if spp is None and time_budget is None and rel_error is None:
-        spp = _check_int("scene spp", frozen.settings.get("spp") or DEFAULT_SPP, 1)
+        frozen = prepare_scene(scene, width, height, max_depth, rr_depth)
+        cam = frozen.camera
+        try:
+            check_film_memory(cam.width, cam.height)
+        except ValueError as e:
+            src = getattr(frozen, "source", None) or getattr(frozen, "name", None)
+            if width is not None or height is not None:
+                raise ValueError(f"{src}: {e} (the size set by the width/height override)") from None
+            film = ' <film type="hdrfilm">:' if str(src).lower().endswith(".xml") else ""
+            raise ValueError(f"{src}:{film} {e}") from None
+        check_clip_planes(frozen)
+        if spp is None and time_budget is None and rel_error is None:
+            spp = _check_int("scene spp", frozen.settings.get("spp") or DEFAULT_SPP, 1)
 
-    from raylab.sampling.sampler import make_sampler
-    first_sample = _check_int("first_sample", first_sample, 0, allow_none=False)
-    smp = make_sampler(sampler, seed=seed, spp=sampler_spp or (spp if spp is not None else 1))
-    user_opts = dict(opts)
-    full_opts = dict(user_opts, max_depth=max_depth, rr_depth=rr_depth, features=scene_features(frozen))
-    params = integ.make_params(frozen, full_opts)
-    film = Film(int(cam.width), int(cam.height))
-    ctx = RenderContext(frozen, frozen.arrays, cam, smp, params, film, seed, integrator, first_sample)
-
+        from raylab.sampling.sampler import make_sampler
+        first_sample = _check_int("first_sample", first_sample, 0, allow_none=False)
+        smp = make_sampler(sampler, seed=seed, spp=sampler_spp or (spp if spp is not None else 1))
+        user_opts = dict(opts)
+        full_opts = dict(user_opts, max_depth=max_depth, rr_depth=rr_depth, features=scene_features(frozen))
+        params = integ.make_params(frozen, full_opts)
+        film = Film(int(cam.width), int(cam.height))
+        ctx = RenderContext(frozen, frozen.arrays, cam, smp, params, film, seed, integrator, first_sample)
+    except BaseException:
+        if helper is not None:
+            helper.cancel()
+        raise
     setup_time = _time.perf_counter() - t_setup
     prev_threads = numba.get_num_threads()
     prev_chunk = None
@@ -405,6 +412,7 @@ def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed
         if cold and progress:   # the first render of this version of raylab: say why it is silent for a while
             print(f"raylab: compiling kernels (first run only, about {cold_compile_estimate()} s)…",
                   file=sys.stderr, flush=True)
+        ahead = helper.finish(ctx.arrays) if helper is not None else 0.0
         bar = Progress(film.n_pixels, total=spp * film.n_pixels if spp is not None else None,
                        time_budget=time_budget, rel_error=rel_error, quiet=not progress,
                        desc=integrator if integ.kind == "pixel" else f"{integrator} (spp = iterations)")
@@ -415,6 +423,7 @@ def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed
             bar.note("compiling kernels…")
         try:
             compile_time, elapsed, passes, state = run(integ, ctx, sched, bar, progress, tile, adaptive)
+            compile_time += ahead
         except MemoryError as e:   # the integrator's own buffers (photons, chains, splats): one clear line
             bar.discard()
             opts_given = ", ".join(f"{k}={v!r}" for k, v in sorted(user_opts.items())) or "none"
@@ -424,6 +433,8 @@ def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed
         if cold and compile_time > 5.0:
             record_cold_compile(compile_time)
     finally:
+        if helper is not None:
+            helper.cancel()
         numba.set_num_threads(prev_threads)
         if prev_chunk is not None:
             numba.set_parallel_chunksize(prev_chunk)

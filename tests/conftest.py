@@ -5,6 +5,10 @@ import pathlib
 import numpy as np
 import pytest
 
+# The suite runs two workers (pytest -n 2) on two cores: a compile helper per cold render
+# (raylab._prewarm) would only compete with them. tests/test_prewarm.py turns it on where it tests it.
+os.environ["RAYLAB_COMPILE_HELPER"] = "0"
+
 SHARED = pathlib.Path(os.environ.get("RAYLAB_SHARED", pathlib.Path(__file__).resolve().parents[1].parent / "shared"))
 
 
