@@ -60,7 +60,7 @@ def intervals(buf):
             module, qualname = f.__module__, f.__qualname__
             name = module + "." + qualname
             try:                # the argument types, for a compile plan (raylab._prewarm)
-                args = base64.b64encode(pickle.dumps(tuple(ev.data["args"]))).decode()
+                args = [base64.b64encode(pickle.dumps(a)).decode() for a in ev.data["args"]]
             except Exception:   # e.g. a type that refers to a function object
                 args = None
         out.append({"start": start, "depth": len(stack), "total": d, "self": d - child, "name": name,
@@ -87,8 +87,9 @@ def profile(scene, integrator):
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-PLAN_INTEGRATORS = ["pt-mis", "whitted", "bdpt"]
-"""Integrators with a compile plan: the README's first render and the lectures' most common ones."""
+PLAN_INTEGRATORS = ["pt-mis", "whitted", "bdpt", "pt-lt", "lt", "pm", "sppm", "ic", "pssmlt-bdpt"]
+"""Integrators with a compile plan: the README's first render and each lecture's first method
+(pt-nee, pt-cosine and pt-uniform use pt-mis's: the same pass kernel)."""
 
 
 def children(events, k):
@@ -137,14 +138,17 @@ def make_plan(rec, share=0.5):
 def write_plans(integrators, scene, path):
     """Record a plan per integrator (each from a cold compile in a fresh process) into ``path``."""
     import numba
-    plans = {}
+    plans, types = {}, {}
     for name in integrators:
         rec = profile(scene, name)
-        plans[name] = make_plan(rec)
-        print(f"{name}: {len(plans[name]['units'])} units, "
-              f"{sum(u['seconds'] for u in plans[name]['units']):.1f} s of {rec['compile_s']:.1f} s compiling")
+        plan = plans[name] = make_plan(rec)
+        for u in plan["units"]:     # each argument type stored once (the scene's is ~2 kB)
+            u["args"] = [types.setdefault(a, len(types)) for a in u["args"]]
+        print(f"{name}: {len(plan['units'])} units, "
+              f"{sum(u['seconds'] for u in plan['units']):.1f} s of {rec['compile_s']:.1f} s compiling")
     with open(path, "w") as fh:
-        json.dump({"numba": numba.__version__, "scene": scene, "plans": plans}, fh, indent=1)
+        json.dump({"numba": numba.__version__, "scene": scene, "types": list(types), "plans": plans}, fh,
+                  indent=1)
         fh.write("\n")
     print(f"wrote {path}")
 

@@ -42,15 +42,25 @@ HELPER_TIMEOUT_SECONDS = 600
 
 
 def load_plans():
-    """The recorded plans, {integrator: plan}, or {} when there are none for this Numba."""
+    """The recorded plans, {integrator: plan}, or {} when there are none for this Numba. A unit's
+    ``args`` are indices into the file's table of pickled argument types; here they are
+    replaced by the types' pickles."""
     try:
         with open(PLANS_FILE) as fh:
             data = json.load(fh)
     except (OSError, ValueError):
         return {}
-    if data.get("numba") != numba.__version__:
+    try:
+        if data.get("numba") != numba.__version__:
+            return {}
+        types = data["types"]
+        plans = data["plans"]
+        for plan in plans.values():
+            for u in plan["units"]:
+                u["args"] = [types[k] for k in u["args"]]
+    except (AttributeError, KeyError, IndexError, TypeError):     # a file of another format
         return {}
-    return data.get("plans", {})
+    return plans
 
 
 def _dispatcher(unit):
@@ -64,9 +74,11 @@ def compile_units(units):
     """Compile each unit (a dispatcher and its argument types) into the kernel cache, or load it
     from there; a unit that no longer matches the code is skipped. Returns how many were done."""
     done = 0
+    types = {}
     for unit in units:
         try:
-            args = pickle.loads(base64.b64decode(unit["args"]))
+            args = tuple(types[a] if a in types else types.setdefault(a, pickle.loads(base64.b64decode(a)))
+                         for a in unit["args"])
             _dispatcher(unit).compile(args)
             done += 1
         except Exception:       # a stale plan entry: the render compiles what it needs itself
@@ -119,6 +131,20 @@ class Prewarm:
             self.proc.wait()
 
 
+def _plan_of_same_kernel(plans, integrator):
+    """The plan of another per-pixel integrator that runs the same pass kernel (pt-nee,
+    pt-cosine and pt-uniform run pt-mis's), or None."""
+    from raylab.integrators import registry
+    try:
+        f = registry.get(integrator).render_pass.kernel.py_func
+    except (ValueError, AttributeError):
+        return None
+    for plan in plans.values():
+        if (f.__module__, f.__qualname__) == (plan["top"]["module"], plan["top"]["qualname"]):
+            return plan
+    return None
+
+
 def start(integrator, builds_scene, threads=None):
     """Start the helper for ``integrator``'s plan when the kernel cache lacks the plan's top
     kernel; returns a :class:`Prewarm`, or None (no plan, the helper off, a render on one
@@ -130,7 +156,8 @@ def start(integrator, builds_scene, threads=None):
     from raylab.accel.bvh import _build_kernel
     if not enabled() or (threads if threads is not None else numba.config.NUMBA_NUM_THREADS) < 2:
         return None
-    plan = load_plans().get(integrator)
+    plans = load_plans()
+    plan = plans.get(integrator) or _plan_of_same_kernel(plans, integrator)
     if not plan or not plan.get("units"):
         return None
     try:

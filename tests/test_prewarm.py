@@ -10,13 +10,14 @@ import textwrap
 
 import numpy as np
 import pytest
+from numba.core import types
 
 from raylab import _prewarm
 
 
 def _unit(row, seconds, qualname="f"):
     return {"row": row, "module": "raylab.nowhere", "qualname": qualname, "seconds": seconds,
-            "args": base64.b64encode(pickle.dumps(())).decode()}
+            "args": [base64.b64encode(pickle.dumps(types.float64)).decode()]}
 
 
 def test_split_balances_the_shares_and_keeps_the_recorded_order():
@@ -34,7 +35,7 @@ def test_split_balances_the_shares_and_keeps_the_recorded_order():
 
 def test_a_stale_unit_is_skipped_not_an_error():
     stale = [_unit(0, 1.0, "gone"), dict(_unit(1, 1.0), module="raylab.render", qualname="render"),
-             dict(_unit(2, 1.0), args="not base64 of a pickle")]
+             dict(_unit(2, 1.0), args=["not base64 of a pickle"])]
     assert _prewarm.compile_units(stale) == 0
 
 
@@ -56,6 +57,13 @@ def test_the_plans_are_for_this_numba_and_name_real_kernels():
         assert [u["row"] for u in plan["units"]] == list(range(len(plan["units"])))
         for u in plan["units"]:
             assert hasattr(_prewarm._dispatcher(u), "compile"), (name, u["qualname"])
+
+
+def test_the_path_tracer_variants_use_pt_mis_plan():
+    plans = _prewarm.load_plans()
+    for name in ("pt-nee", "pt-cosine", "pt-uniform"):
+        assert _prewarm._plan_of_same_kernel(plans, name) is plans["pt-mis"], name
+    assert _prewarm._plan_of_same_kernel(plans, "normals") is None      # another pass kernel
 
 
 CHILD = textwrap.dedent(r"""
