@@ -132,16 +132,16 @@ class Prewarm:
 
 
 def _plan_of_same_kernel(plans, integrator):
-    """The plan of another per-pixel integrator that runs the same pass kernel (pt-nee,
-    pt-cosine and pt-uniform run pt-mis's), or None."""
+    """The name of the plan of another per-pixel integrator that runs the same pass kernel
+    (pt-nee, pt-cosine and pt-uniform run pt-mis's), or None."""
     from raylab.integrators import registry
     try:
         f = registry.get(integrator).render_pass.kernel.py_func
     except (ValueError, AttributeError):
         return None
-    for plan in plans.values():
+    for name, plan in plans.items():
         if (f.__module__, f.__qualname__) == (plan["top"]["module"], plan["top"]["qualname"]):
-            return plan
+            return name
     return None
 
 
@@ -157,7 +157,8 @@ def start(integrator, builds_scene, threads=None):
     if not enabled() or (threads if threads is not None else numba.config.NUMBA_NUM_THREADS) < 2:
         return None
     plans = load_plans()
-    plan = plans.get(integrator) or _plan_of_same_kernel(plans, integrator)
+    key = integrator if integrator in plans else _plan_of_same_kernel(plans, integrator)
+    plan = plans.get(key)
     if not plan or not plan.get("units"):
         return None
     try:
@@ -173,15 +174,15 @@ def start(integrator, builds_scene, threads=None):
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [here, os.environ.get("PYTHONPATH")])))
     try:
-        proc = subprocess.Popen([sys.executable, "-m", "raylab._prewarm", integrator, rows], env=env,
+        proc = subprocess.Popen([sys.executable, "-m", "raylab._prewarm", key, rows], env=env,
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     except OSError:
         return None
     return Prewarm(plan, proc, mine)
 
 
-def _helper_main(integrator, rows):
-    units = load_plans()[integrator]["units"]
+def _helper_main(plan_name, rows):
+    units = load_plans()[plan_name]["units"]
     compile_units([units[int(k)] for k in rows.split(",") if k])
 
 

@@ -62,7 +62,7 @@ def test_the_plans_are_for_this_numba_and_name_real_kernels():
 def test_the_path_tracer_variants_use_pt_mis_plan():
     plans = _prewarm.load_plans()
     for name in ("pt-nee", "pt-cosine", "pt-uniform"):
-        assert _prewarm._plan_of_same_kernel(plans, name) is plans["pt-mis"], name
+        assert _prewarm._plan_of_same_kernel(plans, name) == "pt-mis", name
     assert _prewarm._plan_of_same_kernel(plans, "normals") is None      # another pass kernel
 
 
@@ -70,8 +70,17 @@ CHILD = textwrap.dedent(r"""
     import pickle, sys
     from numba.core import event
     rec = event.install_recorder("numba:compile"); buf = rec.__enter__()
+    from raylab import _prewarm
     from raylab.render import render
-    r = render("cornell", integrator="pt-mis", spp=2, width=24, height=24, seed=3, progress=False)
+    helper_rc = []
+    finish = _prewarm.Prewarm.finish
+    def finish_and_note(self, arrays):
+        t = finish(self, arrays)
+        helper_rc.append(self.proc.returncode)
+        return t
+    _prewarm.Prewarm.finish = finish_and_note
+    # pt-nee: it runs pt-mis's pass kernel and so uses pt-mis's plan
+    r = render("cornell", integrator="pt-nee", spp=2, width=24, height=24, seed=3, progress=False)
     rec.__exit__(None, None, None)
     stack, events = [], []
     for ts, ev in buf.buffer:
@@ -83,13 +92,14 @@ CHILD = textwrap.dedent(r"""
         start, _ = stack.pop()
         # (name, seconds, the outermost compile it happened in, or None for an outermost one)
         events.append((name, ts - start, stack[0][1] if stack else None))
-    pickle.dump({"image": r.image, "events": events}, sys.stdout.buffer)
+    pickle.dump({"image": r.image, "events": events, "helper_rc": helper_rc}, sys.stdout.buffer)
 """)
 
 
 @pytest.mark.slow
 def test_a_cold_start_with_the_helper_compiles_the_plan_ahead_and_renders_the_same_image(tmp_path):
-    """A cold render in a fresh process with the helper on: the plan's units are compiled ahead
+    """A cold render in a fresh process with the helper on (pt-nee, through pt-mis's plan): the
+    helper exits cleanly, the plan's units are compiled ahead
     (by the helper or by this process before the render's own compile), so the render's compile
     types only the plan's chain — a unit compiled again inside it means the plan no longer
     matches the code. The image equals the one this process renders without the helper."""
@@ -98,6 +108,7 @@ def test_a_cold_start_with_the_helper_compiles_the_plan_ahead_and_renders_the_sa
     proc = subprocess.run([sys.executable, "-c", CHILD], env=env, capture_output=True, timeout=900)
     assert proc.returncode == 0, proc.stderr.decode()[-3000:]
     out = pickle.loads(proc.stdout)
+    assert out["helper_rc"] == [0], f"the helper did not run or failed: exit codes {out['helper_rc']}"
     plan = _prewarm.load_plans()["pt-mis"]
     chain = set(plan["chain"])
     units = {u["module"] + "." + u["qualname"] for u in plan["units"]}
@@ -109,5 +120,5 @@ def test_a_cold_start_with_the_helper_compiles_the_plan_ahead_and_renders_the_sa
     assert not again, f"compiled again inside the render (re-record the plans): {again}"
     late = sum(s for _, s in inside)
     assert late < 1.0, f"{late:.1f} s of raylab kernels outside the plan compiled inside the render: {inside}"
-    expected = render("cornell", integrator="pt-mis", spp=2, width=24, height=24, seed=3, progress=False).image
+    expected = render("cornell", integrator="pt-nee", spp=2, width=24, height=24, seed=3, progress=False).image
     np.testing.assert_array_equal(out["image"], expected)
