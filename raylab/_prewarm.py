@@ -9,9 +9,12 @@ cache load: with the callees of the path tracer's sample loop in the cache, its 
 4.5 s instead of 15.1 s, and the machine code was the same (same image, same speed).
 
 A *plan* (``compile_plans.json`` beside this file) lists, per integrator, those callees (the
-*units*: the children of the first level of the compile tree where the work spreads out),
-their signatures as pickled Numba types, and the seconds each took; it is recorded from a cold
-compile by ``python benchmarks/bench_compile.py --write-plans``. On a cold render
+*units*: the callees of the *chain*, the kernels from the top down that hold most of the
+compile and spend it in their callees — the pass kernel and the sample loop for pt-mis), their
+signatures as pickled Numba types (each type stored once in the file), and the seconds each
+took; it is recorded from a cold compile by ``python benchmarks/bench_compile.py
+--write-plans``. An integrator without a plan of its own uses the plan of one that runs the same
+pass kernel (pt-nee, pt-cosine and pt-uniform use pt-mis's). On a cold render
 (:func:`start`) a helper process (``python -m raylab._prewarm``) compiles one share of the
 units while this process loads the scene (and compiles the BVH builder), then compiles the
 other share (:meth:`Prewarm.finish`); the render's own compile then types only the top.
