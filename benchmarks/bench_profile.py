@@ -15,8 +15,8 @@ as that function's), and the shares of the OpenMP runtime (a thread waiting in a
 barrier or spinning while the driver runs serial code), of Python (the driver) and of libm.
 
 Needs Linux ``perf`` (``/proc/sys/kernel/perf_event_paranoid`` ≤ 2 for a process's own
-threads). The kernel cache must be cold or warm; both work (the object code is kept from the
-compile or from the cache load).
+threads). The kernel cache may be cold or warm: the object code is kept from the compile or
+from the cache load.
 """
 import argparse
 import collections
@@ -80,10 +80,28 @@ def demangle(name):
     return ".".join(parts).replace("_3c", "<").replace("_3e", ">")
 
 
+def _libraries():
+    """(library, object code) of every kernel this process loaded from the cache (kept by
+    ``_keep_object``) or compiled itself (Numba keeps those objects for the cache)."""
+    import numba.core.registry
+    libs = dict(_OBJECTS)
+    for mod in [m for name, m in sys.modules.items() if name.startswith("raylab")]:
+        for obj in list(vars(mod).values()):
+            if isinstance(obj, numba.core.registry.CPUDispatcher):
+                for cres in obj.overloads.values():
+                    lib = cres.library
+                    if id(lib) not in libs:
+                        try:
+                            libs[id(lib)] = (lib, lib._get_compiled_object())
+                        except RuntimeError:
+                            pass
+    return libs.values()
+
+
 def write_perf_map(path):
     """The perf map of every loaded kernel library; returns the number of symbols."""
     lines = []
-    for lib, obj in _OBJECTS.values():
+    for lib, obj in _libraries():
         funcs = elf_functions(obj)
         base = {}
         for name, shndx, value, _size in funcs:
@@ -147,6 +165,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scene", default=os.path.join(os.path.dirname(__file__), "..", "..", "shared", "scenes",
                                                     "cbox.xml"))
+    ap.add_argument("--scene-opt", action="append", default=[], metavar="KEY=INT",
+                    help="an option of a built-in scene, e.g. subdivisions=8 for teapot-in-stadium "
+                         "(1 310 720 triangles)")
     ap.add_argument("--integrator", default="pt-mis")
     ap.add_argument("--spp", type=int, default=64)
     ap.add_argument("--width", type=int, default=256)
@@ -155,9 +176,14 @@ def main(argv=None):
     ap.add_argument("--min-share", type=float, default=0.005, help="smallest row shown")
     ap.add_argument("--markdown", help="also write the table to this file")
     args = ap.parse_args(argv)
-    rows, total, seconds, r, n_symbols = profile(args.scene, args.integrator, args.spp, args.width, args.height,
+    scene = args.scene
+    if args.scene_opt:
+        from raylab.scene import load
+        scene = load(scene, **{k: int(v) for k, v in (o.split("=", 1) for o in args.scene_opt)})
+    rows, total, seconds, r, n_symbols = profile(scene, args.integrator, args.spp, args.width, args.height,
                                                  args.threads)
-    lines = [f"# Where `{args.integrator}`'s time goes: `{os.path.basename(args.scene)}`, "
+    name = os.path.basename(args.scene) + "".join(f", {o}" for o in args.scene_opt)
+    lines = [f"# Where `{args.integrator}`'s time goes: `{name}`, "
              f"{args.width}×{args.height}, {args.spp} spp, {r.settings['threads']} threads", "",
              f"{total} perf samples at 1999 Hz over {seconds:.2f} s ({r.samples / seconds / 1e6:.2f} M samples/s, "
              f"{r.rays / max(r.samples, 1):.2f} rays per sample); {n_symbols} JIT symbols mapped. Self time: what "
