@@ -23,11 +23,11 @@ water) is found only by unidirectional sampling and stays noisy; that is the pho
 (§14). ``lectures/12_light_tracing_bdpt.py`` shows both.
 
 Determinism (§17): the pixels of an iteration are cut into chunks of ``CHUNK_PIXELS`` in tile
-order; each chunk is traced by one thread, which writes its pixels' camera-side values into the
-film's frame (each pixel owned by one chunk) and records its splats; the records are added in
-chunk order afterwards (:mod:`raylab.film`). Scratch vertex arrays are per thread (indexed by
-``numba.get_thread_id()``) and never affect a result. The image is bit-identical for a seed at
-any thread count.
+order; the threads take chunks one by one from a shared counter (:func:`raylab._jit.parallel_blocks`),
+and each chunk writes its pixels' camera-side values into the film's frame (each pixel owned by
+one chunk) and records its splats; the records are added in chunk order afterwards
+(:mod:`raylab.film`). Scratch vertex arrays are per thread (a row handed out once per iteration)
+and never affect a result. The image is bit-identical for a seed at any thread count.
 
 References
 ----------
@@ -41,11 +41,11 @@ from typing import NamedTuple
 
 import numba
 import numpy as np
-from numba import prange
 
-from raylab._jit import njit, pjit
+from raylab._jit import njit, parallel_blocks, take_block
 from raylab.accel.bvh import occluded
 from raylab.camera import camera_pdf_dir, sample_camera_connection
+from raylab.core.intrinsics import fetch_add
 from raylab.core.vec import dot, madd, mul, neg, normalize, sub
 from raylab.film import SplatBuffer, add_splat_records, push_splat
 from raylab.geometry.offset import offset_ray_origin, segment_tmax
@@ -485,7 +485,7 @@ def _bdpt_chunk(scene, cam, smp, prm, order, lo, hi, index, frame, cvt, cit, lvt
                 strat):
     """Pixels ``order[lo:hi]`` of one chunk; returns (records, rays, truncated sub-paths).
 
-    The pixel loop lives here, with ``bdpt_sample`` inlined, rather than in the parallel loop:
+    The pixel loop lives here, with ``bdpt_sample`` inlined, rather than in the block loop:
     a call passes the scene by value (~370 machine words), so it is made once per chunk, not
     once per sample (see ``_pathcommon._pixel_samples``)."""
     k = 0
@@ -504,19 +504,23 @@ def _bdpt_chunk(scene, cam, smp, prm, order, lo, hi, index, frame, cvt, cit, lvt
     return k, rays, trunc
 
 
-@pjit
-def _bdpt_chunks(scene, cam, smp, prm, order, index, frame, cv, ci, lv, li, rec_pix, rec_rgb, rec_base, cap,
-                 rec_count, rays_c, trunc_c, strat):
+@njit(_nrt=False)
+def _bdpt_blocks(scene, cam, smp, prm, order, index, frame, cv, ci, lv, li, rec_pix, rec_rgb, rec_base, cap, counter,
+                 size, rec_count, rays_c, trunc_c, strat, worker):
+    """One thread's share of an iteration (:func:`raylab._jit.parallel_blocks`): chunk after
+    chunk from the shared ``counter``, with the scratch sub-paths of the row ``worker`` hands it."""
+    w = fetch_add(worker, 0, 1)
     n = order.shape[0]
-    for c in prange(rec_count.shape[0]):
-        tid = numba.get_thread_id()
-        # this thread's scratch sub-paths (views made once per chunk)
-        k, rays, trunc = _bdpt_chunk(scene, cam, smp, prm, order, c * CHUNK_PIXELS, min(n, (c + 1) * CHUNK_PIXELS),
-                                     index, frame, cv[tid], ci[tid], lv[tid], li[tid], rec_pix, rec_rgb, rec_base[c],
-                                     cap, strat)
-        rec_count[c] = k
-        rays_c[c] = rays
-        trunc_c[c] = trunc
+    lo, hi = take_block(counter, size, rec_count.shape[0])
+    while lo < hi:
+        for c in range(lo, hi):
+            k, rays, trunc = _bdpt_chunk(scene, cam, smp, prm, order, c * CHUNK_PIXELS,
+                                         min(n, (c + 1) * CHUNK_PIXELS), index, frame, cv[w], ci[w], lv[w], li[w],
+                                         rec_pix, rec_rgb, rec_base[c], cap, strat)
+            rec_count[c] = k
+            rays_c[c] = rays
+            trunc_c[c] = trunc
+        lo, hi = take_block(counter, size, rec_count.shape[0])
 
 
 @njit
@@ -581,9 +585,11 @@ class BDPTMethod:
         n_chunks = (order.shape[0] + CHUNK_PIXELS - 1) // CHUNK_PIXELS
 
         def kernel(rec_pix, rec_rgb, base, cap, count):
-            _bdpt_chunks(ctx.arrays, ctx.cam, ctx.smp, ctx.params, order, index, film.frame, st.cv, st.ci, st.lv,
-                         st.li, rec_pix, rec_rgb, base[:n_chunks], cap, count[:n_chunks], st.rays_c[:n_chunks],
-                         st.trunc_c[:n_chunks], st.strat_frame)
+            parallel_blocks(_bdpt_blocks, n_chunks,
+                            (ctx.arrays, ctx.cam, ctx.smp, ctx.params, order, index, film.frame, st.cv, st.ci, st.lv,
+                             st.li, rec_pix, rec_rgb, base[:n_chunks], cap),
+                            (count[:n_chunks], st.rays_c[:n_chunks], st.trunc_c[:n_chunks], st.strat_frame,
+                             np.zeros(1, dtype=np.int64)))
 
         with numba.parallel_chunksize(1):       # chunks are the unit of work: threads take them one by one
             rec_pix, rec_rgb, base, count = st.splats.run(kernel)

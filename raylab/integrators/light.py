@@ -14,8 +14,9 @@ through a mirror or glass (the eye would have to be hit by a specular bounce: a 
 probability zero), delta lights seen directly, and the environment seen directly. Glossy
 surfaces are noisy. ``lectures/12_light_tracing_bdpt.py`` shows both sides.
 
-Deterministic splatting: light paths are traced in chunks of ``CHUNK_PATHS`` in parallel; each
-chunk records its splats, and the records are added to the frame in chunk order
+Deterministic splatting: light paths are traced in chunks of ``CHUNK_PATHS``, which the threads
+take one by one from a shared counter (:func:`raylab._jit.parallel_blocks`); each chunk records
+its splats, and the records are added to the frame in chunk order
 (:mod:`raylab.film`), so the image is bit-identical for a seed at any thread count.
 
 References
@@ -27,11 +28,11 @@ from typing import NamedTuple
 
 import numba
 import numpy as np
-from numba import prange
 
-from raylab._jit import njit, pjit
+from raylab._jit import njit, parallel_blocks, take_block
 from raylab.accel.bvh import occluded
 from raylab.camera import sample_camera_connection
+from raylab.core.intrinsics import fetch_add
 from raylab.core.vec import dot
 from raylab.film import SplatBuffer, add_splat_records, push_splat
 from raylab.geometry.offset import offset_ray_origin
@@ -95,23 +96,29 @@ def lt_path(scene, cam, smp, prm, path, index, lv, li, rec_pix, rec_rgb, base, k
     return k, rays, trunc
 
 
-@pjit
-def _lt_chunks(scene, cam, smp, prm, n_paths, index, lv, li, rec_pix, rec_rgb, rec_base, cap, rec_count, rays_c,
-               trunc_c):
-    for c in prange(rec_count.shape[0]):
-        tid = numba.get_thread_id()
-        lvt = lv[tid]          # this thread's scratch sub-path (views made once per chunk)
-        lit = li[tid]
-        k = 0
-        rays = 0
-        trunc = 0
-        for j in range(c * CHUNK_PATHS, min(n_paths, (c + 1) * CHUNK_PATHS)):
-            k, ry, tr = lt_path(scene, cam, smp, prm, j, index, lvt, lit, rec_pix, rec_rgb, rec_base[c], k, cap)
-            rays += ry
-            trunc += tr
-        rec_count[c] = k
-        rays_c[c] = rays
-        trunc_c[c] = trunc
+@njit(_nrt=False)
+def _lt_blocks(scene, cam, smp, prm, n_paths, index, lv, li, rec_pix, rec_rgb, rec_base, cap, counter, size, rec_count,
+               rays_c, trunc_c, worker):
+    """One thread's share of an iteration (:func:`raylab._jit.parallel_blocks`): chunk after
+    chunk of light paths from the shared ``counter``, with the scratch sub-path of the row
+    ``worker`` hands it."""
+    w = fetch_add(worker, 0, 1)
+    lvt = lv[w]
+    lit = li[w]
+    lo, hi = take_block(counter, size, rec_count.shape[0])
+    while lo < hi:
+        for c in range(lo, hi):
+            k = 0
+            rays = 0
+            trunc = 0
+            for j in range(c * CHUNK_PATHS, min(n_paths, (c + 1) * CHUNK_PATHS)):
+                k, ry, tr = lt_path(scene, cam, smp, prm, j, index, lvt, lit, rec_pix, rec_rgb, rec_base[c], k, cap)
+                rays += ry
+                trunc += tr
+            rec_count[c] = k
+            rays_c[c] = rays
+            trunc_c[c] = trunc
+        lo, hi = take_block(counter, size, rec_count.shape[0])
 
 
 class LTState:
@@ -137,8 +144,10 @@ class LTMethod:
         n_chunks = (n_paths + CHUNK_PATHS - 1) // CHUNK_PATHS
 
         def kernel(rec_pix, rec_rgb, base, cap, count):
-            _lt_chunks(ctx.arrays, ctx.cam, ctx.smp, ctx.params, n_paths, index, st.lv, st.li, rec_pix, rec_rgb,
-                       base[:n_chunks], cap, count[:n_chunks], st.rays_c[:n_chunks], st.trunc_c[:n_chunks])
+            parallel_blocks(_lt_blocks, n_chunks,
+                            (ctx.arrays, ctx.cam, ctx.smp, ctx.params, n_paths, index, st.lv, st.li, rec_pix, rec_rgb,
+                             base[:n_chunks], cap),
+                            (count[:n_chunks], st.rays_c[:n_chunks], st.trunc_c[:n_chunks], np.zeros(1, dtype=np.int64)))
 
         with numba.parallel_chunksize(1):       # chunks are the unit of work: threads take them one by one
             rec_pix, rec_rgb, base, count = st.splats.run(kernel)
