@@ -162,6 +162,12 @@ def set_threads(n=None):
 _POOL = None
 
 
+def block_size(n):
+    """Items per block of :func:`parallel_blocks` over ``range(n)`` at the current settings."""
+    chunk = numba.get_parallel_chunksize()
+    return max(1, -(-n // numba.get_num_threads()) if chunk <= 0 else chunk)
+
+
 def parallel_blocks(kernel, n, head, tail):
     """Run the work-queue kernel ``kernel(*head, counter, size, *tail)`` on
     ``numba.get_num_threads()`` threads (``--threads``) over ``range(n)`` in blocks of ``size``
@@ -184,8 +190,7 @@ def parallel_blocks(kernel, n, head, tail):
     """
     global _POOL
     threads = numba.get_num_threads()
-    chunk = numba.get_parallel_chunksize()
-    size = max(1, -(-n // threads) if chunk <= 0 else chunk)
+    size = block_size(n)
     counter = np.zeros(1, dtype=np.int64)
     workers = min(threads, -(-n // size))
     if workers <= 1:

@@ -407,7 +407,10 @@ def render(scene, integrator="pt-mis", spp=None, time=None, rel_error=None, seed
         n_threads = set_threads(threads)
         prev_chunk = numba.set_parallel_chunksize(tile * tile if chunk is None and tile else (chunk or 0))
         # a pass run by raylab._jit.parallel_blocks names its compiled kernel
-        kernel = getattr(integ.render_pass, "kernel", integ.render_pass) if integ.kind == "pixel" else None
+        kernel = None
+        if integ.kind == "pixel":
+            pick = getattr(integ.render_pass, "kernel_for", None)
+            kernel = pick(ctx.params) if pick else getattr(integ.render_pass, "kernel", integ.render_pass)
         cold = cache_is_cold(kernel)
         if cold and progress:   # the first render of this version of raylab: say why it is silent for a while
             print(f"raylab: compiling kernels (first run only, about {cold_compile_estimate()} s)…",

@@ -840,15 +840,24 @@ def _batch_single(scene, O, D, tmin, tmax, prim, t, b1, b2, any_hit, watertight,
             _trace_single(scene, O, D, tmin, tmax, i, prim, t, b1, b2, any_hit, watertight)
 
 
+@njit(inline="always")
+def trace_stream(scene, O, D, tmin, tmax, lo, hi, prim, t, b1, b2, any_hit, watertight):
+    """Rays ``lo … hi − 1`` of ``O``, ``D`` (N, 3), ``tmin``, ``tmax`` (N,) through
+    :func:`~raylab.accel.wide.traverse4_stream` (interleaved, the hits of :func:`intersect` /
+    :func:`occluded` for any-hit), into ``prim, t, b1, b2``. The BVH's primitives only: a scene
+    with SDF objects needs :func:`intersect`."""
+    traverse4_stream(data_ptr(scene.bvh4_node), data_ptr_f32(scene.bvh4_node), data_ptr(scene.bvh_prims),
+                     data_ptr(scene.tri_p0), data_ptr(scene.tri_e1), data_ptr(scene.tri_e2),
+                     data_ptr(scene.sph_c), data_ptr(scene.sph_r), uint64(scene.tri_p0.shape[0]),
+                     uint64(scene.sph_c.shape[0]), O, D, tmin, tmax, lo, hi, prim, t, b1, b2, any_hit, watertight)
+
+
 @pjit
 def _batch_stream(scene, O, D, tmin, tmax, prim, t, b1, b2, any_hit, watertight, chunks, size):
     n = O.shape[0]
     for j in prange(chunks.shape[0]):
-        traverse4_stream(data_ptr(scene.bvh4_node), data_ptr_f32(scene.bvh4_node), data_ptr(scene.bvh_prims),
-                         data_ptr(scene.tri_p0), data_ptr(scene.tri_e1), data_ptr(scene.tri_e2),
-                         data_ptr(scene.sph_c), data_ptr(scene.sph_r), uint64(scene.tri_p0.shape[0]),
-                         uint64(scene.sph_c.shape[0]), O, D, tmin, tmax, chunks[j] * size,
-                         min(n, (chunks[j] + 1) * size), prim, t, b1, b2, any_hit, watertight)
+        trace_stream(scene, O, D, tmin, tmax, chunks[j] * size, min(n, (chunks[j] + 1) * size), prim, t, b1, b2,
+                     any_hit, watertight)
 
 
 @pjit

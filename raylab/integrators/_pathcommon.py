@@ -88,11 +88,14 @@ class PathParams(NamedTuple):
     strategy : int    one of the ``STRATEGY_*`` codes
     nee : int         1 if the scene has an emitter next-event estimation can sample, else 0
                       (then no shadow rays are traced and every emitter hit counts fully)
+    wave : int        1: trace the rays of a thread's paths in streams (``_pathwave``; the
+                      ``wavefront`` option), 0: one path at a time; the same image either way
     """
     max_depth: int
     rr_depth: int
     strategy: int
     nee: int
+    wave: int = 0
 
 
 def make_path_params(frozen, opts, strategy, name="pt"):
@@ -100,9 +103,10 @@ def make_path_params(frozen, opts, strategy, name="pt"):
 
     ``opts['max_depth']`` / ``opts['rr_depth']`` (when not None) win over ``frozen.settings``;
     defaults are Mitsuba's (-1 and 5). ``opts['features']`` (``common.scene_features``) decides
-    whether shadow rays are traced at all. Unknown options raise ``ValueError``.
+    whether shadow rays are traced at all. ``opts['wavefront']`` (default False): trace the rays
+    in streams (``_pathwave``), the same image. Unknown options raise ``ValueError``.
     """
-    check_opts(opts, (), name)
+    check_opts(opts, ("wavefront",), name)
     max_depth, rr_depth = resolve_depths(frozen, opts, name)
     if isinstance(strategy, str):
         if strategy not in STRATEGY_NAMES:
@@ -112,7 +116,13 @@ def make_path_params(frozen, opts, strategy, name="pt"):
     if features is None:
         features = scene_features(frozen)
     nee = 1 if features["has_lights_for_nee"] else 0
-    return PathParams(max_depth, rr_depth, int(strategy), nee)
+    wave = opts.get("wavefront", False)
+    if not isinstance(wave, (bool, np.bool_)):
+        raise ValueError(f"{name}: wavefront must be true or false, got {wave!r}")
+    if wave and frozen.arrays.sdf_code.shape[0] > 0:
+        raise ValueError(f"{name}: wavefront=True needs a scene without SDF objects (the stream traversal "
+                         f"tests the BVH's primitives only)")
+    return PathParams(max_depth, rr_depth, int(strategy), nee, int(bool(wave)))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -169,6 +179,76 @@ def record_vertex(rec, i, p, ng, ns, wo, beta, m, dist):
 
 
 @njit(inline="always")
+def implicit_weight(scene, e, do_nee, do_mis, prev_delta, all_delta, prev_pdf, prev_p, p, ng, d):
+    """Weight of the emission of emitter ``e`` reached by the sampled ray ``d`` from ``prev_p``
+    (at ``p`` with normal ``ng``; for the environment a point along ``d`` and ``−d``): 1 without
+    next-event estimation, after a delta lobe or for an emitter NEE cannot sample; the power
+    heuristic against the light-sampling pdf with MIS; 0 for ``pt-nee`` after the first
+    non-delta vertex (Algorithm 4: from there light comes from shadow rays only, so caustics —
+    diffuse → specular → light — are lost)."""
+    w = 1.0
+    if do_nee and scene.em_pmf[e] > 0.0:
+        if do_mis:
+            if not prev_delta:
+                w = power_heuristic(1.0, prev_pdf, 1.0, light_pdf_w(scene, e, prev_p, p, ng, d))
+        elif not all_delta:
+            w = 0.0
+    return w
+
+
+@njit(inline="always")
+def nee_sample(scene, smp, stream, index, dim, p, ng, ns, wo, m, beta, do_mis):
+    """Next-event estimation at the vertex ``p`` [Alg. 4]: a light point sampled with the
+    dimensions ``dim … dim + 2``. Returns ``(shadow, ps, wi, tmax, c)``: whether a shadow ray
+    (``ps`` + t·``wi``, t in [0, ``tmax``]) is to be traced, and ``c``, the contribution β·f·Le·w
+    to add when it is not occluded (w = 1/pdf, times the power heuristic against the BSDF's pdf
+    with MIS)."""
+    u_sel = sample_1d(smp, stream, index, dim)
+    lu1, lu2 = sample_2d(smp, stream, index, dim + 1)
+    ok, el, wi, dist, Le, pdf_l, l_delta = sample_light(scene, p, u_sel, lu1, lu2)
+    if ok and pdf_l > 0.0:
+        f = bsdf_eval(scene, m, wo, wi, ng, ns, 0)
+        if f[0] > 0.0 or f[1] > 0.0 or f[2] > 0.0:
+            ps = offset_ray_origin(p, ng, wi)
+            w = 1.0 / pdf_l
+            if do_mis and not l_delta:
+                w = power_heuristic(1.0, pdf_l, 1.0, bsdf_pdf(scene, m, wo, wi, ng, ns)) / pdf_l
+            c = (beta[0] * f[0] * Le[0] * w, beta[1] * f[1] * Le[1] * w, beta[2] * f[2] * Le[2] * w)
+            return True, ps, wi, shadow_ray_tmax(scene, el, ps, p, wi, dist), c
+    return False, p, wo, 0.0, (0.0, 0.0, 0.0)
+
+
+@njit(inline="always")
+def sample_next(scene, smp, stream, index, dim, strategy, m, wo, ng, ns):
+    """The next direction [Alg. 2: uniform over the hemisphere; Alg. 3: BSDF importance] from the
+    dimensions ``dim + 3 … dim + 5``: ``(ok, wi, weight f·cos/pdf, pdf_w, delta, eta)`` as
+    :func:`raylab.materials.bsdf.bsdf_sample` returns it."""
+    u_lobe = sample_1d(smp, stream, index, dim + 3)
+    u1, u2 = sample_2d(smp, stream, index, dim + 4)
+    if strategy == STRATEGY_UNIFORM and uniform_sampling_applies(scene, m):
+        wi = sample_uniform_reflection(wo, ng, u1, u2)
+        f = bsdf_eval(scene, m, wo, wi, ng, ns, 0)
+        inv = 1.0 / uniform_hemisphere_pdf()
+        return True, wi, (f[0] * inv, f[1] * inv, f[2] * inv), uniform_hemisphere_pdf(), False, 1.0
+    return bsdf_sample(scene, m, wo, ng, ns, u_lobe, u1, u2, 0)
+
+
+@njit(inline="always")
+def roulette(smp, stream, index, dim, beta, eta2, depth, rr_depth):
+    """Russian roulette [Mitsuba path.cpp: survival q = min(max(β)·η², 0.95) from ``rr_depth``
+    segments on, dimension ``dim + 6``]: ``(alive, β / q)``; a path whose β is 0 (or NaN) ends."""
+    bmax = max_comp(beta)
+    if not bmax > 0.0:
+        return False, beta
+    if depth >= rr_depth:
+        q = min(bmax * eta2, 0.95)
+        if sample_1d(smp, stream, index, dim + 6) >= q:
+            return False, beta
+        beta = mul(beta, 1.0 / q)
+    return True, beta
+
+
+@njit(inline="always")
 def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee, cut_caustics, rec, stop_diffuse):
     """Body of ``trace_path`` (inlined into the specialised entry points).
 
@@ -218,14 +298,8 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee, 
         if prim < 0:
             env = scene.env_em
             if env >= 0:
-                w = 1.0
-                if do_nee and scene.em_pmf[env] > 0.0:
-                    if do_mis:
-                        if not prev_delta:
-                            w = power_heuristic(1.0, prev_pdf, 1.0,
-                                                light_pdf_w(scene, env, prev_p, madd(prev_p, d, 1.0), neg(d), d))
-                    elif not all_delta:
-                        w = 0.0
+                w = implicit_weight(scene, env, do_nee, do_mis, prev_delta, all_delta, prev_pdf, prev_p,
+                                    madd(prev_p, d, 1.0), neg(d), d)
                 if cut_caustics and chain_cut:
                     w = 0.0
                 if w > 0.0:
@@ -241,15 +315,7 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee, 
         # ---- emission found by the sampled ray (implicit path) ----
         e = np.int64(scene.prim_light[prim])   # int64 like env_em: the light kernels compile once
         if e >= 0:
-            w = 1.0
-            if do_nee and scene.em_pmf[e] > 0.0:
-                if do_mis:
-                    if not prev_delta:
-                        w = power_heuristic(1.0, prev_pdf, 1.0, light_pdf_w(scene, e, prev_p, p, ng, d))
-                elif not all_delta:
-                    # Algorithm 4: after the first non-delta vertex light comes from shadow rays only,
-                    # so caustics (diffuse -> specular -> light) are lost
-                    w = 0.0
+            w = implicit_weight(scene, e, do_nee, do_mis, prev_delta, all_delta, prev_pdf, prev_p, p, ng, d)
             if cut_caustics and chain_cut:
                 w = 0.0
             if w > 0.0:
@@ -279,37 +345,18 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee, 
 
         # ---- next-event estimation: a shadow ray to a sampled light point [Alg. 4] ----
         if do_nee and not mat_is_delta(scene, m):
-            u_sel = sample_1d(smp, stream, index, dim)
-            lu1, lu2 = sample_2d(smp, stream, index, dim + 1)
-            ok, el, wi, dist, Le, pdf_l, l_delta = sample_light(scene, p, u_sel, lu1, lu2)
-            if ok and pdf_l > 0.0:
-                f = bsdf_eval(scene, m, wo, wi, ng, ns, 0)
-                if f[0] > 0.0 or f[1] > 0.0 or f[2] > 0.0:
-                    ps = offset_ray_origin(p, ng, wi)
-                    rays += 1
-                    if not occluded(scene, ps, wi, 0.0, shadow_ray_tmax(scene, el, ps, p, wi, dist)):
-                        w = 1.0 / pdf_l
-                        if do_mis and not l_delta:
-                            w = power_heuristic(1.0, pdf_l, 1.0, bsdf_pdf(scene, m, wo, wi, ng, ns)) / pdf_l
-                        r += beta[0] * f[0] * Le[0] * w
-                        g += beta[1] * f[1] * Le[1] * w
-                        b += beta[2] * f[2] * Le[2] * w
+            shadow, ps, wi, tmax, c = nee_sample(scene, smp, stream, index, dim, p, ng, ns, wo, m, beta, do_mis)
+            if shadow:
+                rays += 1
+                if not occluded(scene, ps, wi, 0.0, tmax):
+                    r += c[0]
+                    g += c[1]
+                    b += c[2]
 
         # ---- sample the next direction [Alg. 2: uniform; Alg. 3: BSDF importance] ----
-        u_lobe = sample_1d(smp, stream, index, dim + 3)
-        u1, u2 = sample_2d(smp, stream, index, dim + 4)
-        if strategy == STRATEGY_UNIFORM and uniform_sampling_applies(scene, m):
-            wi = sample_uniform_reflection(wo, ng, u1, u2)
-            f = bsdf_eval(scene, m, wo, wi, ng, ns, 0)
-            inv = 1.0 / uniform_hemisphere_pdf()
-            weight = (f[0] * inv, f[1] * inv, f[2] * inv)
-            pdf_w = uniform_hemisphere_pdf()
-            s_delta = False
-            eta = 1.0
-        else:
-            ok, wi, weight, pdf_w, s_delta, eta = bsdf_sample(scene, m, wo, ng, ns, u_lobe, u1, u2, 0)
-            if not ok:
-                break
+        ok, wi, weight, pdf_w, s_delta, eta = sample_next(scene, smp, stream, index, dim, strategy, m, wo, ng, ns)
+        if not ok:
+            break
         beta = hadamard(beta, weight)
         if cut_caustics:
             chain_cut = s_delta and (chain_cut or left_recorded)
@@ -323,15 +370,10 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee, 
         d = wi
         depth += 1
 
-        # ---- Russian roulette [Mitsuba path.cpp: q = min(max(beta)·eta², 0.95)] ----
-        bmax = max_comp(beta)
-        if not bmax > 0.0:
+        # ---- Russian roulette ----
+        alive, beta = roulette(smp, stream, index, dim, beta, eta2, depth, rr_depth)
+        if not alive:
             break
-        if depth >= rr_depth:
-            q = min(bmax * eta2, 0.95)
-            if sample_1d(smp, stream, index, dim + 6) >= q:
-                break
-            beta = mul(beta, 1.0 / q)
         dim += DIMS_PER_BOUNCE
     return (r, g, b, rays, n_rec)
 
@@ -414,29 +456,35 @@ def _samples_of_pixel(scene, cam, smp, params, pixel, start, n, strategy, acc_su
 
 
 @njit(_nrt=False)
-def _pixel_samples(scene, cam, smp, params, pixel, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
-    """Samples ``start .. start + n − 1`` of one pixel, added to the accumulators.
+def _block_samples(scene, cam, smp, params, pix, start, n, lo, hi, acc_sum, acc_sq, acc_bad, acc_rays):
+    """Samples ``start[k] … start[k] + n − 1`` of the pixels ``pix[lo:hi]`` (a block of the work
+    queue), added to the accumulators.
 
-    The per-sample loop lives here, with the path inlined, rather than in the parallel loop:
-    a call passes the scene by value (~270 machine words), and that copy, made once per sample
-    from the parallel loop to ``trace_path``, was 43 % of pt-mis's run time (perf, cbox 128²).
-    Here it is made once per pixel and pass (about 6 samples at the default pass length).
+    The per-sample loop lives here, with the path inlined, rather than in the work-queue loop:
+    a call passes the scene by value (~270 machine words). That copy, made once per sample from
+    the parallel loop to ``trace_path``, was 43 % of pt-mis's run time (perf, cbox 128²); made
+    once per pixel and pass it was still 7.3 % on the 1.31 M-triangle mesh, where a pass has
+    one sample per pixel (``figures/profile_pt_mis_1m.md`` before this change). Here it is made
+    once per block of pixels.
     """
-    _samples_of_pixel(scene, cam, smp, params, pixel, start, n, params.strategy, acc_sum, acc_sq, acc_bad, acc_rays)
+    for k in range(lo, hi):
+        _samples_of_pixel(scene, cam, smp, params, pix[k], start[k], n, params.strategy, acc_sum, acc_sq, acc_bad,
+                          acc_rays)
 
 
 @njit(_nrt=False)
-def _pixel_samples_mis(scene, cam, smp, params, pixel, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
-    """``_pixel_samples`` with the strategy fixed to ``STRATEGY_MIS`` at compile time."""
-    _samples_of_pixel(scene, cam, smp, params, pixel, start, n, STRATEGY_MIS, acc_sum, acc_sq, acc_bad, acc_rays)
+def _block_samples_mis(scene, cam, smp, params, pix, start, n, lo, hi, acc_sum, acc_sq, acc_bad, acc_rays):
+    """``_block_samples`` with the strategy fixed to ``STRATEGY_MIS`` at compile time."""
+    for k in range(lo, hi):
+        _samples_of_pixel(scene, cam, smp, params, pix[k], start[k], n, STRATEGY_MIS, acc_sum, acc_sq, acc_bad,
+                          acc_rays)
 
 
 @njit(_nrt=False)
 def _path_blocks(scene, cam, smp, params, pix, start, n, counter, size, acc_sum, acc_sq, acc_bad, acc_rays):
     lo, hi = take_block(counter, size, pix.shape[0])
     while lo < hi:
-        for k in range(lo, hi):
-            _pixel_samples(scene, cam, smp, params, pix[k], start[k], n, acc_sum, acc_sq, acc_bad, acc_rays)
+        _block_samples(scene, cam, smp, params, pix, start, n, lo, hi, acc_sum, acc_sq, acc_bad, acc_rays)
         lo, hi = take_block(counter, size, pix.shape[0])
 
 
@@ -444,8 +492,7 @@ def _path_blocks(scene, cam, smp, params, pix, start, n, counter, size, acc_sum,
 def _path_blocks_mis(scene, cam, smp, params, pix, start, n, counter, size, acc_sum, acc_sq, acc_bad, acc_rays):
     lo, hi = take_block(counter, size, pix.shape[0])
     while lo < hi:
-        for k in range(lo, hi):
-            _pixel_samples_mis(scene, cam, smp, params, pix[k], start[k], n, acc_sum, acc_sq, acc_bad, acc_rays)
+        _block_samples_mis(scene, cam, smp, params, pix, start, n, lo, hi, acc_sum, acc_sq, acc_bad, acc_rays)
         lo, hi = take_block(counter, size, pix.shape[0])
 
 

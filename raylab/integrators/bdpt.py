@@ -487,7 +487,7 @@ def _bdpt_chunk(scene, cam, smp, prm, order, lo, hi, index, frame, cvt, cit, lvt
 
     The pixel loop lives here, with ``bdpt_sample`` inlined, rather than in the block loop:
     a call passes the scene by value (~370 machine words), so it is made once per chunk, not
-    once per sample (see ``_pathcommon._pixel_samples``)."""
+    once per sample (see ``_pathcommon._block_samples``)."""
     k = 0
     rays = 0
     trunc = 0

@@ -45,9 +45,11 @@ from raylab.integrators import registry
 from raylab.integrators._pathcommon import (STRATEGY_COSINE, STRATEGY_MIS, STRATEGY_NEE, STRATEGY_NAMES,
                                             STRATEGY_UNIFORM, PathParams, make_path_params, path_pass,
                                             path_pass_mis, trace_path)
+from raylab.integrators._pathwave import path_pass_wave
 
-__all__ = ["PathParams", "make_path_params", "path_pass", "path_pass_mis", "trace_path", "STRATEGY_NAMES",
-           "STRATEGY_UNIFORM", "STRATEGY_COSINE", "STRATEGY_NEE", "STRATEGY_MIS", "PT_VARIANTS"]
+__all__ = ["PathParams", "make_path_params", "path_pass", "path_pass_mis", "path_pass_wave", "pt_pass",
+           "trace_path", "STRATEGY_NAMES", "STRATEGY_UNIFORM", "STRATEGY_COSINE", "STRATEGY_NEE", "STRATEGY_MIS",
+           "PT_VARIANTS"]
 
 PT_VARIANTS = {
     "pt-uniform": (STRATEGY_UNIFORM, "path tracing, uniform hemisphere sampling, implicit light hits only "
@@ -65,11 +67,23 @@ def _make_params(name, strategy, frozen, opts):
     return make_path_params(frozen, opts, strategy, name)
 
 
+def pt_pass(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq, acc_bad, acc_rays):
+    """Render pass of every PT variant (registry contract): the streamed pass
+    (:func:`path_pass_wave`) when ``params.wave``, else one path at a time (:func:`path_pass`);
+    the same image bit for bit."""
+    (path_pass_wave if params.wave else path_pass)(scene, cam, smp, params, pix, start, n, acc_sum, acc_sq,
+                                                   acc_bad, acc_rays)
+
+
+pt_pass.kernel = path_pass.kernel
+pt_pass.kernel_for = lambda params: (path_pass_wave if params.wave else path_pass).kernel
+
+
 for _name, (_strategy, _desc) in PT_VARIANTS.items():
     registry.register(registry.Integrator(
         name=_name,
         # one pass for all four (strategy is a run-time flag: measured as fast as compiling it in)
-        render_pass=path_pass,
+        render_pass=pt_pass,
         make_params=partial(_make_params, _name, _strategy),
         unbiased=True,
         description=_desc,

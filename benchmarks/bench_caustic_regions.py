@@ -1,0 +1,89 @@
+"""Where BDPT's error on the caustic scene comes from: the equal-time relMSE split between the
+pixels the camera sees through glass or in a mirror and the rest (issue 11's 5× target).
+
+Usage::
+
+    python benchmarks/bench_caustic_regions.py                    # 20 s each: pt-mis, bdpt, pt-lt
+    python benchmarks/bench_caustic_regions.py --time 60 --markdown figures/caustic_regions.md
+
+Why. A pixel whose camera ray meets only delta lobes before its first diffuse vertex (the floor
+seen through ``caustic.xml``'s glass sphere) sees the caustic along specular–diffuse–specular
+paths. For those, every BDPT strategy but s = 0 needs a connection at a delta vertex, so BDPT
+is a path tracer there (the s = 0 strategy gets weight 1), with the cost of a BDPT sample. The
+error it leaves in those pixels bounds how much more efficient than ``pt-mis`` any BDPT can be
+on the whole image, however well it does elsewhere::
+
+    efficiency ratio ≤ relMSE(pt-mis) / relMSE_through_glass(bdpt)          (equal time)
+
+The "through glass" mask: the first camera hit at each pixel centre has no non-delta lobe
+(:data:`raylab.scene.arrays.LOBE_NONDELTA`). relMSE is the shared references' metric
+(``shared/refs/README.md``); a region's share is its pixels' sum over the whole image's.
+"""
+import argparse
+import pathlib
+import sys
+
+import numpy as np
+
+
+def delta_mask(frozen):
+    """(H, W) bool: the camera ray through the pixel centre first meets a surface with delta lobes only."""
+    from raylab.accel.bvh import trace
+    from raylab.camera import camera_rays, pixel_centers
+    from raylab.scene.arrays import LOBE_NONDELTA
+    cam, arrays = frozen.camera, frozen.arrays
+    o, d = camera_rays(cam, *pixel_centers(cam))
+    prim, _, _, _ = trace(arrays, o.reshape(-1, 3), d.reshape(-1, 3))
+    hit = prim >= 0
+    mask = np.zeros(prim.shape, bool)
+    mats = arrays.prim_mat[prim[hit]]
+    mask[hit] = (arrays.mat_lobes[mats] & LOBE_NONDELTA) == 0
+    return mask.reshape(cam.height, cam.width)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scene", default=None, help="Mitsuba XML with a shared reference (default: shared caustic.xml)")
+    ap.add_argument("--integrator", action="append", help="repeatable (default: pt-mis, bdpt, pt-lt)")
+    ap.add_argument("--time", type=float, default=20.0, help="seconds per render")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--markdown", help="also write the table to this file")
+    args = ap.parse_args(argv)
+    from raylab.bench import metrics
+    from raylab.bench.references import find_shared_reference, shared_dir
+    from raylab.render import render
+    from raylab.scene import load
+    scene = args.scene or str(shared_dir() / "scenes" / "caustic.xml")
+    ref = find_shared_reference(scene)
+    if ref is None:
+        sys.exit(f"{scene}: no reference in shared/refs")
+    frozen = load(scene)
+    mask = delta_mask(frozen)
+    rows = []
+    for integ in args.integrator or ["pt-mis", "bdpt", "pt-lt"]:
+        r = render(frozen, integ, time=args.time, seed=args.seed, progress=False)
+        per_pixel = ((r.image - ref.image) ** 2 / (ref.image ** 2 + 0.01)).mean(axis=2)
+        total = metrics.relmse(r.image, ref.image)
+        inside = float(per_pixel[mask].sum() / per_pixel.size)
+        rows.append(dict(integrator=integ, spp=float(np.mean(r.spp)), rate=r.samples / r.elapsed, time=r.elapsed,
+                         relmse=total, inside=inside, outside=total - inside))
+    base = rows[0]
+    lines = [f"{pathlib.Path(scene).name}, {mask.mean() * 100:.1f} % of the pixels seen through delta lobes only; "
+             f"{args.time:g} s per render, seed {args.seed}, one run", "",
+             "| integrator | spp | M samples/s | relMSE | through glass | elsewhere | efficiency vs "
+             f"{base['integrator']} | bound from the glass pixels |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for row in rows:
+        eff = (base["relmse"] * base["time"]) / (row["relmse"] * row["time"])
+        bound = (base["relmse"] * base["time"]) / (row["inside"] * row["time"]) if row["inside"] > 0 else np.inf
+        lines.append(f"| {row['integrator']} | {row['spp']:.0f} | {row['rate'] / 1e6:.2f} | {row['relmse']:.3e} | "
+                     f"{row['inside']:.3e} ({row['inside'] / row['relmse'] * 100:.0f} %) | {row['outside']:.3e} | "
+                     f"{eff:.2f} | {bound:.2f} |")
+    text = "\n".join(lines)
+    print(text)
+    if args.markdown:
+        pathlib.Path(args.markdown).write_text(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
