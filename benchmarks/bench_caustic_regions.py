@@ -5,6 +5,7 @@ Usage::
 
     python benchmarks/bench_caustic_regions.py                    # 20 s each: pt-mis, bdpt, pt-lt
     python benchmarks/bench_caustic_regions.py --time 60 --markdown figures/caustic_regions.md
+    python benchmarks/bench_caustic_regions.py --integrator pt-mis --integrator bdpt:light_fraction=0.25
 
 Why. A pixel whose camera ray meets only delta lobes before its first diffuse vertex (the floor
 seen through ``caustic.xml``'s glass sphere) sees the caustic along specular–diffuse–specular
@@ -41,10 +42,21 @@ def delta_mask(frozen):
     return mask.reshape(cam.height, cam.width)
 
 
+def parse_spec(spec):
+    """``"bdpt:light_fraction=0.25"`` -> ("bdpt", {"light_fraction": 0.25}); values as numbers."""
+    name, _, rest = spec.partition(":")
+    opts = {}
+    for item in filter(None, rest.split(",")):
+        key, _, value = item.partition("=")
+        opts[key] = float(value) if "." in value or "e" in value else int(value)
+    return name, opts
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scene", default=None, help="Mitsuba XML with a shared reference (default: shared caustic.xml)")
-    ap.add_argument("--integrator", action="append", help="repeatable (default: pt-mis, bdpt, pt-lt)")
+    ap.add_argument("--integrator", action="append",
+                    help="NAME or NAME:KEY=VALUE,… (repeatable; default: pt-mis, bdpt, pt-lt)")
     ap.add_argument("--time", type=float, default=20.0, help="seconds per render")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--markdown", help="also write the table to this file")
@@ -60,12 +72,13 @@ def main(argv=None):
     frozen = load(scene)
     mask = delta_mask(frozen)
     rows = []
-    for integ in args.integrator or ["pt-mis", "bdpt", "pt-lt"]:
-        r = render(frozen, integ, time=args.time, seed=args.seed, progress=False)
+    for spec in args.integrator or ["pt-mis", "bdpt", "pt-lt"]:
+        integ, opts = parse_spec(spec)
+        r = render(frozen, integ, time=args.time, seed=args.seed, progress=False, **opts)
         per_pixel = ((r.image - ref.image) ** 2 / (ref.image ** 2 + 0.01)).mean(axis=2)
         total = metrics.relmse(r.image, ref.image)
         inside = float(per_pixel[mask].sum() / per_pixel.size)
-        rows.append(dict(integrator=integ, spp=float(np.mean(r.spp)), rate=r.samples / r.elapsed, time=r.elapsed,
+        rows.append(dict(integrator=spec, spp=float(np.mean(r.spp)), rate=r.samples / r.elapsed, time=r.elapsed,
                          relmse=total, inside=inside, outside=total - inside))
     base = rows[0]
     lines = [f"{pathlib.Path(scene).name}, {mask.mean() * 100:.1f} % of the pixels seen through delta lobes only; "

@@ -25,9 +25,8 @@ threads: no atomics and no per-thread films. Measured cost: 0.97 ms to add 200 0
 import math
 
 import numpy as np
-from numba import prange
 
-from raylab._jit import njit, pjit
+from raylab._jit import njit
 
 
 # ---------------------------------------------------------------------------------------------
@@ -212,9 +211,12 @@ def set_frame_pixel(frame, frame_bad, pixel, r, g, b):
         frame_bad[pixel] += 1
 
 
-@pjit
+@njit
 def _commit_frame(frame, frame_bad, acc_sum, acc_sq, acc_bad, counts):
-    for p in prange(frame.shape[0]):
+    # Serial: a few loads and stores per pixel, under 1 % of an iteration that traces a path per
+    # pixel. A prange here left libgomp's threads spinning after every iteration, on the cores
+    # the next iteration's work-queue threads need (perf: 9.7 % of bdpt's time on caustic).
+    for p in range(frame.shape[0]):
         accumulate(acc_sum, acc_sq, acc_bad, p, (frame[p, 0], frame[p, 1], frame[p, 2]))
         acc_bad[p] += frame_bad[p]
         counts[p] += 1

@@ -48,7 +48,7 @@ from raylab._jit import njit, pjit
 from raylab.camera import generate_ray
 from raylab.core.rng import uniform01
 from raylab.estimators.metropolis import acceptance
-from raylab.integrators._mltcommon import N_STATS, ST_BAD, ST_RAYS, TAG_COIN, _dim_of_column
+from raylab.integrators._mltcommon import N_STATS, ST_BAD, ST_RAYS, ST_TRUNC, TAG_COIN, _dim_of_column
 from raylab.integrators.bdpt import STRATEGIES_ALL, BDPTParams, bdpt_sample
 from raylab.integrators.subpath import NF, NI, subpath_capacity
 from raylab.sampling.pss import large_step, small_step
@@ -149,6 +149,7 @@ def start_chains_bdpt(scene, cam, smp, bprm, n, src_stream, u, cur, fx, cur_pix,
                     cur_rgb[c * K + j, ch] = srgb[sb + j, ch]
         stats[c, ST_RAYS] += ry
         stats[c, ST_BAD] += bad
+        stats[c, ST_TRUNC] += tr
 
 
 @njit(inline="always")
@@ -214,6 +215,7 @@ def chain_steps_bdpt(scene, cam, smp, prm, bprm, c, n_rows, t0, t1, u, cur, fx, 
             break
         # ---- the step is made: statistics, RECORDSAMPLE, the decision ----
         stats[c, ST_BAD] += bad
+        stats[c, ST_TRUNC] += tr
         kind = 0 if large else (2 if lens else 1)
         stats[c, 2 * kind] += 1.0
         stats[c, 2 * kind + 1] += a

@@ -55,8 +55,8 @@ MUT_KELEMEN = 0   # large step with probability p_large, else the small step of 
 MUT_ERPT = 1      # the lens perturbation (film position) with probability p_lens, else the rest
 
 # columns of the per-row statistics
-ST_N_LARGE, ST_A_LARGE, ST_N_SMALL, ST_A_SMALL, ST_N_REST, ST_A_REST, ST_RAYS, ST_BAD = range(8)
-N_STATS = 8
+ST_N_LARGE, ST_A_LARGE, ST_N_SMALL, ST_A_SMALL, ST_N_REST, ST_A_REST, ST_RAYS, ST_BAD, ST_TRUNC = range(9)
+N_STATS = 9       # ST_TRUNC: sub-paths cut at the vertex capacity (the chains over bdpt)
 
 
 def iteration_seed(seed, i, batch=0):

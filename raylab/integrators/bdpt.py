@@ -11,6 +11,9 @@
     [pbrt-v4 ``MISWeight``; Veach 1997 §10.2]. Delta lights (point, spot, directional) and delta
     BSDF lobes (mirror, glass) are handled by leaving out the strategies that would have to
     connect at a delta vertex. ``max_depth`` is Mitsuba's: at most that many segments.
+    ``light_fraction`` < 1 traces a light sub-path for that fraction of the camera samples
+    only (drawn per sample), with the strategies' expected counts in the weights (Veach's
+    multi-sample model): more camera samples per second where only camera strategies work.
 ``pt-lt``
     The same estimator restricted to the strategies s ≤ 1 (a path tracer with next-event
     estimation: s = 0 and s = 1 for every t) and t = 1 (a light tracer), MIS-weighted among
@@ -58,7 +61,7 @@ from raylab.lights.sample import (SHADOW_EPS, emission_pdf, emitted, emitter_is_
                                  env_radiance, light_pdf_w, sample_light, shadow_ray_tmax)
 from raylab.materials.bsdf import bsdf_eval, bsdf_pdf, mat_is_delta
 from raylab.sampling.sampler import sample_1d, sample_2d
-from raylab.sampling.streams import CAMERA_DIM0, DIMS_PER_BOUNCE, LIGHT_DIM0
+from raylab.sampling.streams import CAMERA_DIM0, DIMS_PER_BOUNCE, LIGHT_CHOICE_DIM, LIGHT_DIM0
 from raylab.scene.arrays import EM_AREA_SPHERE, EM_AREA_TRI
 
 CHUNK_PIXELS = 256         # one 16×16 tile of the pixel order: the unit of work and of splat order
@@ -72,15 +75,23 @@ class BDPTParams(NamedTuple):
     max_depth : int        segments per path, -1 unlimited (Mitsuba's convention)
     rr_depth : int         Russian roulette from this many bounces on
     strategies : int       ``STRATEGIES_ALL`` (bdpt) or ``STRATEGIES_PT_LT`` (pt-lt)
-    n_light : int          light sub-paths per iteration (one per pixel)
-    cam_scale : float      W·H / n_light: the camera's direction density per pixel, relative to
-                           the light paths' count, as the MIS weights need it [Veach97 §10.3.4]
+    n_light : int          light sub-path slots per iteration (one per pixel)
+    cam_scale : float      W·H / (n_light · light_fraction): the camera's direction density per
+                           pixel, relative to the light paths' expected count, as the MIS
+                           weights need it [Veach97 §10.3.4]
     has_env : int          the scene has an environment light (camera rays that escape count)
     cap_c, cap_l : int     vertex capacity of the camera and light sub-paths
     pyramid : int          record the (s, t) strategy images of paths up to this many segments (0: none)
     mis : int              1: power-heuristic weights; 0: every strategy weighted 1, so that each
                            (s, t) image is a complete estimate of the paths of its length (for the
                            pyramid of lecture 12; the image then counts each path k + 1 times)
+    light_fraction : float the probability that a camera sample traces a light sub-path (1: every
+                           one). Below 1 the strategies that need it — s ≥ 2, and t = 1 — are
+                           sampled that often: their counts enter the MIS weights (Veach's
+                           multi-sample model, the power heuristic on n_i·p_i) and the s, t ≥ 2
+                           contributions are divided by it, so the estimate stays unbiased while
+                           the camera-side strategies get more samples per second (the floor
+                           seen through glass in ``caustic.xml``, benchmarks/bench_caustic_regions.py)
     """
     max_depth: int
     rr_depth: int
@@ -92,6 +103,7 @@ class BDPTParams(NamedTuple):
     cap_l: int
     pyramid: int
     mis: int
+    light_fraction: float = 1.0
 
 
 @njit
@@ -122,7 +134,7 @@ def _remap0(x):
 # ---------------------------------------------------------------------------------------------
 
 @njit(_nrt=False)
-def mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, qs_fwd, qs_rev, qsm_rev, light_delta, strategies):
+def mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, qs_fwd, qs_rev, qsm_rev, light_delta, strategies, rho):
     """Power-heuristic weight of strategy (s, t) for the path its connection makes.
 
     Parameters
@@ -136,6 +148,8 @@ def mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, qs_fwd, qs_rev, qsm_rev, l
         side would produce them
     light_delta : the light is a delta light (no strategy may hit it)
     strategies : which strategies take part (``STRATEGIES_ALL`` or ``STRATEGIES_PT_LT``)
+    rho : ``light_fraction``, the expected count of the strategies s, t ≥ 2 per camera sample
+        (that of t = 1 is in the camera density, ``cam_scale``; s ≤ 1 have count 1)
 
     Notes
     -----
@@ -148,6 +162,7 @@ def mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, qs_fwd, qs_rev, qsm_rev, l
     if s + t == 2:
         return 1.0
     total = 0.0
+    n_cur = _count(s, t, rho)
     # ---- camera side: strategies (s + t − i, i), i = t − 1 … 1 ----
     ri = 1.0
     for i in range(t - 1, 0, -1):
@@ -160,7 +175,8 @@ def mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, qs_fwd, qs_rev, qsm_rev, l
         ri *= _remap0(rev) / _remap0(cv[i, PDF_FWD])
         delta_i = i != t - 1 and ci[i, DELTA] != 0
         if not delta_i and ci[i - 1, DELTA] == 0 and _allowed(strategies, s + t - i, i):
-            total += ri * ri
+            r = ri * (_count(s + t - i, i, rho) / n_cur)
+            total += r * r
     # ---- light side: strategies (i, s + t − i), i = s − 1 … 0 ----
     ri = 1.0
     for i in range(s - 1, -1, -1):
@@ -177,8 +193,17 @@ def mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, qs_fwd, qs_rev, qsm_rev, l
         delta_i = i != s - 1 and li[i, DELTA] != 0
         delta_before = li[i - 1, DELTA] != 0 if i > 0 else light_delta
         if not delta_i and not delta_before and _allowed(strategies, i, s + t - i):
-            total += ri * ri
+            r = ri * (_count(i, s + t - i, rho) / n_cur)
+            total += r * r
     return 1.0 / (1.0 + total)
+
+
+@njit(inline="always")
+def _count(s, t, rho):
+    """Expected count per camera sample of strategy (s, t) among those ``mis_weight`` compares:
+    ``rho`` for a join of two sub-path vertices (s, t ≥ 2), 1 otherwise (t = 1's count is in
+    ``cam_scale``). At ``rho`` = 1 every ratio is exactly 1.0: the weights are unchanged bit for bit."""
+    return rho if s >= 2 and t >= 2 else 1.0
 
 
 # ---------------------------------------------------------------------------------------------
@@ -249,8 +274,12 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
     """
     n_pix = cam.width * cam.height
     md = prm.max_depth
-    # ---- the light sub-path [Veach97 §10.2] ----
-    nl, rays, trunc = light_subpath(scene, smp, stream, index, LIGHT_DIM0, lv, li, prm.cap_l, prm.rr_depth)
+    # ---- the light sub-path [Veach97 §10.2], traced with probability light_fraction ----
+    nl, rays, trunc = 0, 0, 0
+    if prm.light_fraction >= 1.0 or sample_1d(smp, stream, index, np.int64(LIGHT_CHOICE_DIM)) < prm.light_fraction:
+        # np.int64: not a literal, or the sampler would compile once more for it
+        nl, rays, trunc = light_subpath(scene, smp, stream, index, np.int64(LIGHT_DIM0), lv, li, prm.cap_l,
+                                        prm.rr_depth)
     light_delta = False
     if nl >= 1:
         e0 = li[0, EM]
@@ -298,7 +327,9 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
         beta = get3(cv, pt, BETA)
         m = ci[pt, MAT]
         connectible = ptype == V_SURFACE and not mat_is_delta(scene, m)
-        for s in range(0, nl + 1):
+        # s = 1 samples a light point of its own (next-event estimation): it takes part whether
+        # or not this camera sample traced a light sub-path (light_fraction, a failed emission)
+        for s in range(0, max(nl, 1) + 1):
             if md >= 0 and s + t - 1 > md:
                 break
             if not _allowed(prm.strategies, s, t):
@@ -325,7 +356,7 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
                 if Le[0] == 0.0 and Le[1] == 0.0 and Le[2] == 0.0:
                     continue
                 w = mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, 0.0, 0.0, 0.0, bool(0),
-                               prm.strategies) if prm.mis else 1.0
+                               prm.strategies, prm.light_fraction) if prm.mis else 1.0
                 c = (beta[0] * Le[0] * w, beta[1] * Le[1] * w, beta[2] * Le[2] * w)
             elif s == 1:
                 # ---- s = 1: a shadow ray to a sampled light point (next-event estimation) ----
@@ -372,7 +403,7 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
                 if t >= 3:
                     ptm_rev = convert_density(scene, bsdf_pdf(scene, m, wi, wo, ng, ns), p, cv, ci, pt - 1)
                 w = mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, qs_fwd, qs_rev, 0.0, l_delta,
-                               prm.strategies) if prm.mis else 1.0
+                               prm.strategies, prm.light_fraction) if prm.mis else 1.0
                 k_ = w / pdf_l
                 c = (beta[0] * f[0] * Le[0] * k_, beta[1] * f[1] * Le[1] * k_, beta[2] * f[2] * Le[2] * k_)
             else:
@@ -411,8 +442,8 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
                 qs_rev = convert_density(scene, bsdf_pdf(scene, m, wo, w_, ng, ns), p, lv, li, qs)
                 qsm_rev = convert_density(scene, bsdf_pdf(scene, mq, neg(w_), woq, ngq, nsq), q, lv, li, qs - 1)
                 w = mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, lv[qs, PDF_FWD], qs_rev, qsm_rev,
-                               light_delta, prm.strategies) if prm.mis else 1.0
-                k_ = w / d2
+                               light_delta, prm.strategies, prm.light_fraction) if prm.mis else 1.0
+                k_ = w / (d2 * prm.light_fraction)      # sampled with probability light_fraction
                 c = (beta[0] * fc[0] * fl[0] * bq[0] * k_, beta[1] * fc[1] * fl[1] * bq[1] * k_,
                      beta[2] * fc[2] * fl[2] * bq[2] * k_)
             L = (L[0] + c[0], L[1] + c[1], L[2] + c[2])
@@ -434,7 +465,7 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
         mq = li[qs, MAT]
         if mat_is_delta(scene, mq):
             continue
-        ok, k_pix, c, r_ = _connect_to_camera(scene, cam, lv, li, qs, prm.n_light)
+        ok, k_pix, c, r_ = _connect_to_camera(scene, cam, lv, li, qs, prm.n_light * prm.light_fraction)
         rays += r_
         if not ok:
             continue
@@ -445,7 +476,7 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
         qsm_rev = convert_density(scene, bsdf_pdf(scene, mq, wi, get3(lv, qs, WO), ngq, get3(lv, qs, NS)),
                                   get3(lv, qs, P), lv, li, qs - 1)
         w = mis_weight(cv, ci, np.int64(1), lv, li, s, 0.0, 0.0, lv[qs, PDF_FWD], qs_rev, qsm_rev, light_delta,
-                       prm.strategies) if prm.mis else 1.0
+                       prm.strategies, prm.light_fraction) if prm.mis else 1.0
         rgb = (c[0] * w, c[1] * w, c[2] * w)
         code = k_pix
         if prm.pyramid > 0 and s <= prm.pyramid:
@@ -642,8 +673,9 @@ class BDPTMethod:
 def make_bdpt_params(frozen, opts, strategies=STRATEGIES_ALL, name="bdpt"):
     """``BDPTParams`` from the scene settings and ``opts`` (``max_depth``, ``rr_depth``;
     ``pyramid``: record the (s, t) images of paths up to that many segments; ``mis``: False
-    weights every strategy 1, for the lecture's unweighted pyramid)."""
-    check_opts(opts, ("pyramid", "mis"), name)
+    weights every strategy 1, for the lecture's unweighted pyramid; ``light_fraction``: the
+    probability that a camera sample traces a light sub-path, default 1)."""
+    check_opts(opts, ("pyramid", "mis", "light_fraction"), name)
     max_depth, rr_depth = resolve_depths(frozen, opts, name)
     pyramid = opts.get("pyramid", 0)
     mis = opts.get("mis", True)
@@ -651,12 +683,16 @@ def make_bdpt_params(frozen, opts, strategies=STRATEGIES_ALL, name="bdpt"):
         raise ValueError(f"{name}: mis must be true or false, got {mis!r}")
     if isinstance(pyramid, bool) or not isinstance(pyramid, (int, np.integer)) or not 0 <= int(pyramid) <= 8:
         raise ValueError(f"{name}: pyramid must be an integer between 0 and 8 segments, got {pyramid!r}")
+    rho = opts.get("light_fraction", 1.0)
+    if isinstance(rho, bool) or not isinstance(rho, (int, float, np.integer, np.floating)) or not 0.0 < rho <= 1.0:
+        raise ValueError(f"{name}: light_fraction must be a number in (0, 1], got {rho!r}")
     cam = frozen.camera
     n_pix = int(cam.width) * int(cam.height)
     features = opts.get("features") or {}
-    return BDPTParams(int(max_depth), int(rr_depth), int(strategies), n_pix, 1.0,
+    return BDPTParams(int(max_depth), int(rr_depth), int(strategies), n_pix, 1.0 / float(rho),
                       1 if features.get("has_env", int(frozen.arrays.env_em) >= 0) else 0,
-                      subpath_capacity(int(max_depth), True), subpath_capacity(int(max_depth), False), int(pyramid), int(bool(mis)))
+                      subpath_capacity(int(max_depth), True), subpath_capacity(int(max_depth), False), int(pyramid),
+                      int(bool(mis)), float(rho))
 
 
 _METHOD = BDPTMethod()

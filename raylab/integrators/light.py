@@ -63,8 +63,9 @@ def lt_path(scene, cam, smp, prm, path, index, lv, li, rec_pix, rec_rgb, base, k
 
     Returns (k, rays, truncated).
     """
-    nl, rays, trunc = light_subpath(scene, smp, LIGHT_STREAM0 + path, index, LIGHT_DIM0, lv, li,
-                                             prm.cap_l, prm.rr_depth)
+    # np.int64: not a literal, or the sampler would compile once more for it
+    nl, rays, trunc = light_subpath(scene, smp, LIGHT_STREAM0 + path, index, np.int64(LIGHT_DIM0), lv, li,
+                                    prm.cap_l, prm.rr_depth)
     if nl == 0:
         return k, rays, trunc
     # ---- the light itself, seen by the eye (an area light's emitted radiance) ----
@@ -168,6 +169,10 @@ class LTMethod:
             warnings.warn(f"lt: {st.truncated} light paths reached the vertex capacity and were cut",
                           RuntimeWarning, stacklevel=3)
         return None
+
+    def extras(self, ctx, st):
+        """``{"truncated": light paths cut at the vertex capacity}``, as bdpt's."""
+        return {"truncated": st.truncated}
 
 
 def make_lt_params(frozen, opts):

@@ -103,7 +103,7 @@ import numpy as np
 from raylab.film import add_splat_records
 from raylab.integrators import registry
 from raylab.integrators._mltcommon import (MUT_KELEMEN, N_STATS, ST_A_LARGE, ST_A_REST, ST_A_SMALL, ST_BAD,
-                                           ST_N_LARGE, ST_N_REST, ST_N_SMALL, ST_RAYS, bootstrap_paths, iteration_seed,
+                                           ST_N_LARGE, ST_N_REST, ST_N_SMALL, ST_RAYS, ST_TRUNC, bootstrap_paths, iteration_seed,
                                            n_cols_for, resample, run_chains, start_chains)
 from raylab.integrators.common import check_opts, resolve_depths, scene_features
 from raylab.sampling.pss import S1, S2
@@ -389,6 +389,11 @@ class PSSMLTMethod:
         # the batch means reported (RenderResult.batch_means) are the groups' image means: independent
         # batches, whose spread is the error of the image mean (the iterations' frames are correlated)
         ctx.film.frame_means = list(imgs.reshape(G, -1, 3).mean(1))
+        truncated = int(st.chains.stats[:, ST_TRUNC].sum())
+        if truncated:       # as bdpt warns: the chains' paths longer than the capacity are missing
+            import warnings
+            warnings.warn(f"{ctx.integrator}: {truncated} sub-paths reached the vertex capacity and were cut "
+                          f"(their longer paths are missing)", RuntimeWarning, stacklevel=3)
         return imgs.mean(0), imgs.std(0, ddof=1) / math.sqrt(G)   # independent groups: honest errors
 
     def extras(self, ctx, st):
@@ -403,7 +408,7 @@ class PSSMLTMethod:
             "acceptance_large": s[ST_A_LARGE] / s[ST_N_LARGE] if s[ST_N_LARGE] else math.nan,
             "acceptance_small": s[ST_A_SMALL] / s[ST_N_SMALL] if s[ST_N_SMALL] else math.nan,
             "large_steps": int(s[ST_N_LARGE]), "small_steps": int(s[ST_N_SMALL]),
-            "bad_paths": int(s[ST_BAD]), "groups": prm.n_groups,
+            "bad_paths": int(s[ST_BAD]), "truncated": int(s[ST_TRUNC]), "groups": prm.n_groups,
             "chains": prm.n_chains, "mutations_per_chain": prm.n_steps * st.iterations,
             "mutations_per_chain_per_iteration": prm.n_steps, "bootstrap": prm.n_boot,
             "state_columns": prm.n_cols,

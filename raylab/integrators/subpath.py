@@ -279,8 +279,8 @@ def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o,
         vf[n, PDF_FWD] = convert_density(scene, pdf_w, get3(vf, n - 1, P), vf, vi, n)
         vf[n, PDF_REV] = 0.0
         n += 1
-        if n >= n_max:
-            return n, rays, 0
+        if n >= n_max:       # max_depth reached, or (unlimited depth) the walk is cut here
+            return n, rays, 1 if n_max >= UNLIMITED_VERTICES else 0
 
         # ---- sample the next direction [Veach97 §10.2: the adjoint BSDF on light paths] ----
         u_lobe = sample_1d(smp, stream, index, dim + lobe_offset)

@@ -30,10 +30,13 @@ Dimensions of one sample
 * from ``LIGHT_DIM0`` on, the light sub-path: ``EMISSION_DIMS`` = 5 for the emitter choice,
   position and direction, then ``LIGHT_DIMS_PER_BOUNCE`` = 4 per vertex (lobe, direction,
   roulette). ``LIGHT_DIM0`` lies above any dimension a camera path of 9 000 vertices could reach.
+* ``LIGHT_CHOICE_DIM`` (= ``LIGHT_DIM0`` − 1, out of a camera path's reach too): BDPT with a
+  ``light_fraction`` below 1, whether this camera sample traces a light sub-path.
 """
 CAMERA_DIM0 = 4
 DIMS_PER_BOUNCE = 7
 LIGHT_DIM0 = 1 << 16
+LIGHT_CHOICE_DIM = LIGHT_DIM0 - 1
 EMISSION_DIMS = 5
 LIGHT_DIMS_PER_BOUNCE = 4
 LIGHT_STREAM0 = 1 << 40

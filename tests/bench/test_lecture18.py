@@ -62,7 +62,7 @@ def test_import_closures_and_options():
     assert "raylab.integrators._pathcommon" in path and "raylab.integrators.ppm" not in path
     assert "raylab.integrators" not in path            # the registry's __init__ imports every method
     assert "raylab.photons.kdtree" in L.module_closure(L.method_modules("sppm"))
-    assert L.method_options("pt-mis") == ()
+    assert L.method_options("pt-mis") == ("wavefront",)
     assert {"alpha", "photons", "initial_radius"} <= set(L.method_options("ppm"))
     assert "light_paths" in L.method_options("lt")
     from raylab.integrators import common     # asking leaves the option check in place

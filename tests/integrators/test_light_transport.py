@@ -64,10 +64,13 @@ def _strategy_pdfs(x_fwd_cam, x_fwd_light):
     return out
 
 
+@pytest.mark.parametrize("rho", [1.0, 0.3])
 @pytest.mark.parametrize("k", [2, 3, 4, 5])
-def test_mis_weight_is_the_power_heuristic_over_all_strategies(k):
+def test_mis_weight_is_the_power_heuristic_over_all_strategies(k, rho):
     """Build a path of k segments, compute every strategy's density by hand, and compare
-    w_s = p_s²/Σp² with ``mis_weight`` for every (s, t) with t ≥ 1; the weights sum to 1."""
+    w_s = (n_s·p_s)²/Σ(n·p)² with ``mis_weight`` for every (s, t) with t ≥ 1, where n is the
+    strategy's count per camera sample (``light_fraction`` rho for s, t ≥ 2, else 1; t = 1's is
+    in the camera density); the weights sum to 1."""
     rng = np.random.default_rng(k)
     cam_side = np.r_[1.0, rng.uniform(0.1, 3.0, k)]      # density of x_i sampled from x_{i-1} (x_0: the eye)
     light_side = rng.uniform(0.1, 3.0, k + 1)             # from x_{i+1}; x_k: the light's own density
@@ -92,9 +95,12 @@ def test_mis_weight_is_the_power_heuristic_over_all_strategies(k):
         qs_fwd = light_side[k - s + 1] if s >= 1 else 0.0
         qs_rev = cam_side[k - s + 1] if s >= 1 else 0.0
         qsm_rev = cam_side[k - s + 2] if s >= 2 else 0.0
-        w = mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, qs_fwd, qs_rev, qsm_rev, False, STRATEGIES_ALL)
-        allp = [v for (s2, t2), v in p.items() if t2 >= 1]
-        expected = ps ** 2 / sum(v ** 2 for v in allp)
+        w = mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, qs_fwd, qs_rev, qsm_rev, False, STRATEGIES_ALL, rho)
+
+        def n(s2, t2):
+            return rho if s2 >= 2 and t2 >= 2 else 1.0
+        allp = [n(s2, t2) * v for (s2, t2), v in p.items() if t2 >= 1]
+        expected = (n(s, t) * ps) ** 2 / sum(v ** 2 for v in allp)
         assert w == pytest.approx(expected, rel=1e-12), (s, t)
         total += w
     assert total == pytest.approx(1.0, rel=1e-12)
@@ -104,17 +110,17 @@ def test_mis_weight_leaves_out_delta_vertices_and_restricted_strategies():
     rng = np.random.default_rng(7)
     cv, ci, lv, li = _path(3, 2, rng)
     args = (cv, ci, 3, lv, li, 0, 1.3, 0.7, 0.0, 0.0, 0.0, False)
-    w_all = mis_weight(*args, STRATEGIES_ALL)
+    w_all = mis_weight(*args, STRATEGIES_ALL, 1.0)
     ci[1, DELTA] = 1                      # a mirror at camera vertex 1: strategies joining there vanish
-    w_delta = mis_weight(*args, STRATEGIES_ALL)
+    w_delta = mis_weight(*args, STRATEGIES_ALL, 1.0)
     assert w_delta > w_all
     ci[1, DELTA] = 0
     # PT + LT leaves out (2, 2) of the strategies (0, 4), (1, 3), (2, 2), (3, 1) of a 3-segment path
     cv4, ci4, lv4, li4 = _path(4, 1, rng)
     a = (cv4, ci4, 4, lv4, li4, 0, 1.1, 0.9, 0.0, 0.0, 0.0, False)
-    assert mis_weight(*a, STRATEGIES_PT_LT) > mis_weight(*a, STRATEGIES_ALL)
+    assert mis_weight(*a, STRATEGIES_PT_LT, 1.0) > mis_weight(*a, STRATEGIES_ALL, 1.0)
     # a 1-segment path (an emitter seen directly) has one strategy in BDPT: weight 1
-    assert mis_weight(cv, ci, 2, lv, li, 0, 1.0, 0.0, 0.0, 0.0, 0.0, False, STRATEGIES_ALL) == 1.0
+    assert mis_weight(cv, ci, 2, lv, li, 0, 1.0, 0.0, 0.0, 0.0, 0.0, False, STRATEGIES_ALL, 1.0) == 1.0
 
 
 def test_strategy_index_covers_the_pyramid():
@@ -295,3 +301,47 @@ def test_light_tracing_agrees_with_mitsuba_where_it_can_see(shared_dir):
     assert np.abs(z).max() <= Z_MAX and MEAN_Z2[0] <= np.mean(z * z) <= MEAN_Z2[1], msg
     inside = np.linalg.norm(o + t[..., None] * d - c, axis=-1) < 0.5 * 0.9        # pixels seeing only glass
     assert res.image[inside].mean() < 0.05 * refb[inside].mean()
+
+
+# ---- 6. fewer light sub-paths than camera samples (light_fraction) ------------------------------
+
+@pytest.mark.statistical
+@pytest.mark.parametrize("integrator", ["bdpt", "pt-lt"])
+@pytest.mark.parametrize("max_depth", [3, -1])
+def test_light_fraction_keeps_the_furnace_exact(integrator, max_depth):
+    """With light sub-paths for 30 % of the camera samples, the counts in the MIS weights and the
+    1/light_fraction of the joins keep the estimate unbiased."""
+    le, rho = 0.5, 0.5
+    fr = load("furnace", albedo=rho, emission=le, width=12, height=12)
+    res = render(fr, integrator=integrator, spp=128, seed=6, max_depth=max_depth, progress=False, light_fraction=0.3)
+    _assert_mean(res, _furnace_value(le, rho, max_depth), f"{integrator} light_fraction=0.3 max_depth={max_depth}")
+
+
+def test_light_fraction_is_deterministic_and_checked():
+    fr = load("cornell-spheres", width=24, height=20)
+    a = render(fr, integrator="bdpt", spp=3, seed=4, threads=1, progress=False, light_fraction=0.5)
+    b = render(fr, integrator="bdpt", spp=3, seed=4, threads=2, progress=False, light_fraction=0.5)
+    assert np.array_equal(a.image, b.image)
+    c = render(fr, integrator="bdpt", spp=3, seed=4, threads=2, progress=False, light_fraction=1.0)
+    d = render(fr, integrator="bdpt", spp=3, seed=4, threads=2, progress=False)
+    assert np.array_equal(c.image, d.image) and not np.array_equal(a.image, c.image)
+    for bad in (0, 0.0, 1.5, -0.2, True, "half"):
+        with pytest.raises(ValueError, match="light_fraction must be a number in"):
+            render(fr, integrator="pt-lt", spp=1, progress=False, light_fraction=bad)
+
+
+@pytest.mark.statistical
+@pytest.mark.slow
+@pytest.mark.parametrize("scene,integrator", [("caustic", "bdpt"), ("veach_mis", "pt-lt")])
+def test_light_fraction_agrees_with_mitsuba_reference(shared_dir, scene, integrator):
+    ref = np.load(shared_dir / "refs" / f"{scene}_ref.npy").astype(np.float64)
+    se = np.load(shared_dir / "refs" / f"{scene}_ref_se.npy").astype(np.float64)
+    H, W, _ = ref.shape
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        res = render(str(shared_dir / "scenes" / f"{scene}.xml"), integrator=integrator, spp=256, width=W // 8,
+                     height=H // 8, seed=37, progress=False, light_fraction=0.25)
+    k = 8
+    refb = ref.reshape(H // k, k, W // k, k, 3).mean((1, 3))
+    seb = np.sqrt((se ** 2).reshape(H // k, k, W // k, k, 3).sum((1, 3))) / k ** 2
+    _compare(res, refb, seb, f"{integrator} light_fraction=0.25 vs Mitsuba {scene}")

@@ -57,6 +57,9 @@ def _samples(monkeypatch, weight, n_pixels=12, n_index=6, max_depth=3):
             jit = pc.trace_path(scene, smp, pixel, index, o, d, max_depth, 5, pc.STRATEGY_MIS, 1)
             with monkeypatch.context() as m:
                 m.setattr(pc, "power_heuristic", spy)
+                # the loop's helpers that weigh, as Python too, so that they call the spy
+                m.setattr(pc, "implicit_weight", pc.implicit_weight.py_func)
+                m.setattr(pc, "nee_sample", pc.nee_sample.py_func)
                 py = pc._trace.py_func(scene, smp, pixel, index, o, d, max_depth, 5, pc.STRATEGY_MIS, 1,
                                        False, pc._NO_RECORDS, False)
             out.append((np.array(jit[:3]), np.array(py[:3])))
