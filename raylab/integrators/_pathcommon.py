@@ -64,7 +64,7 @@ from raylab.integrators.common import accumulate, camera_sample, check_opts, res
 from raylab.lights.sample import emitted, env_radiance, light_pdf_w, sample_light, shadow_ray_tmax
 from raylab.materials.bsdf import bsdf_eval, bsdf_pdf, bsdf_sample, mat_has_nondelta, mat_is_delta
 from raylab.sampling.mis import power_heuristic
-from raylab.sampling.sampler import sample_1d, sample_2d
+from raylab.sampling.sampler import sample_1d_at, sample_2d_at, sample_prefix
 from raylab.sampling.warp import sample_uniform_hemisphere, uniform_hemisphere_pdf
 from raylab.scene.arrays import LOBE_DELTA, MAT_DIFFUSE
 
@@ -197,14 +197,14 @@ def implicit_weight(scene, e, do_nee, do_mis, prev_delta, all_delta, prev_pdf, p
 
 
 @njit(inline="always")
-def nee_sample(scene, smp, stream, index, dim, p, ng, ns, wo, m, beta, do_mis):
+def nee_sample(scene, smp, pre, stream, index, dim, p, ng, ns, wo, m, beta, do_mis):
     """Next-event estimation at the vertex ``p`` [Alg. 4]: a light point sampled with the
-    dimensions ``dim … dim + 2``. Returns ``(shadow, ps, wi, tmax, c)``: whether a shadow ray
+    dimensions ``dim … dim + 2`` (``pre``: the sample's ``sample_prefix``). Returns ``(shadow, ps, wi, tmax, c)``: whether a shadow ray
     (``ps`` + t·``wi``, t in [0, ``tmax``]) is to be traced, and ``c``, the contribution β·f·Le·w
     to add when it is not occluded (w = 1/pdf, times the power heuristic against the BSDF's pdf
     with MIS)."""
-    u_sel = sample_1d(smp, stream, index, dim)
-    lu1, lu2 = sample_2d(smp, stream, index, dim + 1)
+    u_sel = sample_1d_at(smp, pre, stream, index, dim)
+    lu1, lu2 = sample_2d_at(smp, pre, stream, index, dim + 1)
     ok, el, wi, dist, Le, pdf_l, l_delta = sample_light(scene, p, u_sel, lu1, lu2)
     if ok and pdf_l > 0.0:
         f = bsdf_eval(scene, m, wo, wi, ng, ns, 0)
@@ -219,12 +219,12 @@ def nee_sample(scene, smp, stream, index, dim, p, ng, ns, wo, m, beta, do_mis):
 
 
 @njit(inline="always")
-def sample_next(scene, smp, stream, index, dim, strategy, m, wo, ng, ns):
+def sample_next(scene, smp, pre, stream, index, dim, strategy, m, wo, ng, ns):
     """The next direction [Alg. 2: uniform over the hemisphere; Alg. 3: BSDF importance] from the
     dimensions ``dim + 3 … dim + 5``: ``(ok, wi, weight f·cos/pdf, pdf_w, delta, eta)`` as
     :func:`raylab.materials.bsdf.bsdf_sample` returns it."""
-    u_lobe = sample_1d(smp, stream, index, dim + 3)
-    u1, u2 = sample_2d(smp, stream, index, dim + 4)
+    u_lobe = sample_1d_at(smp, pre, stream, index, dim + 3)
+    u1, u2 = sample_2d_at(smp, pre, stream, index, dim + 4)
     if strategy == STRATEGY_UNIFORM and uniform_sampling_applies(scene, m):
         wi = sample_uniform_reflection(wo, ng, u1, u2)
         f = bsdf_eval(scene, m, wo, wi, ng, ns, 0)
@@ -234,7 +234,7 @@ def sample_next(scene, smp, stream, index, dim, strategy, m, wo, ng, ns):
 
 
 @njit(inline="always")
-def roulette(smp, stream, index, dim, beta, eta2, depth, rr_depth):
+def roulette(smp, pre, stream, index, dim, beta, eta2, depth, rr_depth):
     """Russian roulette [Mitsuba path.cpp: survival q = min(max(β)·η², 0.95) from ``rr_depth``
     segments on, dimension ``dim + 6``]: ``(alive, β / q)``; a path whose β is 0 (or NaN) ends."""
     bmax = max_comp(beta)
@@ -242,7 +242,7 @@ def roulette(smp, stream, index, dim, beta, eta2, depth, rr_depth):
         return False, beta
     if depth >= rr_depth:
         q = min(bmax * eta2, 0.95)
-        if sample_1d(smp, stream, index, dim + 6) >= q:
+        if sample_1d_at(smp, pre, stream, index, dim + 6) >= q:
             return False, beta
         beta = mul(beta, 1.0 / q)
     return True, beta
@@ -284,6 +284,7 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee, 
     prev_pdf = 0.0            # solid-angle pdf of the direction that led here
     prev_p = o
     dim = np.int64(FIRST_BOUNCE_DIM)   # not a literal: the sampler compiles once (README, compile time)
+    pre = sample_prefix(smp, stream, index)   # the counters' hash, once per sample (sample_1d_at)
     rays = 0                  # rays traced (closest-hit and shadow), for the benchmarks
     n_rec = 0                 # vertices recorded (cut_caustics)
     left_recorded = False     # the last lobe sampled was a non-delta one at a recorded vertex
@@ -345,7 +346,8 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee, 
 
         # ---- next-event estimation: a shadow ray to a sampled light point [Alg. 4] ----
         if do_nee and not mat_is_delta(scene, m):
-            shadow, ps, wi, tmax, c = nee_sample(scene, smp, stream, index, dim, p, ng, ns, wo, m, beta, do_mis)
+            shadow, ps, wi, tmax, c = nee_sample(scene, smp, pre, stream, index, dim, p, ng, ns, wo, m, beta,
+                                                 do_mis)
             if shadow:
                 rays += 1
                 if not occluded(scene, ps, wi, 0.0, tmax):
@@ -354,7 +356,8 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee, 
                     b += c[2]
 
         # ---- sample the next direction [Alg. 2: uniform; Alg. 3: BSDF importance] ----
-        ok, wi, weight, pdf_w, s_delta, eta = sample_next(scene, smp, stream, index, dim, strategy, m, wo, ng, ns)
+        ok, wi, weight, pdf_w, s_delta, eta = sample_next(scene, smp, pre, stream, index, dim, strategy, m, wo, ng,
+                                                          ns)
         if not ok:
             break
         beta = hadamard(beta, weight)
@@ -371,7 +374,7 @@ def _trace(scene, smp, stream, index, o, d, max_depth, rr_depth, strategy, nee, 
         depth += 1
 
         # ---- Russian roulette ----
-        alive, beta = roulette(smp, stream, index, dim, beta, eta2, depth, rr_depth)
+        alive, beta = roulette(smp, pre, stream, index, dim, beta, eta2, depth, rr_depth)
         if not alive:
             break
         dim += DIMS_PER_BOUNCE

@@ -53,8 +53,10 @@ from raylab.geometry.primitives import surface_at
 from raylab.integrators._pathcommon import (FIRST_BOUNCE_DIM, DIMS_PER_BOUNCE, STRATEGY_MIS, STRATEGY_NEE,
                                             implicit_weight, nee_sample, roulette, sample_next)
 from raylab.integrators.common import accumulate, camera_sample
+from raylab.integrators.subpath import get3, set3
 from raylab.lights.sample import emitted, env_radiance
 from raylab.materials.bsdf import mat_is_delta
+from raylab.sampling.sampler import sample_prefix
 
 SLOTS = 64
 """Paths in flight per thread: four of the interleaved traversal's 16 rays in flight per live
@@ -104,18 +106,6 @@ def wave_scratch(threads, cap):
 
 
 @njit(inline="always")
-def _get3(a, j, c):
-    return (a[j, c], a[j, c + 1], a[j, c + 2])
-
-
-@njit(inline="always")
-def _set3(a, j, c, v):
-    a[j, c] = v[0]
-    a[j, c + 1] = v[1]
-    a[j, c + 2] = v[2]
-
-
-@njit(inline="always")
 def _start(cam, smp, prm, pix, start, n, lo, q, j, fs, ist):
     """Put path ``q`` of the block (pixel ``pix[lo + q // n]``, its sample ``q % n`` of this pass)
     into slot ``j``, at its camera ray; as ``_trace`` starts a path."""
@@ -123,12 +113,12 @@ def _start(cam, smp, prm, pix, start, n, lo, q, j, fs, ist):
     pixel = pix[k]
     index = start[k] + q % n
     o, d = camera_sample(cam, smp, pixel, index)
-    _set3(fs, j, F_O, o)
-    _set3(fs, j, F_D, d)
-    _set3(fs, j, F_BETA, (1.0, 1.0, 1.0))
-    _set3(fs, j, F_L, (0.0, 0.0, 0.0))
-    _set3(fs, j, F_PREV_P, o)
-    _set3(fs, j, F_C, (0.0, 0.0, 0.0))
+    set3(fs, j, F_O, o)
+    set3(fs, j, F_D, d)
+    set3(fs, j, F_BETA, (1.0, 1.0, 1.0))
+    set3(fs, j, F_L, (0.0, 0.0, 0.0))
+    set3(fs, j, F_PREV_P, o)
+    set3(fs, j, F_C, (0.0, 0.0, 0.0))
     fs[j, F_ETA2] = 1.0
     fs[j, F_PREV_PDF] = 0.0
     ist[j, I_PATH] = q
@@ -151,14 +141,15 @@ def _shade(scene, smp, prm, strategy, j, prim, t, b1, b2, fs, ist):
     do_mis = strategy == STRATEGY_MIS and prm.nee != 0
     pixel = ist[j, I_PIXEL]
     index = ist[j, I_INDEX]
+    pre = sample_prefix(smp, pixel, index)
     dim = ist[j, I_DIM]
     depth = ist[j, I_DEPTH]
     prev_delta = ist[j, I_PREV_DELTA] != 0
     all_delta = ist[j, I_ALL_DELTA] != 0
-    o = _get3(fs, j, F_O)
-    d = _get3(fs, j, F_D)
-    beta = _get3(fs, j, F_BETA)
-    prev_p = _get3(fs, j, F_PREV_P)
+    o = get3(fs, j, F_O)
+    d = get3(fs, j, F_D)
+    beta = get3(fs, j, F_BETA)
+    prev_p = get3(fs, j, F_PREV_P)
     prev_pdf = fs[j, F_PREV_PDF]
     no = (False, o, d, 0.0)
     if prim < 0:
@@ -189,26 +180,26 @@ def _shade(scene, smp, prm, strategy, j, prim, t, b1, b2, fs, ist):
     m = scene.prim_mat[prim]
     out = no
     if do_nee and not mat_is_delta(scene, m):
-        shadow, ps, wi, tmax, c = nee_sample(scene, smp, pixel, index, dim, p, ng, ns, wo, m, beta, do_mis)
+        shadow, ps, wi, tmax, c = nee_sample(scene, smp, pre, pixel, index, dim, p, ng, ns, wo, m, beta, do_mis)
         if shadow:
             ist[j, I_RAYS] += 1
-            _set3(fs, j, F_C, c)
+            set3(fs, j, F_C, c)
             out = (True, ps, wi, tmax)
-    ok, wi, weight, pdf_w, s_delta, eta = sample_next(scene, smp, pixel, index, dim, strategy, m, wo, ng, ns)
+    ok, wi, weight, pdf_w, s_delta, eta = sample_next(scene, smp, pre, pixel, index, dim, strategy, m, wo, ng, ns)
     if not ok:
         ist[j, I_DONE] = 1
         return out
     beta = hadamard(beta, weight)
     eta2 = fs[j, F_ETA2] * (eta * eta)
     depth += 1
-    alive, beta = roulette(smp, pixel, index, dim, beta, eta2, depth, prm.rr_depth)
+    alive, beta = roulette(smp, pre, pixel, index, dim, beta, eta2, depth, prm.rr_depth)
     if not alive:
         ist[j, I_DONE] = 1
         return out
-    _set3(fs, j, F_O, offset_ray_origin(p, ng, wi))
-    _set3(fs, j, F_D, wi)
-    _set3(fs, j, F_BETA, beta)
-    _set3(fs, j, F_PREV_P, p)
+    set3(fs, j, F_O, offset_ray_origin(p, ng, wi))
+    set3(fs, j, F_D, wi)
+    set3(fs, j, F_BETA, beta)
+    set3(fs, j, F_PREV_P, p)
     fs[j, F_ETA2] = eta2
     fs[j, F_PREV_PDF] = pdf_w
     ist[j, I_PREV_DELTA] = 1 if s_delta else 0

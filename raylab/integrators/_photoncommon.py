@@ -25,11 +25,12 @@ from raylab.accel.bvh import intersect, occluded
 from raylab.core.vec import hadamard, madd, neg
 from raylab.geometry.offset import offset_ray_origin
 from raylab.geometry.primitives import surface_at
+from raylab.integrators._pathcommon import nee_sample
 from raylab.integrators.common import camera_sample
-from raylab.lights.sample import emitted, env_radiance, light_pdf_w, sample_light, shadow_ray_tmax
-from raylab.materials.bsdf import bsdf_eval, bsdf_pdf, bsdf_sample, mat_has_nondelta
+from raylab.lights.sample import emitted, env_radiance, light_pdf_w
+from raylab.materials.bsdf import bsdf_sample, mat_has_nondelta
 from raylab.sampling.mis import power_heuristic
-from raylab.sampling.sampler import sample_1d, sample_2d
+from raylab.sampling.sampler import sample_1d, sample_2d, sample_prefix
 from raylab.sampling.streams import CAMERA_DIM0, DIMS_PER_BOUNCE
 
 SPECULAR_CHAIN_LIMIT = 64
@@ -95,22 +96,13 @@ def direct_mis(scene, smp, stream, index, dim, x, ng, ns, wo, m):
     g = 0.0
     b = 0.0
     rays = 0
-    # ---- the shadow ray ----
-    u_sel = sample_1d(smp, stream, index, dim)
-    lu1, lu2 = sample_2d(smp, stream, index, dim + 1)
-    ok, el, wi, dist, Le, pdf_l, l_delta = sample_light(scene, x, u_sel, lu1, lu2)
-    if ok and pdf_l > 0.0:
-        f = bsdf_eval(scene, m, wo, wi, ng, ns, 0)
-        if f[0] > 0.0 or f[1] > 0.0 or f[2] > 0.0:
-            rays += 1
-            o = offset_ray_origin(x, ng, wi)
-            if not occluded(scene, o, wi, 0.0, shadow_ray_tmax(scene, el, o, x, wi, dist)):
-                w = 1.0 / pdf_l
-                if not l_delta:
-                    w *= power_heuristic(1.0, pdf_l, 1.0, bsdf_pdf(scene, m, wo, wi, ng, ns))
-                r += f[0] * Le[0] * w
-                g += f[1] * Le[1] * w
-                b += f[2] * Le[2] * w
+    # ---- the shadow ray (the path tracer's next-event estimation) ----
+    shadow, o, wi, tmax, c = nee_sample(scene, smp, sample_prefix(smp, stream, index), stream, index, dim, x, ng, ns,
+                                        wo, m, (1.0, 1.0, 1.0), True)
+    if shadow:
+        rays += 1
+        if not occluded(scene, o, wi, 0.0, tmax):
+            r, g, b = c
     # ---- the BSDF ray ----
     u_lobe = sample_1d(smp, stream, index, dim + 3)
     u1, u2 = sample_2d(smp, stream, index, dim + 4)

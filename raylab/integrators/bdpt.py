@@ -60,7 +60,7 @@ from raylab.integrators.subpath import (BETA, DELTA, EM, MAT, NG, NI, NF, NS, P,
 from raylab.lights.sample import (SHADOW_EPS, emission_pdf, emitted, emitter_is_delta_dir, emitter_is_delta_pos,
                                  env_radiance, light_pdf_w, sample_light, shadow_ray_tmax)
 from raylab.materials.bsdf import bsdf_eval, bsdf_pdf, mat_is_delta
-from raylab.sampling.sampler import sample_1d, sample_2d
+from raylab.sampling.sampler import sample_1d_at, sample_2d_at, sample_prefix
 from raylab.sampling.streams import CAMERA_DIM0, DIMS_PER_BOUNCE, LIGHT_CHOICE_DIM, LIGHT_DIM0
 from raylab.scene.arrays import EM_AREA_SPHERE, EM_AREA_TRI
 
@@ -275,8 +275,10 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
     n_pix = cam.width * cam.height
     md = prm.max_depth
     # ---- the light sub-path [Veach97 §10.2], traced with probability light_fraction ----
+    pre = sample_prefix(smp, stream, index)     # the counters' hash, once per sample (sample_1d_at)
     nl, rays, trunc = 0, 0, 0
-    if prm.light_fraction >= 1.0 or sample_1d(smp, stream, index, np.int64(LIGHT_CHOICE_DIM)) < prm.light_fraction:
+    if prm.light_fraction >= 1.0 or \
+            sample_1d_at(smp, pre, stream, index, np.int64(LIGHT_CHOICE_DIM)) < prm.light_fraction:
         # np.int64: not a literal, or the sampler would compile once more for it
         nl, rays, trunc = light_subpath(scene, smp, stream, index, np.int64(LIGHT_DIM0), lv, li, prm.cap_l,
                                         prm.rr_depth)
@@ -363,8 +365,8 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
                 if not connectible:
                     continue
                 dim = CAMERA_DIM0 + DIMS_PER_BOUNCE * (t - 2)
-                u_sel = sample_1d(smp, stream, index, dim)
-                u1, u2 = sample_2d(smp, stream, index, dim + 1)
+                u_sel = sample_1d_at(smp, pre, stream, index, dim)
+                u1, u2 = sample_2d_at(smp, pre, stream, index, dim + 1)
                 ok, e, wi, dist, Le, pdf_l, l_delta = sample_light(scene, p, u_sel, u1, u2)
                 if not ok or not pdf_l > 0.0:
                     continue

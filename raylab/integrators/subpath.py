@@ -43,7 +43,7 @@ from raylab.geometry.offset import offset_ray_origin
 from raylab.geometry.primitives import surface_at
 from raylab.lights.sample import emission_pdf, sample_emission
 from raylab.materials.bsdf import bsdf_pdf, bsdf_sample
-from raylab.sampling.sampler import sample_1d, sample_2d
+from raylab.sampling.sampler import sample_1d_at, sample_2d_at, sample_prefix
 from raylab.sampling.streams import LIGHT_DIMS_PER_BOUNCE
 from raylab.scene.arrays import EM_CONSTANT, EM_DIRECTIONAL, EM_POINT, EM_SPOT
 
@@ -236,6 +236,7 @@ def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o,
     """
     rays = 0
     eta2 = 1.0
+    pre = sample_prefix(smp, stream, index)     # the counters' hash, once per walk (sample_1d_at)
     while True:
         prim, t, b1, b2 = intersect(scene, o, d, 0.0, np.inf)
         rays += 1
@@ -283,8 +284,8 @@ def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o,
             return n, rays, 1 if n_max >= UNLIMITED_VERTICES else 0
 
         # ---- sample the next direction [Veach97 §10.2: the adjoint BSDF on light paths] ----
-        u_lobe = sample_1d(smp, stream, index, dim + lobe_offset)
-        u1, u2 = sample_2d(smp, stream, index, dim + lobe_offset + 1)
+        u_lobe = sample_1d_at(smp, pre, stream, index, dim + lobe_offset)
+        u1, u2 = sample_2d_at(smp, pre, stream, index, dim + lobe_offset + 1)
         ok, wi, weight, pdf_fwd, delta, eta = bsdf_sample(scene, m, wo, ng, ns, u_lobe, u1, u2, mode)
         if not ok:
             return n, rays, 0
@@ -308,7 +309,7 @@ def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o,
         # ---- Russian roulette [Mitsuba path.cpp: q = min(max(beta)·eta², 0.95)] ----
         if n - 1 >= rr_depth:      # n − 1 surface vertices so far: the path tracer's depth
             q = min(bmax * eta2 / rr_scale, 0.95)
-            if sample_1d(smp, stream, index, dim + lobe_offset + 3) >= q:
+            if sample_1d_at(smp, pre, stream, index, dim + lobe_offset + 3) >= q:
                 return n, rays, 0
             beta = mul(beta, 1.0 / q)
         o = offset_ray_origin(p, ng, wi)
@@ -333,9 +334,10 @@ def light_subpath(scene, smp, stream, index, dim, vf, vi, n_max, rr_depth):
     planar density of the disk the origin was sampled on, |cos θ₁|/(πR²) [pbrt-v4
     ``GenerateLightSubpath``].
     """
-    u_sel = sample_1d(smp, stream, index, dim)
-    u1, u2 = sample_2d(smp, stream, index, dim + 1)
-    u3, u4 = sample_2d(smp, stream, index, dim + 3)
+    pre = sample_prefix(smp, stream, index)
+    u_sel = sample_1d_at(smp, pre, stream, index, dim)
+    u1, u2 = sample_2d_at(smp, pre, stream, index, dim + 1)
+    u3, u4 = sample_2d_at(smp, pre, stream, index, dim + 3)
     ok, e, p, n, w, Le, pdf_a, pdf_dir = sample_emission(scene, u_sel, u1, u2, u3, u4)
     if not ok or not pdf_a > 0.0 or not pdf_dir > 0.0:
         return 0, 0, 0

@@ -76,7 +76,7 @@ from numba import types
 from numba.extending import overload
 
 from raylab._jit import njit
-from raylab.core.rng import hash_u64, mix64, permute_index, uniform01, _check_int
+from raylab.core.rng import hash_prefix, hash_u64, mix64, permute_index, uniform01, uniform01_at, _check_int
 from raylab.sampling.streams import LIGHT_DIM0
 from raylab.sampling.qmc import (N_PRIMES, PRIMES, owen_scrambled_radical_inverse, sobol_1d_owen,
                                  sobol_2d_owen)
@@ -307,6 +307,36 @@ def sample_2d(smp, stream, index, dim):
         else:
             u2 = v
     return u1, u2
+
+
+@njit(inline="always")
+def sample_prefix(smp, stream, index):
+    """What every number of sample ``index`` of ``stream`` shares: the hash of the counters
+    without the dimension (:func:`raylab.core.rng.hash_prefix`), for :func:`sample_1d_at`."""
+    return hash_prefix(smp.seed, stream, index)
+
+
+@njit(inline="always")
+def sample_1d_at(smp, pre, stream, index, dim):
+    """:func:`sample_1d` given the sample's :func:`sample_prefix` ``pre``: the same number.
+
+    Why. The independent sampler's number is ``uniform01(seed, stream, index, dim)``, four
+    64-bit mixes, three of which do not depend on ``dim``; a path tracer draws about twenty
+    numbers per sample, and the hashing was a tenth of pt-mis's time (README, "Where a sample's
+    time goes"). With the prefix computed once per sample a number is one mix. Other samplers
+    take :func:`sample_1d`.
+    """
+    if smp.kind == SAMPLER_INDEPENDENT:
+        return uniform01_at(pre, dim)
+    return sample_1d(smp, stream, index, dim)
+
+
+@njit(inline="always")
+def sample_2d_at(smp, pre, stream, index, dim):
+    """:func:`sample_2d` given the sample's :func:`sample_prefix` (see :func:`sample_1d_at`)."""
+    if smp.kind == SAMPLER_INDEPENDENT:
+        return uniform01_at(pre, dim), uniform01_at(pre, dim + 1)
+    return sample_2d(smp, stream, index, dim)
 
 
 @njit

@@ -50,6 +50,7 @@ def _samples(monkeypatch, weight, n_pixels=12, n_index=6, max_depth=3):
         calls.append((pf, pg))
         return weight(nf, pf, ng, pg)
 
+    prefix = pc.sample_prefix
     out = []
     for pixel in range(0, 64, 64 // n_pixels):
         for index in range(n_index):
@@ -60,6 +61,9 @@ def _samples(monkeypatch, weight, n_pixels=12, n_index=6, max_depth=3):
                 # the loop's helpers that weigh, as Python too, so that they call the spy
                 m.setattr(pc, "implicit_weight", pc.implicit_weight.py_func)
                 m.setattr(pc, "nee_sample", pc.nee_sample.py_func)
+                # a compiled uint64 comes back as a Python int, which the next call would type as
+                # int64 (and overflow): hand the prefix on as a NumPy uint64
+                m.setattr(pc, "sample_prefix", lambda smp, stream, index: np.uint64(prefix(smp, stream, index)))
                 py = pc._trace.py_func(scene, smp, pixel, index, o, d, max_depth, 5, pc.STRATEGY_MIS, 1,
                                        False, pc._NO_RECORDS, False)
             out.append((np.array(jit[:3]), np.array(py[:3])))
