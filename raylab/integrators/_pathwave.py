@@ -25,7 +25,8 @@ SDF objects (the stream traversal tests the BVH's primitives only). It is not th
 because it did not pay where it was meant to: on the 1.31 M-triangle mesh of
 ``benchmarks/bench_mesh.py`` (diffuse, one area light, 512²) and on ``teapot-in-stadium`` at
 subdivisions 8 it traced as many samples per second as the one-path pass (0.75 / 0.71 against
-0.68 / 0.76 M samples/s on one thread, alternating; 1.00× on two threads). A path tracer's rays
+0.68 / 0.76 M samples/s on one thread, alternating; 0.95–1.12× on two threads in four runs of
+``bench_mesh.py``, within this machine's drift). A path tracer's rays
 there are not the random rays of ``raylab bench-accel``: camera rays are coherent, a bounce
 leaves from the node its incoming ray just visited and most rays that leave the mesh meet the
 ground's two triangles or the sky, so a ray at a time is not waiting on memory and its
