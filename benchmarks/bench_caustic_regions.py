@@ -16,6 +16,13 @@ on the whole image, however well it does elsewhere::
 
     efficiency ratio ≤ relMSE(pt-mis) / relMSE_through_glass(bdpt)          (equal time)
 
+What speed would reach the target. relMSE·spp is a method's per-sample error (constant once
+the image has converged past its fireflies), so at equal time the efficiency ratio against the
+baseline is (relMSE·spp)_base / (relMSE·spp) × rate / rate_base. The last two columns invert
+that: the samples per second, as a multiple of the baseline's, at which the method's measured
+per-sample error would give ``--target`` (5×) — with its whole error, and with its error through
+the glass alone (no method of its kind can do better there, where only s = 0 works).
+
 The "through glass" mask: the first camera hit at each pixel centre has no non-delta lobe
 (:data:`raylab.scene.arrays.LOBE_NONDELTA`). relMSE is the shared references' metric
 (``shared/refs/README.md``); a region's share is its pixels' sum over the whole image's.
@@ -60,6 +67,7 @@ def main(argv=None):
     ap.add_argument("--time", type=float, default=20.0, help="seconds per render")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--markdown", help="also write the table to this file")
+    ap.add_argument("--target", type=float, default=5.0, help="efficiency ratio the speed columns are for")
     args = ap.parse_args(argv)
     from raylab.bench import metrics
     from raylab.bench.references import find_shared_reference, shared_dir
@@ -79,18 +87,22 @@ def main(argv=None):
         total = metrics.relmse(r.image, ref.image)
         inside = float(per_pixel[mask].sum() / per_pixel.size)
         rows.append(dict(integrator=spec, spp=float(np.mean(r.spp)), rate=r.samples / r.elapsed, time=r.elapsed,
+                         rays=r.rays / max(r.samples, 1),
                          relmse=total, inside=inside, outside=total - inside))
     base = rows[0]
     lines = [f"{pathlib.Path(scene).name}, {mask.mean() * 100:.1f} % of the pixels seen through delta lobes only; "
              f"{args.time:g} s per render, seed {args.seed}, one run", "",
-             "| integrator | spp | M samples/s | relMSE | through glass | elsewhere | efficiency vs "
-             f"{base['integrator']} | bound from the glass pixels |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
+             "| integrator | spp | M samples/s | rays per sample | relMSE | through glass | elsewhere | efficiency vs "
+             f"{base['integrator']} | bound from the glass pixels | rate for {args.target:g}× (× {base['integrator']}'s) "
+             "| the same, through glass alone |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    k_base = base["relmse"] * base["spp"]
     for row in rows:
         eff = (base["relmse"] * base["time"]) / (row["relmse"] * row["time"])
         bound = (base["relmse"] * base["time"]) / (row["inside"] * row["time"]) if row["inside"] > 0 else np.inf
-        lines.append(f"| {row['integrator']} | {row['spp']:.0f} | {row['rate'] / 1e6:.2f} | {row['relmse']:.3e} | "
+        lines.append(f"| {row['integrator']} | {row['spp']:.0f} | {row['rate'] / 1e6:.2f} | {row['rays']:.2f} | {row['relmse']:.3e} | "
                      f"{row['inside']:.3e} ({row['inside'] / row['relmse'] * 100:.0f} %) | {row['outside']:.3e} | "
-                     f"{eff:.2f} | {bound:.2f} |")
+                     f"{eff:.2f} | {bound:.2f} | {args.target * row['relmse'] * row['spp'] / k_base:.2f} | "
+                     f"{args.target * row['inside'] * row['spp'] / k_base:.2f} |")
     text = "\n".join(lines)
     print(text)
     if args.markdown:

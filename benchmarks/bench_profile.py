@@ -119,9 +119,15 @@ def write_perf_map(path):
 
 
 def profile(scene, integrator, spp, width, height, threads):
-    """Per-function shares of the perf samples of one render: [(share, name)], total samples."""
+    """Per-function shares of the perf samples of one render: [(share, name)], total samples.
+    ``integrator`` is a name or ``NAME:KEY=VALUE,…`` (``bdpt:light_fraction=0.25``)."""
     from raylab.render import render
-    kw = dict(integrator=integrator, width=width, height=height, threads=threads, progress=False)
+    name, _, rest = integrator.partition(":")
+    opts = {}
+    for item in filter(None, rest.split(",")):
+        key, _, value = item.partition("=")
+        opts[key] = float(value) if "." in value or "e" in value else int(value)
+    kw = dict(integrator=name, width=width, height=height, threads=threads, progress=False, **opts)
     render(scene, spp=1, **kw)                              # compile or load every kernel
     n_symbols = write_perf_map(f"/tmp/perf-{os.getpid()}.map")
     with tempfile.TemporaryDirectory() as tmp:
@@ -168,7 +174,7 @@ def main(argv=None):
     ap.add_argument("--scene-opt", action="append", default=[], metavar="KEY=INT",
                     help="an option of a built-in scene, e.g. subdivisions=8 for teapot-in-stadium "
                          "(1 310 720 triangles)")
-    ap.add_argument("--integrator", default="pt-mis")
+    ap.add_argument("--integrator", default="pt-mis", help="NAME or NAME:KEY=VALUE,… (bdpt:light_fraction=0.25)")
     ap.add_argument("--spp", type=int, default=64)
     ap.add_argument("--width", type=int, default=256)
     ap.add_argument("--height", type=int, default=256)
