@@ -3,7 +3,7 @@ pixels the camera sees through glass or in a mirror and the rest (issue 11's 5×
 
 Usage::
 
-    python benchmarks/bench_caustic_regions.py                    # 20 s each: pt-mis, bdpt, pt-lt
+    python benchmarks/bench_caustic_regions.py                    # 20 s each: pt-mis, bdpt (1 and ¼), pt-lt
     python benchmarks/bench_caustic_regions.py --time 60 --markdown figures/caustic_regions.md
     python benchmarks/bench_caustic_regions.py --integrator pt-mis --integrator bdpt:light_fraction=0.25
 
@@ -63,7 +63,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scene", default=None, help="Mitsuba XML with a shared reference (default: shared caustic.xml)")
     ap.add_argument("--integrator", action="append",
-                    help="NAME or NAME:KEY=VALUE,… (repeatable; default: pt-mis, bdpt, pt-lt)")
+                    help="NAME or NAME:KEY=VALUE,… (repeatable; default: pt-mis, bdpt:light_fraction=1, bdpt, pt-lt)")
     ap.add_argument("--time", type=float, default=20.0, help="seconds per render")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--markdown", help="also write the table to this file")
@@ -80,7 +80,7 @@ def main(argv=None):
     frozen = load(scene)
     mask = delta_mask(frozen)
     rows = []
-    for spec in args.integrator or ["pt-mis", "bdpt", "pt-lt"]:
+    for spec in args.integrator or ["pt-mis", "bdpt:light_fraction=1", "bdpt", "pt-lt"]:
         integ, opts = parse_spec(spec)
         r = render(frozen, integ, time=args.time, seed=args.seed, progress=False, **opts)
         per_pixel = ((r.image - ref.image) ** 2 / (ref.image ** 2 + 0.01)).mean(axis=2)

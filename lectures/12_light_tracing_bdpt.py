@@ -150,8 +150,10 @@ def main(argv=None):
           f"{piter} iterations")
     pyr = {}
     for mis in (False, True):
+        # light_fraction=1: Veach's BDPT, one light sub-path per camera sample, so that every strategy of
+        # the pyramid is sampled once per path (the default, a quarter, is the faster estimator)
         r = render("cornell", integrator="bdpt", spp=piter, width=psize, height=psize, max_depth=K, seed=args.seed,
-                   progress=False, pyramid=K, mis=mis)
+                   progress=False, pyramid=K, mis=mis, light_fraction=1.0)
         pyr[mis] = (r, r.extras["pyramid"])
     r_mis, p_mis = pyr[True]
     total = sum(p_mis.values())

@@ -14,6 +14,8 @@
     ``light_fraction`` < 1 traces a light sub-path for that fraction of the camera samples
     only (drawn per sample), with the strategies' expected counts in the weights (Veach's
     multi-sample model): more camera samples per second where only camera strategies work.
+    The default is ``DEFAULT_LIGHT_FRACTION`` (a quarter, the most efficient on the three
+    reference scenes); ``light_fraction=1`` is Veach's one light sub-path per camera sample.
 ``pt-lt``
     The same estimator restricted to the strategies s ≤ 1 (a path tracer with next-event
     estimation: s = 0 and s = 1 for every t) and t = 1 (a light tracer), MIS-weighted among
@@ -65,6 +67,14 @@ from raylab.sampling.streams import CAMERA_DIM0, DIMS_PER_BOUNCE, LIGHT_CHOICE_D
 from raylab.scene.arrays import EM_AREA_SPHERE, EM_AREA_TRI
 
 CHUNK_PIXELS = 256         # one 16×16 tile of the pixel order: the unit of work and of splat order
+DEFAULT_LIGHT_FRACTION = 0.25
+"""``light_fraction`` of ``bdpt`` and ``pt-lt`` unless given: a light sub-path for a quarter of the
+camera samples. Measured at equal time against pt-mis in the same run
+(``benchmarks/bench_caustic_regions.py --scene S --time 8``, efficiency 1/(relMSE·t)): cbox 0.46×
+at 1 against 0.63× at 0.25 (0.65× at 0.1); veach_mis 0.45× against 0.65× (0.54× at 0.5); caustic
+2.57× against 2.74× at 20 s, 3.06× against 3.76× before the random-number change (3.39× at 0.1:
+the caustic seen directly then gets too few light paths). ``light_fraction=1`` is Veach's and
+pbrt's estimator, one light sub-path per camera sample: the same image in expectation."""
 STRATEGIES_ALL = 0
 STRATEGIES_PT_LT = 1       # s ≤ 1 or t ≤ 1
 
@@ -676,7 +686,7 @@ def make_bdpt_params(frozen, opts, strategies=STRATEGIES_ALL, name="bdpt"):
     """``BDPTParams`` from the scene settings and ``opts`` (``max_depth``, ``rr_depth``;
     ``pyramid``: record the (s, t) images of paths up to that many segments; ``mis``: False
     weights every strategy 1, for the lecture's unweighted pyramid; ``light_fraction``: the
-    probability that a camera sample traces a light sub-path, default 1)."""
+    probability that a camera sample traces a light sub-path, default ``DEFAULT_LIGHT_FRACTION``)."""
     check_opts(opts, ("pyramid", "mis", "light_fraction"), name)
     max_depth, rr_depth = resolve_depths(frozen, opts, name)
     pyramid = opts.get("pyramid", 0)
@@ -685,7 +695,7 @@ def make_bdpt_params(frozen, opts, strategies=STRATEGIES_ALL, name="bdpt"):
         raise ValueError(f"{name}: mis must be true or false, got {mis!r}")
     if isinstance(pyramid, bool) or not isinstance(pyramid, (int, np.integer)) or not 0 <= int(pyramid) <= 8:
         raise ValueError(f"{name}: pyramid must be an integer between 0 and 8 segments, got {pyramid!r}")
-    rho = opts.get("light_fraction", 1.0)
+    rho = opts.get("light_fraction", DEFAULT_LIGHT_FRACTION)
     if isinstance(rho, bool) or not isinstance(rho, (int, float, np.integer, np.floating)) or not 0.0 < rho <= 1.0:
         raise ValueError(f"{name}: light_fraction must be a number in (0, 1], got {rho!r}")
     cam = frozen.camera
@@ -698,17 +708,17 @@ def make_bdpt_params(frozen, opts, strategies=STRATEGIES_ALL, name="bdpt"):
 
 
 _METHOD = BDPTMethod()
+_SPP_MEANS = (f"iterations: one camera sample per pixel each, with a light sub-path for a fraction "
+              f"light_fraction of them (default {DEFAULT_LIGHT_FRACTION:g})")
 
 registry.register(registry.Integrator(
     name="bdpt", render_pass=None, make_params=make_bdpt_params, unbiased=True,
     description="bidirectional path tracing, all (s, t) strategies, power heuristic β=2 (Lecture §12; Veach 1997)",
-    kind="iterative", method=_METHOD,
-    spp_means="iterations: one camera sample and one light sub-path per pixel each"))
+    kind="iterative", method=_METHOD, spp_means=_SPP_MEANS))
 
 registry.register(registry.Integrator(
     name="pt-lt", render_pass=None,
     make_params=lambda frozen, opts: make_bdpt_params(frozen, opts, STRATEGIES_PT_LT, "pt-lt"),
     unbiased=True,
     description="path tracing + light tracing combined by MIS: BDPT's s ≤ 1 and t = 1 strategies (Lecture §12, 'PT + LT')",
-    kind="iterative", method=_METHOD,
-    spp_means="iterations: one camera sample and one light sub-path per pixel each"))
+    kind="iterative", method=_METHOD, spp_means=_SPP_MEANS))

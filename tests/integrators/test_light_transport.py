@@ -22,7 +22,8 @@ from scipy import stats
 
 from raylab.bench.metrics import block_mean, block_se
 from raylab.integrators import registry
-from raylab.integrators.bdpt import STRATEGIES_ALL, STRATEGIES_PT_LT, mis_weight, n_strategies, strategy_index
+from raylab.integrators.bdpt import (DEFAULT_LIGHT_FRACTION, STRATEGIES_ALL, STRATEGIES_PT_LT, mis_weight, n_strategies,
+                                     strategy_index)
 from raylab.integrators.subpath import DELTA, NF, NI, PDF_FWD, PDF_REV
 from raylab.render import render
 from raylab.scene import load
@@ -234,7 +235,7 @@ def test_strategy_images_sum_to_the_image():
     # without MIS every strategy estimates all paths of its length: the k + 1 images of k segments agree
     # (shadow rays and light tracing of direct light: both low-noise; measured spread 1–2 %)
     raw = render("cornell", integrator="bdpt", spp=256, width=16, height=16, max_depth=2, seed=3, progress=False,
-                 pyramid=2, mis=False).extras["pyramid"]
+                 pyramid=2, mis=False, light_fraction=1.0).extras["pyramid"]
     a, b = raw[(1, 2)].mean(), raw[(2, 1)].mean()
     assert a > 0 and abs(a - b) < 0.1 * a, (a, b)
 
@@ -308,13 +309,17 @@ def test_light_tracing_agrees_with_mitsuba_where_it_can_see(shared_dir):
 @pytest.mark.statistical
 @pytest.mark.parametrize("integrator", ["bdpt", "pt-lt"])
 @pytest.mark.parametrize("max_depth", [3, -1])
-def test_light_fraction_keeps_the_furnace_exact(integrator, max_depth):
+@pytest.mark.parametrize("fraction", [0.3, 1.0])
+def test_light_fraction_keeps_the_furnace_exact(integrator, max_depth, fraction):
     """With light sub-paths for 30 % of the camera samples, the counts in the MIS weights and the
-    1/light_fraction of the joins keep the estimate unbiased."""
+    1/light_fraction of the joins keep the estimate unbiased; and with one per camera sample
+    (Veach's estimator; the default, a quarter, is in the furnace tests above)."""
     le, rho = 0.5, 0.5
     fr = load("furnace", albedo=rho, emission=le, width=12, height=12)
-    res = render(fr, integrator=integrator, spp=128, seed=6, max_depth=max_depth, progress=False, light_fraction=0.3)
-    _assert_mean(res, _furnace_value(le, rho, max_depth), f"{integrator} light_fraction=0.3 max_depth={max_depth}")
+    res = render(fr, integrator=integrator, spp=128, seed=6, max_depth=max_depth, progress=False,
+                 light_fraction=fraction)
+    _assert_mean(res, _furnace_value(le, rho, max_depth),
+                 f"{integrator} light_fraction={fraction} max_depth={max_depth}")
 
 
 def test_light_fraction_is_deterministic_and_checked():
@@ -322,9 +327,11 @@ def test_light_fraction_is_deterministic_and_checked():
     a = render(fr, integrator="bdpt", spp=3, seed=4, threads=1, progress=False, light_fraction=0.5)
     b = render(fr, integrator="bdpt", spp=3, seed=4, threads=2, progress=False, light_fraction=0.5)
     assert np.array_equal(a.image, b.image)
-    c = render(fr, integrator="bdpt", spp=3, seed=4, threads=2, progress=False, light_fraction=1.0)
+    c = render(fr, integrator="bdpt", spp=3, seed=4, threads=2, progress=False, light_fraction=DEFAULT_LIGHT_FRACTION)
     d = render(fr, integrator="bdpt", spp=3, seed=4, threads=2, progress=False)
+    e = render(fr, integrator="bdpt", spp=3, seed=4, threads=2, progress=False, light_fraction=1.0)
     assert np.array_equal(c.image, d.image) and not np.array_equal(a.image, c.image)
+    assert not np.array_equal(d.image, e.image)
     for bad in (0, 0.0, 1.5, -0.2, True, "half"):
         with pytest.raises(ValueError, match="light_fraction must be a number in"):
             render(fr, integrator="pt-lt", spp=1, progress=False, light_fraction=bad)
@@ -340,8 +347,8 @@ def test_light_fraction_agrees_with_mitsuba_reference(shared_dir, scene, integra
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
         res = render(str(shared_dir / "scenes" / f"{scene}.xml"), integrator=integrator, spp=256, width=W // 8,
-                     height=H // 8, seed=37, progress=False, light_fraction=0.25)
+                     height=H // 8, seed=37, progress=False, light_fraction=1.0)
     k = 8
     refb = ref.reshape(H // k, k, W // k, k, 3).mean((1, 3))
     seb = np.sqrt((se ** 2).reshape(H // k, k, W // k, k, 3).sum((1, 3))) / k ** 2
-    _compare(res, refb, seb, f"{integrator} light_fraction=0.25 vs Mitsuba {scene}")
+    _compare(res, refb, seb, f"{integrator} light_fraction=1 (Veach's) vs Mitsuba {scene}")
