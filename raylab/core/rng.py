@@ -104,9 +104,15 @@ def hash_prefix(seed, stream, index):
 
 
 @njit
+def hash_at(prefix, dim):
+    """``hash_u64`` of the counters whose ``hash_prefix`` is ``prefix``, dimension ``dim``."""
+    return mix64(prefix ^ (np.uint64(dim) * _G3))
+
+
+@njit
 def uniform01_at(prefix, dim):
     """``uniform01`` of the counters whose ``hash_prefix`` is ``prefix``, dimension ``dim``."""
-    return float(mix64(prefix ^ (np.uint64(dim) * _G3)) >> _S11) * _INV53
+    return float(hash_at(prefix, dim) >> _S11) * _INV53
 
 
 @njit

@@ -107,24 +107,43 @@ def halton(index, dim):
     return radical_inverse(PRIMES[dim], index)
 
 
+def _sobol1_byte_table():
+    """XOR of the dimension-1 direction numbers over each byte's set bits: row k, column b is
+    the ⊕ of v_{8k+j} over the bits j of b, so that a 32-bit index takes four lookups."""
+    v = [0x80000000]
+    for _ in range(31):
+        v.append(v[-1] ^ (v[-1] >> 1))
+    table = np.zeros((4, 256), dtype=np.uint64)
+    for k in range(4):
+        for b in range(256):
+            r = 0
+            for j in range(8):
+                if b >> j & 1:
+                    r ^= v[8 * k + j]
+            table[k, b] = r
+    return table
+
+
+_SOBOL1 = _sobol1_byte_table()
+_B8 = np.uint64(8)
+_BYTE = np.uint64(0xFF)
+
+
 @njit
 def sobol_u32(a, dim):
     """Sobol' sequence coordinate ``dim`` in {0, 1} of index ``a`` < 2³² as a 32-bit integer.
 
     Value / 2³² is the point in [0, 1). Dim 0 is the bit reversal (van der Corput), dim 1 uses
-    direction numbers v_0 = 2³¹, v_{k+1} = v_k ⊕ (v_k >> 1) (primitive polynomial x + 1).
+    direction numbers v_0 = 2³¹, v_{k+1} = v_k ⊕ (v_k >> 1) (primitive polynomial x + 1): the ⊕
+    of v_k over the set bits k of ``a``, four byte lookups in ``_SOBOL1`` (the bit-by-bit loop,
+    on the shuffled index's 32 random bits, was ~32 unpredictable branches per point;
+    ``tests/sampling/test_qmc.py`` checks the two agree).
     """
     a = np.uint64(a) & _MASK32
     if dim == 0:
         return reverse_bits32(a)
-    v = np.uint64(0x80000000)
-    r = np.uint64(0)
-    while a != np.uint64(0):
-        if a & np.uint64(1):
-            r ^= v
-        a >>= np.uint64(1)
-        v ^= v >> np.uint64(1)
-    return r
+    return (_SOBOL1[0, a & _BYTE] ^ _SOBOL1[1, (a >> _B8) & _BYTE] ^ _SOBOL1[2, (a >> np.uint64(16)) & _BYTE]
+            ^ _SOBOL1[3, a >> np.uint64(24)])
 
 
 @njit

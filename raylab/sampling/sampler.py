@@ -76,7 +76,7 @@ from numba import types
 from numba.extending import overload
 
 from raylab._jit import njit
-from raylab.core.rng import hash_prefix, hash_u64, mix64, permute_index, uniform01, uniform01_at, _check_int
+from raylab.core.rng import hash_at, hash_prefix, hash_u64, mix64, permute_index, uniform01, uniform01_at, _check_int
 from raylab.sampling.streams import LIGHT_DIM0
 from raylab.sampling.qmc import (N_PRIMES, PRIMES, owen_scrambled_radical_inverse, sobol_1d_owen,
                                  sobol_2d_owen)
@@ -221,11 +221,24 @@ def _strata_key(seed, stream, rnd, dim):
     return hash_u64(np.uint64(seed) ^ _TAG_STRATA, stream, rnd, dim)
 
 
-@njit
-def _sobol_keys(seed, stream, index, dim):
-    h = hash_u64(np.uint64(seed) ^ _TAG_SOBOL, stream, np.uint64(index) >> _S32, dim)
+@njit(inline="always")
+def _sobol_prefix(seed, stream, index):
+    """The Sobol' sampler's keys without the dimension: the index's bits above 32 (the low 32
+    are the point's index in the sequence) and the stream."""
+    return hash_prefix(np.uint64(seed) ^ _TAG_SOBOL, stream, np.uint64(index) >> _S32)
+
+
+@njit(inline="always")
+def _sobol_keys_at(pre, dim):
+    """The three 32-bit keys (index shuffle, x and y scrambles) of dimension ``dim``."""
+    h = hash_at(pre, dim)
     h2 = mix64(h)
     return h & _MASK32, h2 & _MASK32, h2 >> _S32
+
+
+@njit
+def _sobol_keys(seed, stream, index, dim):
+    return _sobol_keys_at(_sobol_prefix(seed, stream, index), dim)
 
 
 @njit
@@ -312,7 +325,10 @@ def sample_2d(smp, stream, index, dim):
 @njit(inline="always")
 def sample_prefix(smp, stream, index):
     """What every number of sample ``index`` of ``stream`` shares: the hash of the counters
-    without the dimension (:func:`raylab.core.rng.hash_prefix`), for :func:`sample_1d_at`."""
+    without the dimension (:func:`raylab.core.rng.hash_prefix`; for the Sobol' sampler that of
+    its scrambling keys), for :func:`sample_1d_at`."""
+    if smp.kind == SAMPLER_SOBOL:
+        return _sobol_prefix(smp.seed, stream, index)
     return hash_prefix(smp.seed, stream, index)
 
 
@@ -323,11 +339,15 @@ def sample_1d_at(smp, pre, stream, index, dim):
     Why. The independent sampler's number is ``uniform01(seed, stream, index, dim)``, four
     64-bit mixes, three of which do not depend on ``dim``; a path tracer draws about twenty
     numbers per sample, and the hashing was a tenth of pt-mis's time (README, "Where a sample's
-    time goes"). With the prefix computed once per sample a number is one mix. Other samplers
-    take :func:`sample_1d`.
+    time goes"). With the prefix computed once per sample a number is one mix. The Sobol'
+    sampler's keys are hashed the same way (two mixes a number instead of five); the other
+    samplers take :func:`sample_1d`.
     """
     if smp.kind == SAMPLER_INDEPENDENT:
         return uniform01_at(pre, dim)
+    if smp.kind == SAMPLER_SOBOL:
+        ki, kx, _ky = _sobol_keys_at(pre, dim)
+        return sobol_1d_owen(index, ki, kx)
     return sample_1d(smp, stream, index, dim)
 
 
@@ -336,6 +356,9 @@ def sample_2d_at(smp, pre, stream, index, dim):
     """:func:`sample_2d` given the sample's :func:`sample_prefix` (see :func:`sample_1d_at`)."""
     if smp.kind == SAMPLER_INDEPENDENT:
         return uniform01_at(pre, dim), uniform01_at(pre, dim + 1)
+    if smp.kind == SAMPLER_SOBOL:
+        ki, kx, ky = _sobol_keys_at(pre, dim)
+        return sobol_2d_owen(index, ki, kx, ky)
     return sample_2d(smp, stream, index, dim)
 
 

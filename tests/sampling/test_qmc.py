@@ -29,6 +29,26 @@ def test02_sobol_closed_forms_and_bits():
         assert int(qmc.reverse_bits32(x)) == int(f"{x:032b}"[::-1], 2)
 
 
+def _sobol1_by_bits(a):
+    """Dimension 1 of Sobol' as its definition: the ⊕ of v_k over the set bits k of a."""
+    v, r = 0x80000000, 0
+    while a:
+        if a & 1:
+            r ^= v
+        a >>= 1
+        v ^= v >> 1
+    return r
+
+
+def test02b_sobol_dimension_1_table_is_the_bit_loop():
+    rng = np.random.default_rng(5)
+    cases = [0, 1, 2, 255, 256, 0xFF00FF00, 0x80000000, 0xFFFFFFFF] + rng.integers(0, 2 ** 32, 2000).tolist()
+    for a in cases:
+        assert int(qmc.sobol_u32(a, 1)) == _sobol1_by_bits(int(a)), hex(int(a))
+    # the index's bits above 32 are ignored, as for dimension 0
+    assert int(qmc.sobol_u32(2 ** 32 + 7, 1)) == _sobol1_by_bits(7)
+
+
 def _is_net(x, y, m):
     """Every elementary interval 2^-a x 2^-(m-a) holds exactly one of the 2^m points."""
     for a in range(m + 1):

@@ -31,7 +31,7 @@ def test_prefixed_numbers_are_the_samplers_numbers(name):
     else:
         smp = make_sampler(name, seed=5, spp=16)
     streams = np.array([0, 1, 7, 12345, 1 << 40], dtype=np.int64)
-    indices = np.array([0, 1, 15, 16, 1000], dtype=np.int64)
+    indices = np.array([0, 1, 15, 16, 1000, (1 << 33) + 5], dtype=np.int64)   # the Sobol' keys use bits ≥ 32
     dims = np.array([0, 1, 4, 10, 63, 1 << 16, (1 << 16) - 1], dtype=np.int64)
     if name == "pss":
         streams = np.array([0, 3, 7], dtype=np.int64)
