@@ -93,13 +93,15 @@ def main(argv=None):
     lines = [f"{pathlib.Path(scene).name}, {mask.mean() * 100:.1f} % of the pixels seen through delta lobes only; "
              f"{args.time:g} s per render, seed {args.seed}, one run", "",
              "| integrator | spp | M samples/s | rays per sample | relMSE | through glass | elsewhere | efficiency vs "
-             f"{base['integrator']} | bound from the glass pixels | rate for {args.target:g}× (× {base['integrator']}'s) "
-             "| the same, through glass alone |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             f"{base['integrator']} | bound from the glass pixels "
+             f"| rate for {args.target:g}× (× {base['integrator']}'s) | the same, through glass alone |",
+             "|---|" + "---:|" * 10]
     k_base = base["relmse"] * base["spp"]
     for row in rows:
         eff = (base["relmse"] * base["time"]) / (row["relmse"] * row["time"])
         bound = (base["relmse"] * base["time"]) / (row["inside"] * row["time"]) if row["inside"] > 0 else np.inf
-        lines.append(f"| {row['integrator']} | {row['spp']:.0f} | {row['rate'] / 1e6:.2f} | {row['rays']:.2f} | {row['relmse']:.3e} | "
+        lines.append(f"| {row['integrator']} | {row['spp']:.0f} | {row['rate'] / 1e6:.2f} | {row['rays']:.2f} | "
+                     f"{row['relmse']:.3e} | "
                      f"{row['inside']:.3e} ({row['inside'] / row['relmse'] * 100:.0f} %) | {row['outside']:.3e} | "
                      f"{eff:.2f} | {bound:.2f} | {args.target * row['relmse'] * row['spp'] / k_base:.2f} | "
                      f"{args.target * row['inside'] * row['spp'] / k_base:.2f} |")
