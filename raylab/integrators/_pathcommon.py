@@ -199,10 +199,10 @@ def implicit_weight(scene, e, do_nee, do_mis, prev_delta, all_delta, prev_pdf, p
 @njit(inline="always")
 def nee_sample(scene, smp, pre, stream, index, dim, p, ng, ns, wo, m, beta, do_mis):
     """Next-event estimation at the vertex ``p`` [Alg. 4]: a light point sampled with the
-    dimensions ``dim … dim + 2`` (``pre``: the sample's ``sample_prefix``). Returns ``(shadow, ps, wi, tmax, c)``: whether a shadow ray
-    (``ps`` + t·``wi``, t in [0, ``tmax``]) is to be traced, and ``c``, the contribution β·f·Le·w
-    to add when it is not occluded (w = 1/pdf, times the power heuristic against the BSDF's pdf
-    with MIS)."""
+    dimensions ``dim … dim + 2`` (``pre``: the sample's ``sample_prefix``). Returns
+    ``(shadow, ps, wi, tmax, c)``: whether a shadow ray (``ps`` + t·``wi``, t in [0, ``tmax``]) is
+    to be traced, and ``c``, the contribution β·f·Le·w to add when it is not occluded (w = 1/pdf,
+    times the power heuristic against the BSDF's pdf with MIS)."""
     u_sel = sample_1d_at(smp, pre, stream, index, dim)
     lu1, lu2 = sample_2d_at(smp, pre, stream, index, dim + 1)
     ok, el, wi, dist, Le, pdf_l, l_delta = sample_light(scene, p, u_sel, lu1, lu2)

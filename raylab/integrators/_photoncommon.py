@@ -30,7 +30,7 @@ from raylab.integrators.common import camera_sample
 from raylab.lights.sample import emitted, env_radiance, light_pdf_w
 from raylab.materials.bsdf import bsdf_sample, mat_has_nondelta
 from raylab.sampling.mis import power_heuristic
-from raylab.sampling.sampler import sample_1d, sample_2d, sample_prefix
+from raylab.sampling.sampler import sample_1d, sample_1d_at, sample_2d, sample_2d_at, sample_prefix
 from raylab.sampling.streams import CAMERA_DIM0, DIMS_PER_BOUNCE
 
 SPECULAR_CHAIN_LIMIT = 64
@@ -97,15 +97,15 @@ def direct_mis(scene, smp, stream, index, dim, x, ng, ns, wo, m):
     b = 0.0
     rays = 0
     # ---- the shadow ray (the path tracer's next-event estimation) ----
-    shadow, o, wi, tmax, c = nee_sample(scene, smp, sample_prefix(smp, stream, index), stream, index, dim, x, ng, ns,
-                                        wo, m, (1.0, 1.0, 1.0), True)
+    pre = sample_prefix(smp, stream, index)     # the counters' hash, once for both rays
+    shadow, o, wi, tmax, c = nee_sample(scene, smp, pre, stream, index, dim, x, ng, ns, wo, m, (1.0, 1.0, 1.0), True)
     if shadow:
         rays += 1
         if not occluded(scene, o, wi, 0.0, tmax):
             r, g, b = c
     # ---- the BSDF ray ----
-    u_lobe = sample_1d(smp, stream, index, dim + 3)
-    u1, u2 = sample_2d(smp, stream, index, dim + 4)
+    u_lobe = sample_1d_at(smp, pre, stream, index, dim + 3)
+    u1, u2 = sample_2d_at(smp, pre, stream, index, dim + 4)
     ok, wi, weight, pdf_w, is_delta, eta = bsdf_sample(scene, m, wo, ng, ns, u_lobe, u1, u2, 0)
     if not ok or is_delta:
         return (r, g, b), rays

@@ -103,8 +103,8 @@ import numpy as np
 from raylab.film import add_splat_records
 from raylab.integrators import registry
 from raylab.integrators._mltcommon import (MUT_KELEMEN, N_STATS, ST_A_LARGE, ST_A_REST, ST_A_SMALL, ST_BAD,
-                                           ST_N_LARGE, ST_N_REST, ST_N_SMALL, ST_RAYS, ST_TRUNC, bootstrap_paths, iteration_seed,
-                                           n_cols_for, resample, run_chains, start_chains)
+                                           ST_N_LARGE, ST_N_REST, ST_N_SMALL, ST_RAYS, ST_TRUNC, bootstrap_paths,
+                                           iteration_seed, n_cols_for, resample, run_chains, start_chains)
 from raylab.integrators.common import check_opts, resolve_depths, scene_features
 from raylab.sampling.pss import S1, S2
 from raylab.sampling.sampler import make_pss_sampler
