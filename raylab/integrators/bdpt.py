@@ -56,9 +56,10 @@ from raylab.film import SplatBuffer, add_splat_records, push_splat
 from raylab.geometry.offset import offset_ray_origin, segment_tmax
 from raylab.integrators import registry
 from raylab.integrators.common import camera_sample, check_opts, resolve_depths
-from raylab.integrators.subpath import (BETA, DELTA, EM, MAT, NG, NI, NF, NS, P, PDF_FWD, PDF_REV, PRIM, TYPE, V_CAMERA,
-                                        MODE_RADIANCE, V_ENV, V_SURFACE, WO, convert_density, get3, light_at_infinity,
-                                        light_subpath, random_walk, set3, subpath_capacity, vertex_on_surface)
+from raylab.integrators.subpath import (BETA, DELTA, EM, MAT, MIS_Q0, MIS_Q1, MIS_S, NG, NI, NF, NS, P, PDF_FWD,
+                                        PDF_REV, PRIM, TYPE, V_CAMERA, MODE_RADIANCE, V_ENV, V_SURFACE, WO,
+                                        convert_density, get3, light_at_infinity, light_subpath, set3, subpath_capacity,
+                                        vertex_on_surface, walk_inline)
 from raylab.lights.sample import (SHADOW_EPS, emission_pdf, emitted, emitter_is_delta_dir, emitter_is_delta_pos,
                                  env_radiance, light_pdf_w, sample_light, shadow_ray_tmax)
 from raylab.materials.bsdf import bsdf_eval, bsdf_pdf, mat_is_delta
@@ -144,13 +145,42 @@ def _remap0(x):
 # ---------------------------------------------------------------------------------------------
 
 @njit(_nrt=False)
+def mis_prefixes(vf, vi, n):
+    """Running products and sums of a sub-path's density ratios r_l = p_rev,l / p_fwd,l (zeros
+    remapped to 1, as in pbrt), stored on its vertices for :func:`mis_weight`:
+
+    ``MIS_Q0`` Π_{l=0..j} r_l², ``MIS_Q1`` Π_{l=1..j} r_l², ``MIS_S`` Σ_{i=2..j} c_i Π_{l=i..j} r_l²,
+    with c_i = 1 where neither vertex i nor i − 1 is a delta vertex (strategy i may connect).
+
+    The ratios of the vertices a connection leaves unchanged are then summed once per sub-path
+    rather than once per connection: SmallVCM's recursive MIS quantities [Georgiev et al. 2012,
+    "Implementing vertex connection and merging"], as prefixes over the stored vertices. Call it
+    after the walk, when every reverse density but the last vertex's is final."""
+    q0 = 1.0
+    q1 = 1.0
+    sm = 0.0
+    for j in range(n):
+        r = _remap0(vf[j, PDF_REV]) / _remap0(vf[j, PDF_FWD])
+        r2 = r * r
+        q0 *= r2
+        if j >= 1:
+            q1 *= r2
+        if j >= 2:
+            sm = r2 * (sm + (1.0 if vi[j, DELTA] == 0 and vi[j - 1, DELTA] == 0 else 0.0))
+        vf[j, MIS_Q0] = q0
+        vf[j, MIS_Q1] = q1
+        vf[j, MIS_S] = sm
+
+
+@njit(_nrt=False)
 def mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, qs_fwd, qs_rev, qsm_rev, light_delta, strategies, rho):
     """Power-heuristic weight of strategy (s, t) for the path its connection makes.
 
     Parameters
     ----------
     cv, ci, t : camera sub-path and the number of its vertices used (pt = vertex t − 1)
-    lv, li, s : light sub-path and the number of its vertices used (qs = vertex s − 1)
+    lv, li, s : light sub-path and the number of its vertices used (qs = vertex s − 1); both with
+        their :func:`mis_prefixes`
     pt_rev, ptm_rev : reverse densities of pt and of the camera vertex before it, as the light
         side of this connection would produce them
     qs_fwd : forward density of qs (for s = 1: that of the light point the shadow ray sampled)
@@ -163,48 +193,65 @@ def mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, qs_fwd, qs_rev, qsm_rev, l
 
     Notes
     -----
-    w_{s,t} = 1 / Σ_{s'} (p_{s'}/p_s)², the ratios built vertex by vertex from the stored forward
-    and reverse densities: moving the connection one vertex towards the camera multiplies by
-    p_rev/p_fwd of the vertex that changes sides [Veach97 eq. 10.9]. A strategy is left out when
-    it would connect at a delta vertex (its density is a delta); zero densities are remapped to
-    1 for the product, as in pbrt. pt and qs count as non-delta (they are the connection).
+    w_{s,t} = 1 / Σ_{s'} (n_{s'} p_{s'} / n_s p_s)² [Veach97 eq. 10.9, with the counts n of the
+    multi-sample model]. Moving the connection one vertex towards the camera multiplies the
+    density ratio by p_rev/p_fwd of the vertex that changes sides (pbrt-v4 ``MISWeight``). The two
+    vertices next to the connection on each side get their reverse densities from the
+    connection; the ratios of all the others are the sub-paths' prefixes, and every strategy
+    beyond them has the same count (ρ, or 1 for s' ≤ 1 and t' = 1), so the sum is O(1). A strategy
+    is left out when it would connect at a delta vertex (its density is a delta). pt and qs count
+    as non-delta (they are the connection). ``tests/integrators/test_light_transport.py`` holds
+    it to the vertex-by-vertex sum.
     """
     if s + t == 2:
         return 1.0
+    inv_n = 1.0 / _count(s, t, rho)
     total = 0.0
-    n_cur = _count(s, t, rho)
     # ---- camera side: strategies (s + t − i, i), i = t − 1 … 1 ----
-    ri = 1.0
-    for i in range(t - 1, 0, -1):
-        if i == t - 1:
-            rev = pt_rev
-        elif i == t - 2:
-            rev = ptm_rev
-        else:
-            rev = cv[i, PDF_REV]
-        ri *= _remap0(rev) / _remap0(cv[i, PDF_FWD])
-        delta_i = i != t - 1 and ci[i, DELTA] != 0
-        if not delta_i and ci[i - 1, DELTA] == 0 and _allowed(strategies, s + t - i, i):
-            r = ri * (_count(s + t - i, i, rho) / n_cur)
-            total += r * r
+    if t >= 2:
+        a = _remap0(pt_rev) / _remap0(cv[t - 1, PDF_FWD])
+        a2 = a * a
+        if ci[t - 2, DELTA] == 0 and _allowed(strategies, s + 1, t - 1):
+            r = _count(s + 1, t - 1, rho) * inv_n
+            total += a2 * r * r
+        if t >= 3:
+            b = _remap0(ptm_rev) / _remap0(cv[t - 2, PDF_FWD])
+            b2 = a2 * b * b
+            if ci[t - 2, DELTA] == 0 and ci[t - 3, DELTA] == 0 and _allowed(strategies, s + 2, t - 2):
+                r = _count(s + 2, t - 2, rho) * inv_n
+                total += b2 * r * r
+            if t >= 4:
+                # i = t − 3 … 2: count ρ, joins of two sub-path vertices (not in PT + LT)
+                if strategies == STRATEGIES_ALL:
+                    r = rho * inv_n
+                    total += b2 * cv[t - 3, MIS_S] * r * r
+                # i = 1: the light tracer's strategy, count 1
+                if ci[1, DELTA] == 0:
+                    total += b2 * cv[t - 3, MIS_Q1] * inv_n * inv_n
     # ---- light side: strategies (i, s + t − i), i = s − 1 … 0 ----
-    ri = 1.0
-    for i in range(s - 1, -1, -1):
-        if i == s - 1:
-            rev = qs_rev
-            fwd = qs_fwd
-        elif i == s - 2:
-            rev = qsm_rev
-            fwd = lv[i, PDF_FWD]
-        else:
-            rev = lv[i, PDF_REV]
-            fwd = lv[i, PDF_FWD]
-        ri *= _remap0(rev) / _remap0(fwd)
-        delta_i = i != s - 1 and li[i, DELTA] != 0
-        delta_before = li[i - 1, DELTA] != 0 if i > 0 else light_delta
-        if not delta_i and not delta_before and _allowed(strategies, i, s + t - i):
-            r = ri * (_count(i, s + t - i, rho) / n_cur)
-            total += r * r
+    if s >= 1:
+        a = _remap0(qs_rev) / _remap0(qs_fwd)
+        a2 = a * a
+        before = li[s - 2, DELTA] != 0 if s >= 2 else light_delta
+        if not before and _allowed(strategies, s - 1, t + 1):
+            r = _count(s - 1, t + 1, rho) * inv_n
+            total += a2 * r * r
+        if s >= 2:
+            b = _remap0(qsm_rev) / _remap0(lv[s - 2, PDF_FWD])
+            b2 = a2 * b * b
+            before = li[s - 3, DELTA] != 0 if s >= 3 else light_delta
+            if li[s - 2, DELTA] == 0 and not before and _allowed(strategies, s - 2, t + 2):
+                r = _count(s - 2, t + 2, rho) * inv_n
+                total += b2 * r * r
+            if s >= 3:
+                # i = s − 3 … 2: count ρ (not in PT + LT); i = 1 and i = 0: count 1
+                if strategies == STRATEGIES_ALL:
+                    r = rho * inv_n
+                    total += b2 * lv[s - 3, MIS_S] * r * r
+                if s >= 4 and li[1, DELTA] == 0 and li[0, DELTA] == 0:
+                    total += b2 * lv[s - 3, MIS_Q1] * inv_n * inv_n
+                if li[0, DELTA] == 0 and not light_delta:
+                    total += b2 * lv[s - 3, MIS_Q0] * inv_n * inv_n
     return 1.0 / (1.0 + total)
 
 
@@ -305,6 +352,8 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
             if pn > 0.0 and pa > 0.0:
                 lv[0, PDF_FWD] = pn
                 lv[1, PDF_FWD] *= pa / pn
+        if prm.mis:
+            mis_prefixes(lv, li, nl)
 
     # ---- the camera sub-path ----
     set3(cv, 0, P, (cam.origin[0], cam.origin[1], cam.origin[2]))
@@ -322,11 +371,13 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
     ci[0, PRIM] = -1
     pdf_c = camera_pdf_dir(cam, d) * prm.cam_scale
     # every argument typed as the light sub-path's call types it (no literals): one compiled walk
-    nc, rays_c, trunc_c = random_walk(scene, smp, stream, index, np.int64(CAMERA_DIM0), np.int64(DIMS_PER_BOUNCE),
+    nc, rays_c, trunc_c = walk_inline(scene, smp, stream, index, np.int64(CAMERA_DIM0), np.int64(DIMS_PER_BOUNCE),
                                       np.int64(3), o, d, (1.0, 1.0, 1.0), pdf_c, cv, ci, np.int64(1), prm.cap_c,
                                       np.int64(MODE_RADIANCE), prm.rr_depth, prm.has_env != 0, 1.0)
     rays += rays_c
     trunc = max(trunc, trunc_c)
+    if prm.mis:
+        mis_prefixes(cv, ci, nc)
 
     L = (0.0, 0.0, 0.0)
     for t in range(2, nc + 1):
@@ -497,7 +548,7 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
     return L[0], L[1], L[2], k, rays, trunc
 
 
-@njit(_nrt=False)
+@njit(inline="always")      # the scene by value otherwise (subpath.walk_inline)
 def _connect_to_camera(scene, cam, lv, li, qs, n_light):
     """Light vertex ``qs`` (a non-delta surface vertex) seen by the eye: (ok, pixel,
     (r, g, b, wi, dist), rays) with r, g, b = β·f·|cos|·W_e·cos_cam/d²/n_light [Veach97 §10.2,

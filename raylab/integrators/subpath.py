@@ -11,6 +11,9 @@ from the lights and keep their vertices. A sub-path is two arrays with one row p
     density with which the sub-path's own walk produced the vertex, ``PDF_REV`` the density with
     which the walk from the other end would have produced it — both per unit area
     (:func:`convert_density`; for a vertex at infinity per unit solid angle, pbrt-v4's convention).
+    ``MIS_Q0``, ``MIS_Q1``, ``MIS_S``: running products and sums of the ratios PDF_REV/PDF_FWD
+    along the sub-path, from which BDPT's MIS weight is O(1) per connection
+    (:func:`raylab.integrators.bdpt.mis_prefixes`).
 ``vi`` (V, NI) int64
     ``TYPE`` (``V_CAMERA``, ``V_LIGHT``, ``V_SURFACE``, ``V_ENV``: a camera ray that escaped to
     the environment), ``MAT`` material row, ``EM`` emitter row (a surface vertex on an emitter,
@@ -18,12 +21,12 @@ from the lights and keep their vertices. A sub-path is two arrays with one row p
     there, and the densities of its neighbours through it are the geometry terms alone,
     :func:`random_walk`), ``PRIM`` primitive id.
 
-:func:`random_walk` extends a sub-path by BSDF sampling with Russian roulette, in radiance
-(camera) or importance (light) mode: importance mode uses the adjoint BSDF, with the shading-
-normal correction of Veach 1997 §5.3 and without refraction's 1/η² (``bsdf_eval``/``bsdf_sample``
-``mode=1``). Roulette's survival probabilities divide the throughput but are left out of the
-densities, so that every strategy's density is the same function of the path whichever
-strategy computes it (the MIS weights then sum to one exactly).
+:func:`random_walk` (:func:`walk_inline` where it is inlined) extends a sub-path by BSDF sampling
+with Russian roulette, in radiance (camera) or importance (light) mode: importance mode uses the
+adjoint BSDF, with the shading-normal correction of Veach 1997 §5.3 and without refraction's 1/η²
+(``bsdf_eval``/``bsdf_sample`` ``mode=1``). Roulette's survival probabilities divide the
+throughput but are left out of the densities, so that every strategy's density is the same
+function of the path whichever strategy computes it (the MIS weights then sum to one exactly).
 
 References
 ----------
@@ -38,7 +41,7 @@ import numpy as np
 
 from raylab._jit import njit
 from raylab.accel.bvh import intersect
-from raylab.core.vec import dot, hadamard, max_comp, mul, neg, normalize, sub
+from raylab.core.vec import cross, dot, hadamard, max_comp, mul, neg, normalize, sub
 from raylab.geometry.offset import offset_ray_origin
 from raylab.geometry.primitives import surface_at
 from raylab.lights.sample import emission_pdf, sample_emission
@@ -55,7 +58,10 @@ WO = 9
 BETA = 12
 PDF_FWD = 15
 PDF_REV = 16
-NF = 17
+MIS_Q0 = 17     # BDPT's MIS prefixes of the densities' ratios (``bdpt.mis_prefixes``)
+MIS_Q1 = 18
+MIS_S = 19
+NF = 20
 
 TYPE = 0
 MAT = 1
@@ -73,8 +79,8 @@ MODE_RADIANCE = 0
 MODE_IMPORTANCE = 1
 
 DRIFT_TOL = 1e-9
-"""Largest difference, per component, between a ray's unit direction and the unit direction
-between the two vertices it joins that :func:`random_walk` lets its densities keep (see there)."""
+"""Largest sine of the angle between a ray's direction and the direction between the two
+vertices it joins that :func:`random_walk` lets its densities keep (see there)."""
 
 UNLIMITED_VERTICES = 1024
 """Vertex capacity of a sub-path when ``max_depth`` is unlimited. A walk that reaches it stops
@@ -173,8 +179,13 @@ def _densities_along(scene, vf, vi, q, w):
     return bsdf_pdf(scene, m, wo, w, ng, ns)
 
 
-@njit(_nrt=False)
-def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o, d, beta, pdf_w, vf, vi, n,
+# The body is inlined where it runs once per sample (BDPT's camera sub-path, walk_inline): as a
+# called function it received the scene by value, ~370 machine words copied onto the stack per
+# call, a fifth of bdpt's time on caustic.xml (perf by instruction, light_fraction=0.01). Light
+# sub-paths call it (random_walk) so that it compiles as a unit of its own, in parallel with
+# the rest on a cold start (raylab._prewarm): inlined twice, bdpt's kernel took 60 s to compile.
+@njit(inline="always")
+def walk_inline(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o, d, beta, pdf_w, vf, vi, n,
                 n_max, mode, rr_depth, has_env, rr_scale=1.0):
     """Extend the sub-path ``vf, vi`` (``n`` vertices so far, the last one the origin of the ray
     (o, d)) by BSDF sampling until it leaves the scene, is absorbed, is stopped by Russian
@@ -262,8 +273,12 @@ def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o,
         p, ng, ns, uv = surface_at(scene, prim, o, d, t, b1, b2)
         wo = neg(d)
         if vi[n - 1, TYPE] == V_SURFACE or (vi[n - 1, TYPE] == V_LIGHT and vertex_on_surface(scene, vi, n - 1)):
-            dn = normalize(sub(p, get3(vf, n - 1, P)))
-            if max(abs(dn[0] - d[0]), abs(dn[1] - d[1]), abs(dn[2] - d[2])) > DRIFT_TOL:
+            # |v × d| / |v| is the sine of the drift: no square root or division on the usual path
+            v = sub(p, get3(vf, n - 1, P))
+            c = cross(v, d)
+            vv = dot(v, v)
+            if vv > 0.0 and (dot(c, c) > DRIFT_TOL * DRIFT_TOL * vv or not dot(v, d) > 0.0):
+                dn = normalize(v)
                 wo = neg(dn)
                 pdf_w = _densities_along(scene, vf, vi, n - 1, dn)
         m = scene.prim_mat[prim]
@@ -316,6 +331,14 @@ def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o,
         d = wi
         pdf_w = pdf_fwd
         dim += dims_per_vertex
+
+
+@njit(_nrt=False)
+def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o, d, beta, pdf_w, vf, vi, n,
+                n_max, mode, rr_depth, has_env, rr_scale=1.0):
+    """:func:`walk_inline` as a function of its own (the light sub-paths' walk)."""
+    return walk_inline(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o, d, beta, pdf_w, vf, vi, n,
+                       n_max, mode, rr_depth, has_env, rr_scale)
 
 
 @njit(_nrt=False)

@@ -3,7 +3,7 @@
 From cheapest to most expensive:
 
 1. the MIS weight against the power heuristic written out by hand for every strategy of short
-   paths (and its sum over strategies is 1);
+   paths (and its sum over strategies is 1), and its O(1) form against the vertex-by-vertex sum;
 2. every registered *iterative* unbiased integrator in the closed furnaces (L = Le·Σρ^i) and the
    white furnace (a·L on the sphere), the image mean z-tested with batch means over iterations
    (whole-image means per iteration, which stay right when splats correlate pixels), whose
@@ -22,8 +22,9 @@ from scipy import stats
 
 from raylab.bench.metrics import block_mean, block_se
 from raylab.integrators import registry
-from raylab.integrators.bdpt import (DEFAULT_LIGHT_FRACTION, STRATEGIES_ALL, STRATEGIES_PT_LT, mis_weight, n_strategies,
-                                     strategy_index)
+from raylab.integrators.bdpt import (DEFAULT_LIGHT_FRACTION, STRATEGIES_ALL, STRATEGIES_PT_LT, mis_prefixes,
+                                     n_strategies, strategy_index)
+from raylab.integrators.bdpt import mis_weight as _mis_weight
 from raylab.integrators.subpath import DELTA, NF, NI, PDF_FWD, PDF_REV
 from raylab.render import render
 from raylab.scene import load
@@ -39,6 +40,13 @@ OPTS = {"lt": {"light_paths": 16 * 144}, "erpt": {"samples": 2}}
 
 
 # ---- 1. the MIS weight ------------------------------------------------------------------------
+
+def mis_weight(cv, ci, t, lv, li, s, *rest):
+    """``bdpt.mis_weight`` on sub-paths whose MIS prefixes are computed first, as bdpt_sample does."""
+    mis_prefixes(cv, ci, cv.shape[0])
+    mis_prefixes(lv, li, lv.shape[0])
+    return _mis_weight(cv, ci, t, lv, li, s, *rest)
+
 
 def _path(n_cam, n_light, rng):
     """Random forward/reverse densities for the vertices of a camera and a light sub-path."""
@@ -122,6 +130,67 @@ def test_mis_weight_leaves_out_delta_vertices_and_restricted_strategies():
     assert mis_weight(*a, STRATEGIES_PT_LT, 1.0) > mis_weight(*a, STRATEGIES_ALL, 1.0)
     # a 1-segment path (an emitter seen directly) has one strategy in BDPT: weight 1
     assert mis_weight(cv, ci, 2, lv, li, 0, 1.0, 0.0, 0.0, 0.0, 0.0, False, STRATEGIES_ALL, 1.0) == 1.0
+
+
+def _mis_weight_by_vertices(cv, ci, t, lv, li, s, pt_rev, ptm_rev, qs_fwd, qs_rev, qsm_rev, light_delta, strategies,
+                            rho):
+    """The power-heuristic weight summed vertex by vertex over the strategies (pbrt-v4
+    ``MISWeight``, with the multi-sample counts): the definition the O(1) form must equal."""
+    def allowed(s_, t_):
+        return strategies == STRATEGIES_ALL or s_ <= 1 or t_ <= 1
+
+    def count(s_, t_):
+        return rho if s_ >= 2 and t_ >= 2 else 1.0
+
+    def remap(x):
+        return x if x != 0.0 else 1.0
+    if s + t == 2:
+        return 1.0
+    total, n_cur = 0.0, count(s, t)
+    ri = 1.0
+    for i in range(t - 1, 0, -1):
+        rev = pt_rev if i == t - 1 else ptm_rev if i == t - 2 else cv[i, PDF_REV]
+        ri *= remap(rev) / remap(cv[i, PDF_FWD])
+        if (i == t - 1 or ci[i, DELTA] == 0) and ci[i - 1, DELTA] == 0 and allowed(s + t - i, i):
+            total += (ri * count(s + t - i, i) / n_cur) ** 2
+    ri = 1.0
+    for i in range(s - 1, -1, -1):
+        rev, fwd = ((qs_rev, qs_fwd) if i == s - 1 else (qsm_rev, lv[i, PDF_FWD]) if i == s - 2
+                    else (lv[i, PDF_REV], lv[i, PDF_FWD]))
+        ri *= remap(rev) / remap(fwd)
+        before = li[i - 1, DELTA] != 0 if i > 0 else light_delta
+        if (i == s - 1 or li[i, DELTA] == 0) and not before and allowed(i, s + t - i):
+            total += (ri * count(i, s + t - i) / n_cur) ** 2
+    return 1.0 / (1.0 + total)
+
+
+def test_mis_weight_equals_the_vertex_by_vertex_sum():
+    """The O(1) weight (the sub-paths' prefixes and the four vertices next to the connection)
+    against the sum over strategies, on random sub-paths of up to 8 vertices with random delta
+    vertices, zero densities (remapped to 1), delta lights, both strategy sets and counts."""
+    rng = np.random.default_rng(11)
+    n = 0
+    for _ in range(300):
+        nc, nl = int(rng.integers(1, 9)), int(rng.integers(1, 9))
+        cv, ci, lv, li = _path(nc, nl, rng)
+        for a, b in ((cv, ci), (lv, li)):
+            a[rng.random(a.shape[0]) < 0.15, PDF_REV] = 0.0
+            a[rng.random(a.shape[0]) < 0.1, PDF_FWD] = 0.0
+            b[1:, DELTA] = rng.random(b.shape[0] - 1) < 0.25
+        mis_prefixes(cv, ci, nc)
+        mis_prefixes(lv, li, nl)
+        light_delta = bool(rng.random() < 0.2)
+        strategies = STRATEGIES_ALL if rng.random() < 0.7 else STRATEGIES_PT_LT
+        rho = 1.0 if rng.random() < 0.5 else 0.3
+        for t in range(1, nc + 1):
+            for s in range(0, nl + 1):
+                if s + t < 2:
+                    continue
+                dens = tuple(rng.uniform(0.1, 3.0, 5) * (rng.random(5) > 0.1))
+                args = (cv, ci, t, lv, li, s) + dens + (light_delta, strategies, rho)
+                assert _mis_weight(*args) == pytest.approx(_mis_weight_by_vertices(*args), rel=1e-12), (s, t)
+                n += 1
+    assert n > 3000
 
 
 def test_strategy_index_covers_the_pyramid():
