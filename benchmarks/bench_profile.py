@@ -122,11 +122,8 @@ def profile(scene, integrator, spp, width, height, threads):
     """Per-function shares of the perf samples of one render: [(share, name)], total samples.
     ``integrator`` is a name or ``NAME:KEY=VALUE,…`` (``bdpt:light_fraction=0.25``)."""
     from raylab.render import render
-    name, _, rest = integrator.partition(":")
-    opts = {}
-    for item in filter(None, rest.split(",")):
-        key, _, value = item.partition("=")
-        opts[key] = float(value) if "." in value or "e" in value else int(value)
+    from bench_caustic_regions import parse_spec
+    name, opts = parse_spec(integrator)
     kw = dict(integrator=name, width=width, height=height, threads=threads, progress=False, **opts)
     render(scene, spp=1, **kw)                              # compile or load every kernel
     n_symbols = write_perf_map(f"/tmp/perf-{os.getpid()}.map")

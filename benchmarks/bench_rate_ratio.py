@@ -17,16 +17,7 @@ import argparse
 import statistics
 import time
 
-
-def parse_spec(spec):
-    """``NAME:KEY=VALUE:…`` → (name, opts); values are Python literals (``light_fraction=0.25``)."""
-    import ast
-    name, *items = spec.split(":")
-    opts = {}
-    for item in items:
-        key, _, value = item.partition("=")
-        opts[key] = ast.literal_eval(value)
-    return name, opts
+from bench_caustic_regions import parse_spec     # NAME:KEY=VALUE,… as the other benchmarks take it
 
 
 def rate_ratios(scene, specs, spp, rounds, threads=2):
@@ -50,7 +41,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--scene", required=True, help="Mitsuba XML or a built-in scene name")
     ap.add_argument("--integrator", action="append", required=True,
-                    help="NAME or NAME:KEY=VALUE:… (repeatable; the first is the baseline)")
+                    help="NAME or NAME:KEY=VALUE,… (repeatable; the first is the baseline)")
     ap.add_argument("--spp", type=int, default=16)
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--threads", type=int, default=2)
