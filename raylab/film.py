@@ -24,9 +24,10 @@ threads: no atomics and no per-thread films. Measured cost: 0.97 ms to add 200 0
 """
 import math
 
+import numba
 import numpy as np
 
-from raylab._jit import njit
+from raylab._jit import njit, parallel_blocks, take_block
 
 
 # ---------------------------------------------------------------------------------------------
@@ -142,6 +143,7 @@ class Film:
         self.frame_bad = np.zeros(n, dtype=np.int64)
         self.rays = 0
         self.frame_means = []
+        self._block_sums = None
 
     @property
     def n_pixels(self):
@@ -157,9 +159,18 @@ class Film:
         self.frame_means = []
 
     def commit(self):
-        """Add the iteration estimate in ``frame`` to the per-pixel moments and clear it."""
-        self.frame_means.append(self.frame.mean(axis=0))
-        _commit_frame(self.frame, self.frame_bad, self.acc_sum, self.acc_sq, self.acc_bad, self.counts)
+        """Add the iteration estimate in ``frame`` to the per-pixel moments, record its image
+        mean (``frame_means``) and clear it: in blocks of ``COMMIT_BLOCK`` pixels on every thread
+        (:func:`_commit_blocks`)."""
+        n = self.n_pixels
+        nb = -(-n // COMMIT_BLOCK)
+        if self._block_sums is None or self._block_sums.shape[0] != nb:
+            self._block_sums = np.zeros((nb, 3))
+        with numba.parallel_chunksize(1):
+            parallel_blocks(_commit_blocks, nb, (self.frame, self.frame_bad, self.acc_sum, self.acc_sq, self.acc_bad,
+                                                 self.counts, self._block_sums), ())
+        # the blocks' sums added in block order: the same number at any thread count
+        self.frame_means.append(self._block_sums.sum(axis=0) / max(n, 1))
 
     def estimate(self):
         """(image, stderr, counts, bad): the current mean and its standard error, (H, W, ...)."""
@@ -211,19 +222,57 @@ def set_frame_pixel(frame, frame_bad, pixel, r, g, b):
         frame_bad[pixel] += 1
 
 
+COMMIT_BLOCK = 4096
+"""Pixels per block of :meth:`Film.commit`. Fixed, not per thread, so that the image mean is
+summed in the same order whatever the number of threads."""
+
+
 @njit
-def _commit_frame(frame, frame_bad, acc_sum, acc_sq, acc_bad, counts):
-    # Serial: a few loads and stores per pixel, under 1 % of an iteration that traces a path per
-    # pixel. A prange here left libgomp's threads spinning after every iteration, on the cores
-    # the next iteration's work-queue threads need (perf: 9.7 % of bdpt's time on caustic).
-    for p in range(frame.shape[0]):
-        accumulate(acc_sum, acc_sq, acc_bad, p, (frame[p, 0], frame[p, 1], frame[p, 2]))
-        acc_bad[p] += frame_bad[p]
+def _commit_block(frame, frame_bad, acc_sum, acc_sq, acc_bad, counts, lo, hi):
+    """Commit pixels lo … hi − 1 of ``frame`` (:func:`accumulate`) and clear them; returns the
+    sum of their values (the frame's image mean, read in the same pass)."""
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    for p in range(lo, hi):
+        r = frame[p, 0]
+        g = frame[p, 1]
+        b = frame[p, 2]
+        s0 += r
+        s1 += g
+        s2 += b
+        accumulate(acc_sum, acc_sq, acc_bad, p, (r, g, b))
+        if frame_bad[p] != 0:
+            acc_bad[p] += frame_bad[p]
+            frame_bad[p] = 0
         counts[p] += 1
         frame[p, 0] = 0.0
         frame[p, 1] = 0.0
         frame[p, 2] = 0.0
-        frame_bad[p] = 0
+    return s0, s1, s2
+
+
+@njit
+def _commit_blocks(frame, frame_bad, acc_sum, acc_sq, acc_bad, counts, block_sums, counter, size):
+    """One thread's share of :meth:`Film.commit` (:func:`raylab._jit.parallel_blocks`).
+
+    Why parallel: serial, the commit of a 256² frame took 2.7 ms (the NumPy image mean 0.9 ms
+    of it) while the other core waited, 6–8 % of a BDPT iteration on ``caustic.xml`` at two
+    threads; now 1.2 ms. It moves about 170 bytes per pixel, so it is bound by memory, and it is
+    one pass that also sums the image mean. On the work queue, not a ``prange``: a ``prange``
+    here left libgomp's threads spinning after every iteration, on the cores the next
+    iteration's work-queue threads need (perf: 9.7 % of bdpt's time on caustic)."""
+    n = frame.shape[0]
+    nb = block_sums.shape[0]
+    lo, hi = take_block(counter, size, nb)
+    while lo < hi:
+        for c in range(lo, hi):
+            s = _commit_block(frame, frame_bad, acc_sum, acc_sq, acc_bad, counts, c * COMMIT_BLOCK,
+                              min(n, (c + 1) * COMMIT_BLOCK))
+            block_sums[c, 0] = s[0]
+            block_sums[c, 1] = s[1]
+            block_sums[c, 2] = s[2]
+        lo, hi = take_block(counter, size, nb)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -562,6 +562,7 @@ def _run_iterations(integ, ctx, sched, bar, progress, tile, adaptive):
     state = method.init_state(ctx)
     t0 = _time.perf_counter()
     method.warmup(ctx, state)
+    film.commit()             # compiles the film's commit here, not in the first timed iteration
     compile_time = _time.perf_counter() - t0
     film.clear()
     i = 0

@@ -51,20 +51,21 @@ from raylab._jit import njit, parallel_blocks, take_block
 from raylab.accel.bvh import occluded
 from raylab.camera import camera_pdf_dir, sample_camera_connection
 from raylab.core.intrinsics import fetch_add
-from raylab.core.vec import dot, madd, mul, neg, normalize, sub
+from raylab.core.vec import dot, madd, max_comp, mul, neg, normalize, sub
 from raylab.film import SplatBuffer, add_splat_records, push_splat
 from raylab.geometry.offset import offset_ray_origin, segment_tmax
 from raylab.integrators import registry
 from raylab.integrators.common import camera_sample, check_opts, resolve_depths
 from raylab.integrators.subpath import (BETA, DELTA, EM, MAT, MIS_Q0, MIS_Q1, MIS_S, NG, NI, NF, NS, P, PDF_FWD,
-                                        PDF_REV, PRIM, TYPE, V_CAMERA, MODE_RADIANCE, V_ENV, V_SURFACE, WO,
-                                        convert_density, get3, light_at_infinity, light_subpath, set3, subpath_capacity,
-                                        vertex_on_surface, walk_inline)
+                                        PDF_REV, PRIM, TYPE, V_CAMERA, MODE_IMPORTANCE, MODE_RADIANCE, V_ENV, V_SURFACE,
+                                        WO, convert_density, get3, light_at_infinity, light_first_hit, light_start, set3,
+                                        subpath_capacity, vertex_on_surface, walk_inline)
 from raylab.lights.sample import (SHADOW_EPS, emission_pdf, emitted, emitter_is_delta_dir, emitter_is_delta_pos,
                                  env_radiance, light_pdf_w, sample_light, shadow_ray_tmax)
-from raylab.materials.bsdf import bsdf_eval, bsdf_pdf, mat_is_delta
+from raylab.materials.bsdf import bsdf_eval_pdf, mat_is_delta
 from raylab.sampling.sampler import sample_1d_at, sample_2d_at, sample_prefix
-from raylab.sampling.streams import CAMERA_DIM0, DIMS_PER_BOUNCE, LIGHT_CHOICE_DIM, LIGHT_DIM0
+from raylab.sampling.streams import (CAMERA_DIM0, DIMS_PER_BOUNCE, EMISSION_DIMS, LIGHT_CHOICE_DIM, LIGHT_DIM0,
+                                     LIGHT_DIMS_PER_BOUNCE)
 from raylab.scene.arrays import EM_AREA_SPHERE, EM_AREA_TRI
 
 CHUNK_PIXELS = 256         # one 16×16 tile of the pixel order: the unit of work and of splat order
@@ -331,14 +332,58 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
     """
     n_pix = cam.width * cam.height
     md = prm.max_depth
-    # ---- the light sub-path [Veach97 §10.2], traced with probability light_fraction ----
+    # ---- the two sub-paths [Veach97 §10.2]: side 0 the light's (traced with probability
+    # light_fraction), side 1 the camera's, through one inlined copy of the walk. As a call the
+    # walk receives the scene by value (~300 machine words copied per sub-path); a second
+    # inlined copy made bdpt's kernel a single 60 s compile unit ----
     pre = sample_prefix(smp, stream, index)     # the counters' hash, once per sample (sample_1d_at)
-    nl, rays, trunc = 0, 0, 0
-    if prm.light_fraction >= 1.0 or \
-            sample_1d_at(smp, pre, stream, index, np.int64(LIGHT_CHOICE_DIM)) < prm.light_fraction:
-        # np.int64: not a literal, or the sampler would compile once more for it
-        nl, rays, trunc = light_subpath(scene, smp, stream, index, np.int64(LIGHT_DIM0), lv, li, prm.cap_l,
-                                        prm.rr_depth)
+    nl, nc, rays, trunc = 0, 0, 0, 0
+    # np.int64: not a literal, or the sampler would compile once more for it
+    trace_light = prm.light_fraction >= 1.0 or \
+        sample_1d_at(smp, pre, stream, index, np.int64(LIGHT_CHOICE_DIM)) < prm.light_fraction
+    w_em, pdf_em = (0.0, 0.0, 1.0), 0.0
+    for side in range(2):
+        if side == 0:
+            if not trace_light:
+                continue
+            ok, o_w, d_w, beta_w, pdf_w, pdf_em = light_start(scene, smp, pre, stream, index, np.int64(LIGHT_DIM0),
+                                                              lv, li)
+            if not ok:
+                continue
+            w_em = d_w
+            vf, vi = lv, li
+            dim0, dpv, lobe, n_max = np.int64(LIGHT_DIM0 + EMISSION_DIMS), np.int64(LIGHT_DIMS_PER_BOUNCE), \
+                np.int64(0), prm.cap_l
+            mode, env, rr_scale = np.int64(MODE_IMPORTANCE), False, max_comp(beta_w)
+        else:
+            set3(cv, 0, P, (cam.origin[0], cam.origin[1], cam.origin[2]))
+            f_ = (cam.forward[0], cam.forward[1], cam.forward[2])
+            set3(cv, 0, NG, f_)
+            set3(cv, 0, NS, f_)
+            set3(cv, 0, WO, f_)
+            set3(cv, 0, BETA, (1.0, 1.0, 1.0))
+            cv[0, PDF_FWD] = 1.0
+            cv[0, PDF_REV] = 0.0
+            ci[0, TYPE] = V_CAMERA
+            ci[0, MAT] = -1
+            ci[0, EM] = -1
+            ci[0, DELTA] = 0
+            ci[0, PRIM] = -1
+            o_w, d_w, beta_w = o, d, (1.0, 1.0, 1.0)
+            pdf_w = camera_pdf_dir(cam, d) * prm.cam_scale
+            vf, vi = cv, ci
+            dim0, dpv, lobe, n_max = np.int64(CAMERA_DIM0), np.int64(DIMS_PER_BOUNCE), np.int64(3), prm.cap_c
+            mode, env, rr_scale = np.int64(MODE_RADIANCE), prm.has_env != 0, 1.0
+        n, r_, tr_ = walk_inline(scene, smp, stream, index, dim0, dpv, lobe, o_w, d_w, beta_w, pdf_w, vf, vi,
+                                 np.int64(1), n_max, mode, prm.rr_depth, env, rr_scale)
+        rays += r_
+        trunc = max(trunc, tr_)
+        if side == 0:
+            nl = n
+            light_first_hit(scene, lv, li, nl, w_em, pdf_em)
+        else:
+            nc = n
+
     light_delta = False
     if nl >= 1:
         e0 = li[0, EM]
@@ -354,28 +399,6 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
                 lv[1, PDF_FWD] *= pa / pn
         if prm.mis:
             mis_prefixes(lv, li, nl)
-
-    # ---- the camera sub-path ----
-    set3(cv, 0, P, (cam.origin[0], cam.origin[1], cam.origin[2]))
-    f_ = (cam.forward[0], cam.forward[1], cam.forward[2])
-    set3(cv, 0, NG, f_)
-    set3(cv, 0, NS, f_)
-    set3(cv, 0, WO, f_)
-    set3(cv, 0, BETA, (1.0, 1.0, 1.0))
-    cv[0, PDF_FWD] = 1.0
-    cv[0, PDF_REV] = 0.0
-    ci[0, TYPE] = V_CAMERA
-    ci[0, MAT] = -1
-    ci[0, EM] = -1
-    ci[0, DELTA] = 0
-    ci[0, PRIM] = -1
-    pdf_c = camera_pdf_dir(cam, d) * prm.cam_scale
-    # every argument typed as the light sub-path's call types it (no literals): one compiled walk
-    nc, rays_c, trunc_c = walk_inline(scene, smp, stream, index, np.int64(CAMERA_DIM0), np.int64(DIMS_PER_BOUNCE),
-                                      np.int64(3), o, d, (1.0, 1.0, 1.0), pdf_c, cv, ci, np.int64(1), prm.cap_c,
-                                      np.int64(MODE_RADIANCE), prm.rr_depth, prm.has_env != 0, 1.0)
-    rays += rays_c
-    trunc = max(trunc, trunc_c)
     if prm.mis:
         mis_prefixes(cv, ci, nc)
 
@@ -431,7 +454,8 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
                 ok, e, wi, dist, Le, pdf_l, l_delta = sample_light(scene, p, u_sel, u1, u2)
                 if not ok or not pdf_l > 0.0:
                     continue
-                f = bsdf_eval(scene, m, wo, wi, ng, ns, np.int64(0))
+                # f and both densities at pt from one shading frame (the densities for the weights)
+                f, pdf_rev_bsdf, pdf_back = bsdf_eval_pdf(scene, m, wo, wi, ng, ns, np.int64(0))
                 if f[0] == 0.0 and f[1] == 0.0 and f[2] == 0.0:
                     continue
                 rays += 1
@@ -441,7 +465,6 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
                 inf = light_at_infinity(scene, e)
                 x = p if inf else madd(p, wi, dist)
                 nlt = emitter_normal(scene, e, x, wi)
-                pdf_rev_bsdf = bsdf_pdf(scene, m, wo, wi, ng, ns)
                 if l_delta:
                     qs_fwd = pdf_l
                     qs_rev = 0.0
@@ -464,7 +487,7 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
                         pt_rev *= pa / qs_fwd
                 ptm_rev = 0.0
                 if t >= 3:
-                    ptm_rev = convert_density(scene, bsdf_pdf(scene, m, wi, wo, ng, ns), p, cv, ci, pt - 1)
+                    ptm_rev = convert_density(scene, pdf_back, p, cv, ci, pt - 1)
                 w = mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, qs_fwd, qs_rev, 0.0, l_delta,
                                prm.strategies, prm.light_fraction) if prm.mis else 1.0
                 k_ = w / pdf_l
@@ -487,10 +510,10 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
                 ngq = get3(lv, qs, NG)
                 nsq = get3(lv, qs, NS)
                 woq = get3(lv, qs, WO)
-                fc = bsdf_eval(scene, m, wo, w_, ng, ns, np.int64(0))
+                fc, pc_fwd, pc_rev = bsdf_eval_pdf(scene, m, wo, w_, ng, ns, np.int64(0))
                 if fc[0] == 0.0 and fc[1] == 0.0 and fc[2] == 0.0:
                     continue
-                fl = bsdf_eval(scene, mq, woq, neg(w_), ngq, nsq, np.int64(1))
+                fl, pl_fwd, pl_rev = bsdf_eval_pdf(scene, mq, woq, neg(w_), ngq, nsq, np.int64(1))
                 if fl[0] == 0.0 and fl[1] == 0.0 and fl[2] == 0.0:
                     continue
                 rays += 1
@@ -498,12 +521,12 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
                 if occluded(scene, o, w_, 0.0, segment_tmax(o, q, ngq, w_, dist, SHADOW_EPS)):
                     continue
                 bq = get3(lv, qs, BETA)
-                pt_rev = convert_density(scene, bsdf_pdf(scene, mq, woq, neg(w_), ngq, nsq), q, cv, ci, pt)
+                pt_rev = convert_density(scene, pl_fwd, q, cv, ci, pt)
                 ptm_rev = 0.0
                 if t >= 3:
-                    ptm_rev = convert_density(scene, bsdf_pdf(scene, m, w_, wo, ng, ns), p, cv, ci, pt - 1)
-                qs_rev = convert_density(scene, bsdf_pdf(scene, m, wo, w_, ng, ns), p, lv, li, qs)
-                qsm_rev = convert_density(scene, bsdf_pdf(scene, mq, neg(w_), woq, ngq, nsq), q, lv, li, qs - 1)
+                    ptm_rev = convert_density(scene, pc_rev, p, cv, ci, pt - 1)
+                qs_rev = convert_density(scene, pc_fwd, p, lv, li, qs)
+                qsm_rev = convert_density(scene, pl_rev, q, lv, li, qs - 1)
                 w = mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, lv[qs, PDF_FWD], qs_rev, qsm_rev,
                                light_delta, prm.strategies, prm.light_fraction) if prm.mis else 1.0
                 k_ = w / (d2 * prm.light_fraction)      # sampled with probability light_fraction
@@ -536,8 +559,7 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
         wi = c[3]
         pdf_cam = camera_pdf_dir(cam, neg(wi)) * prm.cam_scale
         qs_rev = pdf_cam * abs(dot(ngq, wi)) / (c[4] * c[4])
-        qsm_rev = convert_density(scene, bsdf_pdf(scene, mq, wi, get3(lv, qs, WO), ngq, get3(lv, qs, NS)),
-                                  get3(lv, qs, P), lv, li, qs - 1)
+        qsm_rev = convert_density(scene, c[5], get3(lv, qs, P), lv, li, qs - 1)
         w = mis_weight(cv, ci, np.int64(1), lv, li, s, 0.0, 0.0, lv[qs, PDF_FWD], qs_rev, qsm_rev, light_delta,
                        prm.strategies, prm.light_fraction) if prm.mis else 1.0
         rgb = (c[0] * w, c[1] * w, c[2] * w)
@@ -551,15 +573,16 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
 @njit(inline="always")      # the scene by value otherwise (subpath.walk_inline)
 def _connect_to_camera(scene, cam, lv, li, qs, n_light):
     """Light vertex ``qs`` (a non-delta surface vertex) seen by the eye: (ok, pixel,
-    (r, g, b, wi, dist), rays) with r, g, b = β·f·|cos|·W_e·cos_cam/d²/n_light [Veach97 §10.2,
-    light tracing]."""
-    zero = (0.0, 0.0, 0.0, (0.0, 0.0, 1.0), 0.0)
+    (r, g, b, wi, dist, pdf_rev), rays) with r, g, b = β·f·|cos|·W_e·cos_cam/d²/n_light [Veach97
+    §10.2, light tracing] and pdf_rev the BSDF's density from the eye's direction back to the
+    vertex before ``qs`` (for the MIS weight)."""
+    zero = (0.0, 0.0, 0.0, (0.0, 0.0, 1.0), 0.0, 0.0)
     q = get3(lv, qs, P)
     ok, fx, fy, wi, dist, t_vis, imp = sample_camera_connection(cam, q)
     if not ok:
         return False, 0, zero, 0
     ng = get3(lv, qs, NG)
-    f = bsdf_eval(scene, li[qs, MAT], get3(lv, qs, WO), wi, ng, get3(lv, qs, NS), np.int64(1))
+    f, _pdf, pdf_rev = bsdf_eval_pdf(scene, li[qs, MAT], get3(lv, qs, WO), wi, ng, get3(lv, qs, NS), np.int64(1))
     if f[0] == 0.0 and f[1] == 0.0 and f[2] == 0.0:
         return False, 0, zero, 0
     if occluded(scene, offset_ray_origin(q, ng, wi), wi, 0.0, t_vis * (1.0 - SHADOW_EPS)):
@@ -567,7 +590,7 @@ def _connect_to_camera(scene, cam, lv, li, qs, n_light):
     b = get3(lv, qs, BETA)
     k = imp / n_light
     pixel = min(int(fy), cam.height - 1) * cam.width + min(int(fx), cam.width - 1)
-    return True, pixel, (b[0] * f[0] * k, b[1] * f[1] * k, b[2] * f[2] * k, wi, dist), 1
+    return True, pixel, (b[0] * f[0] * k, b[1] * f[1] * k, b[2] * f[2] * k, wi, dist, pdf_rev), 1
 
 
 # ---------------------------------------------------------------------------------------------

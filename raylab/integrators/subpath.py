@@ -47,7 +47,7 @@ from raylab.geometry.primitives import surface_at
 from raylab.lights.sample import emission_pdf, sample_emission
 from raylab.materials.bsdf import bsdf_pdf, bsdf_sample
 from raylab.sampling.sampler import sample_1d_at, sample_2d_at, sample_prefix
-from raylab.sampling.streams import LIGHT_DIMS_PER_BOUNCE
+from raylab.sampling.streams import EMISSION_DIMS, LIGHT_DIMS_PER_BOUNCE
 from raylab.scene.arrays import EM_CONSTANT, EM_DIRECTIONAL, EM_POINT, EM_SPOT
 
 # ---- vertex layout ----
@@ -179,11 +179,11 @@ def _densities_along(scene, vf, vi, q, w):
     return bsdf_pdf(scene, m, wo, w, ng, ns)
 
 
-# The body is inlined where it runs once per sample (BDPT's camera sub-path, walk_inline): as a
-# called function it received the scene by value, ~370 machine words copied onto the stack per
-# call, a fifth of bdpt's time on caustic.xml (perf by instruction, light_fraction=0.01). Light
-# sub-paths call it (random_walk) so that it compiles as a unit of its own, in parallel with
-# the rest on a cold start (raylab._prewarm): inlined twice, bdpt's kernel took 60 s to compile.
+# The body is inlined where it runs once per sample (walk_inline): as a called function it
+# received the scene by value, ~370 machine words copied onto the stack per call, a fifth of
+# bdpt's time on caustic.xml (perf by instruction, light_fraction=0.01). BDPT runs both of its
+# sub-paths through one inlined copy (a loop over the two sides in bdpt_sample: two copies made
+# its kernel a single 60 s compile unit); light tracing and the photon passes call random_walk.
 @njit(inline="always")
 def walk_inline(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o, d, beta, pdf_w, vf, vi, n,
                 n_max, mode, rr_depth, has_env, rr_scale=1.0):
@@ -341,29 +341,29 @@ def random_walk(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o,
                        n_max, mode, rr_depth, has_env, rr_scale)
 
 
-@njit(_nrt=False)
-def light_subpath(scene, smp, stream, index, dim, vf, vi, n_max, rr_depth):
-    """Sample a light sub-path: an emission (5 dimensions from ``dim``) and a random walk in
-    importance mode (``LIGHT_DIMS_PER_BOUNCE`` per vertex after it).
+@njit(inline="always")
+def light_start(scene, smp, pre, stream, index, dim, vf, vi):
+    """The emission that starts a light sub-path (5 dimensions from ``dim``; ``pre`` the sample's
+    :func:`~raylab.sampling.sampler.sample_prefix`): vertex 0 written to ``vf, vi``, and the ray
+    the walk continues with.
 
-    Returns (n, rays, truncated): the vertex count (0 if no emission could be sampled), the rays
-    traced, 1 if the capacity cut the walk.
+    Returns (ok, o, w, beta, pdf_dir, pdf_a): ``ok`` False if no emission could be sampled;
+    the ray (o, w), the throughput β and the direction's density it carries, and the position's
+    density (for :func:`light_first_hit`).
 
     Notes
     -----
     Vertex 0 is the light: β = Le/pdf_a, densities: forward pdf_a (pmf included; for a light at
     infinity the direction density pmf·pdf_w, pbrt-v4's convention). The walk starts with
-    β = Le·|n·w|/(pdf_a·pdf_w); for a light at infinity the first hit's forward density is the
-    planar density of the disk the origin was sampled on, |cos θ₁|/(πR²) [pbrt-v4
-    ``GenerateLightSubpath``].
+    β = Le·|n·w|/(pdf_a·pdf_w) [pbrt-v4 ``GenerateLightSubpath``].
     """
-    pre = sample_prefix(smp, stream, index)
+    zero = (0.0, 0.0, 0.0)
     u_sel = sample_1d_at(smp, pre, stream, index, dim)
     u1, u2 = sample_2d_at(smp, pre, stream, index, dim + 1)
     u3, u4 = sample_2d_at(smp, pre, stream, index, dim + 3)
     ok, e, p, n, w, Le, pdf_a, pdf_dir = sample_emission(scene, u_sel, u1, u2, u3, u4)
     if not ok or not pdf_a > 0.0 or not pdf_dir > 0.0:
-        return 0, 0, 0
+        return False, zero, zero, zero, 0.0, 0.0
     set3(vf, 0, P, p)
     set3(vf, 0, NG, n)
     set3(vf, 0, NS, n)
@@ -375,19 +375,43 @@ def light_subpath(scene, smp, stream, index, dim, vf, vi, n_max, rr_depth):
     vi[0, DELTA] = 0
     vi[0, PRIM] = scene.em_prim[e]
     inf = light_at_infinity(scene, e)
-    pmf = scene.em_pmf[e]
-    vf[0, PDF_FWD] = pmf * pdf_dir if inf else pdf_a
+    vf[0, PDF_FWD] = scene.em_pmf[e] * pdf_dir if inf else pdf_a
     vf[0, PDF_REV] = 0.0
     c = abs(dot(n, w))
     k = c / (pdf_a * pdf_dir)
     beta = (Le[0] * k, Le[1] * k, Le[2] * k)
     o = offset_ray_origin(p, n, w) if not inf and vertex_on_surface(scene, vi, 0) else p
-    from_dim = dim + 5
+    return True, o, w, beta, pdf_dir, pdf_a
+
+
+@njit(inline="always")
+def light_first_hit(scene, vf, vi, nv, w, pdf_a):
+    """After the walk: for a light at infinity the first hit's forward density is the planar
+    density of the disk the origin was sampled on, |cos θ₁|/(πR²) [pbrt-v4
+    ``GenerateLightSubpath``], not the direction's density the walk gave it."""
+    e = vi[0, EM]
+    pmf = scene.em_pmf[e]
+    if nv >= 2 and pmf > 0.0 and light_at_infinity(scene, e):
+        vf[1, PDF_FWD] = pdf_a / pmf * abs(dot(get3(vf, 1, NG), w))
+
+
+@njit(_nrt=False)
+def light_subpath(scene, smp, stream, index, dim, vf, vi, n_max, rr_depth):
+    """Sample a light sub-path: an emission (5 dimensions from ``dim``, :func:`light_start`) and
+    a random walk in importance mode (``LIGHT_DIMS_PER_BOUNCE`` per vertex after it).
+
+    Returns (n, rays, truncated): the vertex count (0 if no emission could be sampled), the rays
+    traced, 1 if the capacity cut the walk. BDPT runs the same three steps inline
+    (:func:`raylab.integrators.bdpt.bdpt_sample`).
+    """
+    pre = sample_prefix(smp, stream, index)
+    ok, o, w, beta, pdf_dir, pdf_a = light_start(scene, smp, pre, stream, index, dim, vf, vi)
+    if not ok:
+        return 0, 0, 0
     # the roulette weighs the throughput since the emission, β/β₀, not the light's power β: the
     # same rule as the camera's, and independent of the scene's units (random_walk's notes)
-    nv, rays, trunc = random_walk(scene, smp, stream, index, from_dim, np.int64(LIGHT_DIMS_PER_BOUNCE), np.int64(0), o,
-                                  w, beta, pdf_dir, vf, vi, np.int64(1), n_max, np.int64(MODE_IMPORTANCE), rr_depth,
-                                  bool(0), max_comp(beta))
-    if inf and nv >= 2 and pmf > 0.0:
-        vf[1, PDF_FWD] = pdf_a / pmf * abs(dot(get3(vf, 1, NG), w))
+    nv, rays, trunc = random_walk(scene, smp, stream, index, dim + EMISSION_DIMS, np.int64(LIGHT_DIMS_PER_BOUNCE),
+                                  np.int64(0), o, w, beta, pdf_dir, vf, vi, np.int64(1), n_max,
+                                  np.int64(MODE_IMPORTANCE), rr_depth, bool(0), max_comp(beta))
+    light_first_hit(scene, vf, vi, nv, w, pdf_a)
     return nv, rays, trunc

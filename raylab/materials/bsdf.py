@@ -358,6 +358,56 @@ def bsdf_pdf(scene, m, wo, wi, ng, ns):
     return _lecture_pdf(p, wo_l, wi_l)
 
 
+@njit(_nrt=False)
+def bsdf_eval_pdf(scene, m, wo, wi, ng, ns, mode):
+    """``bsdf_eval(wo, wi)``, ``bsdf_pdf(wo, wi)`` and the reverse density ``bsdf_pdf(wi, wo)``
+    from one shading frame: (f·|cos θi|, pdf_fwd, pdf_rev), the same numbers bit for bit.
+
+    Bidirectional methods need all three at every connection (the contribution, and the densities
+    of both neighbours for the MIS weights); Mitsuba 3's ``BSDF::eval_pdf`` is the same idea. The
+    non-delta lobes are reflections, so where ``wi`` passes the side tests for ``wo`` the two
+    directions lie on one side and the reverse call would orient the same frame; where it fails,
+    all three are zero, as the separate calls return them.
+    """
+    typ = scene.mat_type[m]
+    if not _has_nondelta(typ):
+        return _BLACK, 0.0, 0.0
+    ok, front, ng2, ns2 = _orient(typ, scene.mat_flags[m], wo, ng, ns)
+    if not ok or dot(wi, ng2) <= 0.0:
+        return _BLACK, 0.0, 0.0
+    s, t = onb_duff(ns2)
+    wo_l = to_local(wo, s, t, ns2)
+    wi_l = to_local(wi, s, t, ns2)
+    if wo_l[2] <= 0.0 or wi_l[2] <= 0.0:
+        return _BLACK, 0.0, 0.0
+    p = scene.mat_param[m]
+    if typ == MAT_DIFFUSE:
+        c = wi_l[2] * _INV_PI
+        f = (p[0] * c, p[1] * c, p[2] * c)
+        pf = cosine_hemisphere_pdf(wi_l[2])
+        pr = cosine_hemisphere_pdf(wo_l[2])
+    elif typ == MAT_PHONG:
+        f = _phong_eval(p, wo_l, wi_l)
+        pf = _phong_pdf(p, wo_l, wi_l)
+        pr = _phong_pdf(p, wi_l, wo_l)
+    elif typ == MAT_ROUGHCONDUCTOR:
+        f = _ggx_eval(p, wo_l, wi_l)
+        pf = _ggx_pdf(p, wo_l, wi_l)
+        pr = _ggx_pdf(p, wi_l, wo_l)
+    elif typ == MAT_PLASTIC:
+        f = _plastic_eval(p, wo_l, wi_l)
+        pf = _plastic_pdf(p, wo_l, wi_l)
+        pr = _plastic_pdf(p, wi_l, wo_l)
+    else:
+        f = _lecture_eval(p, wo_l, wi_l)
+        pf = _lecture_pdf(p, wo_l, wi_l)
+        pr = _lecture_pdf(p, wi_l, wo_l)
+    if mode == 1:
+        k = _adjoint_factor(wo, wi, ng, ns)
+        f = (f[0] * k, f[1] * k, f[2] * k)
+    return f, pf, pr
+
+
 @njit
 def _sample_local(typ, p, front, wo_l, u_lobe, u1, u2, mode):
     """(ok, wi_l, weight, pdf_w, is_delta, eta) in the local shading frame (weight before the adjoint factor)."""

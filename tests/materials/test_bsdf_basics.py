@@ -7,7 +7,7 @@ import pytest
 
 from raylab.materials import params as P
 from raylab.testing.scenes import material_scene
-from raylab.materials.bsdf import (bsdf_eval, bsdf_eval_batch, bsdf_pdf, bsdf_pdf_batch, bsdf_sample,
+from raylab.materials.bsdf import (bsdf_eval, bsdf_eval_batch, bsdf_eval_pdf, bsdf_pdf, bsdf_pdf_batch, bsdf_sample,
                                    bsdf_sample_batch, mat_albedo, mat_is_delta)
 from raylab.materials.fresnel import fresnel_dielectric, thin_reflectance
 from raylab.materials.microfacet import ggx_d, ggx_g1
@@ -329,6 +329,30 @@ def test_reciprocity_and_adjoint_factor_with_a_shading_normal(k, np_rng):
         checked += 1
         far_from_one += (abs(factor - 1.0) > 0.05) and f_rad.max() > 0.0
     assert checked > 100 and far_from_one > 30, (checked, far_from_one)
+
+
+def test_eval_pdf_is_eval_and_both_pdfs_bit_for_bit(np_rng):
+    """``bsdf_eval_pdf`` (BDPT's connections) returns exactly what ``bsdf_eval``, ``bsdf_pdf(wo, wi)``
+    and ``bsdf_pdf(wi, wo)`` return, for every material, both modes, directions on both sides of
+    the surface (where the answer is zero) and a tilted shading normal."""
+    specs = RECIPROCAL + [P.diffuse(0.7), P.twosided(P.diffuse(0.4)), P.twosided(P.plastic(0.5, 1.6)),
+                          P.conductor(0.9), P.dielectric(1.5), P.thindielectric(1.4), P.lecture(0.4, 0.3, 0.0, 0.3)]
+    sc = material_scene(specs)
+    ns = np.array([0.35, -0.2, 1.0])
+    ns /= np.linalg.norm(ns)
+    nonzero = 0
+    for k in range(len(specs)):
+        for _ in range(150):
+            a = np_rng.normal(size=(2, 3))
+            a /= np.linalg.norm(a, axis=1, keepdims=True)
+            wo, wi = tuple(a[0]), tuple(a[1])
+            for mode in (0, 1):
+                f, pf, pr = bsdf_eval_pdf(sc, k, wo, wi, Z, tuple(ns), mode)
+                assert f == bsdf_eval(sc, k, wo, wi, Z, tuple(ns), mode)
+                assert pf == bsdf_pdf(sc, k, wo, wi, Z, tuple(ns))
+                assert pr == bsdf_pdf(sc, k, wi, wo, Z, tuple(ns))
+                nonzero += pf > 0.0
+    assert nonzero > 600
 
 
 # ---------------------------------------------------------------- sampling agrees with eval/pdf
