@@ -272,6 +272,54 @@ def _has_nondelta(typ):
 # public dispatch
 # ---------------------------------------------------------------------------------------------
 
+@njit(inline="always")
+def _local_pair(scene, m, wo, wi, ng, ns):
+    """(ok, typ, wo_l, wi_l): ``wo`` and ``wi`` in material ``m``'s shading frame on the side of
+    ``wo`` (``_orient``); ``ok`` False where the non-delta lobes are zero — a delta-only material,
+    a one-sided BSDF seen from behind, ``wi`` not on ``wo``'s side of both normals (module notes).
+    What ``bsdf_eval``, ``bsdf_pdf`` and ``bsdf_eval_pdf`` share."""
+    typ = scene.mat_type[m]
+    z = (0.0, 0.0, 1.0)
+    if not _has_nondelta(typ):
+        return False, typ, z, z
+    ok, front, ng2, ns2 = _orient(typ, scene.mat_flags[m], wo, ng, ns)
+    if not ok or dot(wi, ng2) <= 0.0:
+        return False, typ, z, z
+    s, t = onb_duff(ns2)
+    wo_l = to_local(wo, s, t, ns2)
+    wi_l = to_local(wi, s, t, ns2)
+    return not (wo_l[2] <= 0.0 or wi_l[2] <= 0.0), typ, wo_l, wi_l
+
+
+@njit(inline="always")
+def _eval_local(typ, p, wo_l, wi_l):
+    """f·cos θi of the non-delta lobes in the shading frame (radiance mode)."""
+    if typ == MAT_DIFFUSE:
+        c = wi_l[2] * _INV_PI
+        return (p[0] * c, p[1] * c, p[2] * c)
+    elif typ == MAT_PHONG:
+        return _phong_eval(p, wo_l, wi_l)
+    elif typ == MAT_ROUGHCONDUCTOR:
+        return _ggx_eval(p, wo_l, wi_l)
+    elif typ == MAT_PLASTIC:
+        return _plastic_eval(p, wo_l, wi_l)
+    return _lecture_eval(p, wo_l, wi_l)
+
+
+@njit(inline="always")
+def _pdf_local(typ, p, wo_l, wi_l):
+    """Solid-angle density of the non-delta lobes' sampling in the shading frame."""
+    if typ == MAT_DIFFUSE:
+        return cosine_hemisphere_pdf(wi_l[2])
+    elif typ == MAT_PHONG:
+        return _phong_pdf(p, wo_l, wi_l)
+    elif typ == MAT_ROUGHCONDUCTOR:
+        return _ggx_pdf(p, wo_l, wi_l)
+    elif typ == MAT_PLASTIC:
+        return _plastic_pdf(p, wo_l, wi_l)
+    return _lecture_pdf(p, wo_l, wi_l)
+
+
 @njit(_nrt=False)
 def bsdf_eval(scene, m, wo, wi, ng, ns, mode):
     """f(wo, wi)·|cos θi| of the non-delta lobes of material ``m``.
@@ -298,29 +346,10 @@ def bsdf_eval(scene, m, wo, wi, ng, ns, mode):
     Lecture §8: the reflected-radiance integrand is L(ωi)·R(ωi, ωr)·cos(n, ωi); this returns
     R·cos. See the module docstring for the per-material formulas.
     """
-    typ = scene.mat_type[m]
-    if not _has_nondelta(typ):
+    ok, typ, wo_l, wi_l = _local_pair(scene, m, wo, wi, ng, ns)
+    if not ok:
         return _BLACK
-    ok, front, ng2, ns2 = _orient(typ, scene.mat_flags[m], wo, ng, ns)
-    if not ok or dot(wi, ng2) <= 0.0:
-        return _BLACK
-    s, t = onb_duff(ns2)
-    wo_l = to_local(wo, s, t, ns2)
-    wi_l = to_local(wi, s, t, ns2)
-    if wo_l[2] <= 0.0 or wi_l[2] <= 0.0:
-        return _BLACK
-    p = scene.mat_param[m]
-    if typ == MAT_DIFFUSE:
-        c = wi_l[2] * _INV_PI
-        f = (p[0] * c, p[1] * c, p[2] * c)
-    elif typ == MAT_PHONG:
-        f = _phong_eval(p, wo_l, wi_l)
-    elif typ == MAT_ROUGHCONDUCTOR:
-        f = _ggx_eval(p, wo_l, wi_l)
-    elif typ == MAT_PLASTIC:
-        f = _plastic_eval(p, wo_l, wi_l)
-    else:
-        f = _lecture_eval(p, wo_l, wi_l)
+    f = _eval_local(typ, scene.mat_param[m], wo_l, wi_l)
     if mode == 1:
         k = _adjoint_factor(wo, wi, ng, ns)
         f = (f[0] * k, f[1] * k, f[2] * k)
@@ -335,27 +364,10 @@ def bsdf_pdf(scene, m, wo, wi, ng, ns):
     delta-only materials and where ``bsdf_sample`` would reject the direction. Used as the BSDF
     strategy's pdf in MIS (Lecture §11).
     """
-    typ = scene.mat_type[m]
-    if not _has_nondelta(typ):
+    ok, typ, wo_l, wi_l = _local_pair(scene, m, wo, wi, ng, ns)
+    if not ok:
         return 0.0
-    ok, front, ng2, ns2 = _orient(typ, scene.mat_flags[m], wo, ng, ns)
-    if not ok or dot(wi, ng2) <= 0.0:
-        return 0.0
-    s, t = onb_duff(ns2)
-    wo_l = to_local(wo, s, t, ns2)
-    wi_l = to_local(wi, s, t, ns2)
-    if wo_l[2] <= 0.0 or wi_l[2] <= 0.0:
-        return 0.0
-    p = scene.mat_param[m]
-    if typ == MAT_DIFFUSE:
-        return cosine_hemisphere_pdf(wi_l[2])
-    elif typ == MAT_PHONG:
-        return _phong_pdf(p, wo_l, wi_l)
-    elif typ == MAT_ROUGHCONDUCTOR:
-        return _ggx_pdf(p, wo_l, wi_l)
-    elif typ == MAT_PLASTIC:
-        return _plastic_pdf(p, wo_l, wi_l)
-    return _lecture_pdf(p, wo_l, wi_l)
+    return _pdf_local(typ, scene.mat_param[m], wo_l, wi_l)
 
 
 @njit(_nrt=False)
@@ -369,43 +381,15 @@ def bsdf_eval_pdf(scene, m, wo, wi, ng, ns, mode):
     directions lie on one side and the reverse call would orient the same frame; where it fails,
     all three are zero, as the separate calls return them.
     """
-    typ = scene.mat_type[m]
-    if not _has_nondelta(typ):
-        return _BLACK, 0.0, 0.0
-    ok, front, ng2, ns2 = _orient(typ, scene.mat_flags[m], wo, ng, ns)
-    if not ok or dot(wi, ng2) <= 0.0:
-        return _BLACK, 0.0, 0.0
-    s, t = onb_duff(ns2)
-    wo_l = to_local(wo, s, t, ns2)
-    wi_l = to_local(wi, s, t, ns2)
-    if wo_l[2] <= 0.0 or wi_l[2] <= 0.0:
+    ok, typ, wo_l, wi_l = _local_pair(scene, m, wo, wi, ng, ns)
+    if not ok:
         return _BLACK, 0.0, 0.0
     p = scene.mat_param[m]
-    if typ == MAT_DIFFUSE:
-        c = wi_l[2] * _INV_PI
-        f = (p[0] * c, p[1] * c, p[2] * c)
-        pf = cosine_hemisphere_pdf(wi_l[2])
-        pr = cosine_hemisphere_pdf(wo_l[2])
-    elif typ == MAT_PHONG:
-        f = _phong_eval(p, wo_l, wi_l)
-        pf = _phong_pdf(p, wo_l, wi_l)
-        pr = _phong_pdf(p, wi_l, wo_l)
-    elif typ == MAT_ROUGHCONDUCTOR:
-        f = _ggx_eval(p, wo_l, wi_l)
-        pf = _ggx_pdf(p, wo_l, wi_l)
-        pr = _ggx_pdf(p, wi_l, wo_l)
-    elif typ == MAT_PLASTIC:
-        f = _plastic_eval(p, wo_l, wi_l)
-        pf = _plastic_pdf(p, wo_l, wi_l)
-        pr = _plastic_pdf(p, wi_l, wo_l)
-    else:
-        f = _lecture_eval(p, wo_l, wi_l)
-        pf = _lecture_pdf(p, wo_l, wi_l)
-        pr = _lecture_pdf(p, wi_l, wo_l)
+    f = _eval_local(typ, p, wo_l, wi_l)
     if mode == 1:
         k = _adjoint_factor(wo, wi, ng, ns)
         f = (f[0] * k, f[1] * k, f[2] * k)
-    return f, pf, pr
+    return f, _pdf_local(typ, p, wo_l, wi_l), _pdf_local(typ, p, wi_l, wo_l)
 
 
 @njit
