@@ -273,16 +273,16 @@ def _has_nondelta(typ):
 # ---------------------------------------------------------------------------------------------
 
 @njit(inline="always")
-def _local_pair(scene, m, wo, wi, ng, ns):
+def _local_pair(mat_type, mat_flags, m, wo, wi, ng, ns):
     """(ok, typ, wo_l, wi_l): ``wo`` and ``wi`` in material ``m``'s shading frame on the side of
     ``wo`` (``_orient``); ``ok`` False where the non-delta lobes are zero — a delta-only material,
     a one-sided BSDF seen from behind, ``wi`` not on ``wo``'s side of both normals (module notes).
     What ``bsdf_eval``, ``bsdf_pdf`` and ``bsdf_eval_pdf`` share."""
-    typ = scene.mat_type[m]
+    typ = mat_type[m]
     z = (0.0, 0.0, 1.0)
     if not _has_nondelta(typ):
         return False, typ, z, z
-    ok, front, ng2, ns2 = _orient(typ, scene.mat_flags[m], wo, ng, ns)
+    ok, front, ng2, ns2 = _orient(typ, mat_flags[m], wo, ng, ns)
     if not ok or dot(wi, ng2) <= 0.0:
         return False, typ, z, z
     s, t = onb_duff(ns2)
@@ -346,7 +346,7 @@ def bsdf_eval(scene, m, wo, wi, ng, ns, mode):
     Lecture §8: the reflected-radiance integrand is L(ωi)·R(ωi, ωr)·cos(n, ωi); this returns
     R·cos. See the module docstring for the per-material formulas.
     """
-    ok, typ, wo_l, wi_l = _local_pair(scene, m, wo, wi, ng, ns)
+    ok, typ, wo_l, wi_l = _local_pair(scene.mat_type, scene.mat_flags, m, wo, wi, ng, ns)
     if not ok:
         return _BLACK
     f = _eval_local(typ, scene.mat_param[m], wo_l, wi_l)
@@ -364,13 +364,13 @@ def bsdf_pdf(scene, m, wo, wi, ng, ns):
     delta-only materials and where ``bsdf_sample`` would reject the direction. Used as the BSDF
     strategy's pdf in MIS (Lecture §11).
     """
-    ok, typ, wo_l, wi_l = _local_pair(scene, m, wo, wi, ng, ns)
+    ok, typ, wo_l, wi_l = _local_pair(scene.mat_type, scene.mat_flags, m, wo, wi, ng, ns)
     if not ok:
         return 0.0
     return _pdf_local(typ, scene.mat_param[m], wo_l, wi_l)
 
 
-@njit(_nrt=False)
+@njit(inline="always")
 def bsdf_eval_pdf(scene, m, wo, wi, ng, ns, mode):
     """``bsdf_eval(wo, wi)``, ``bsdf_pdf(wo, wi)`` and the reverse density ``bsdf_pdf(wi, wo)``
     from one shading frame: (f·|cos θi|, pdf_fwd, pdf_rev), the same numbers bit for bit.
@@ -380,11 +380,20 @@ def bsdf_eval_pdf(scene, m, wo, wi, ng, ns, mode):
     non-delta lobes are reflections, so where ``wi`` passes the side tests for ``wo`` the two
     directions lie on one side and the reverse call would orient the same frame; where it fails,
     all three are zero, as the separate calls return them.
+
+    Inlined, so that the call below receives the three material arrays: LLVM keeps this one out
+    of line (it is larger than ``bsdf_eval``), and a call that takes the scene passes its ~30
+    arrays as ~270 words on the stack (BDPT's next-event estimation made one per camera vertex).
     """
-    ok, typ, wo_l, wi_l = _local_pair(scene, m, wo, wi, ng, ns)
+    return _eval_pdf_mat(scene.mat_type, scene.mat_flags, scene.mat_param, m, wo, wi, ng, ns, mode)
+
+
+@njit(_nrt=False)
+def _eval_pdf_mat(mat_type, mat_flags, mat_param, m, wo, wi, ng, ns, mode):
+    ok, typ, wo_l, wi_l = _local_pair(mat_type, mat_flags, m, wo, wi, ng, ns)
     if not ok:
         return _BLACK, 0.0, 0.0
-    p = scene.mat_param[m]
+    p = mat_param[m]
     f = _eval_local(typ, p, wo_l, wi_l)
     if mode == 1:
         k = _adjoint_factor(wo, wi, ng, ns)
