@@ -100,14 +100,18 @@ def children(events, k):
             and e["start"] <= events[j]["start"] <= end]
 
 
-def make_plan(rec, share=0.5):
+def make_plan(rec, share=0.5, own=0.75):
     """A compile plan (``raylab._prewarm``) from a cold compile's events.
 
     From the longest top-level compile, follow the *chain* of callees that each hold more than
-    ``share`` of their caller's time and spend more than ``share`` of theirs in their own
-    callees; the other raylab callees of every chain member (those with
+    ``share`` of their caller's time and spend less than ``own`` of theirs compiling themselves
+    (the rest in their own callees); the other raylab callees of every chain member (those with
     picklable argument types) are the units, which two processes can compile apart. The chain
-    itself is left to the render's own compile."""
+    itself is left to the render's own compile.
+
+    ``own`` is not ``share``: bdpt's kernel spends about half of its compile on itself, and with
+    the same threshold for both tests one re-record kept it in the chain (31 units) and another
+    made it a unit of its own, a single 52.7 s compile that serialised the cold start."""
     events = rec["events"]
     k = max((j for j, e in enumerate(events) if e["depth"] == 0), key=lambda j: events[j]["total"])
     top = events[k]
@@ -118,7 +122,7 @@ def make_plan(rec, share=0.5):
         big = max(kids, key=lambda j: events[j]["total"], default=None)
         # go down into a callee that holds most of the time and spends it in its own callees
         deeper = (big is not None and events[big]["total"] > share * events[k]["total"]
-                  and events[big]["self"] < share * events[big]["total"])
+                  and events[big]["self"] < own * events[big]["total"])
         picked += [j for j in kids if not (deeper and j == big)]
         if not deeper:
             break
