@@ -183,7 +183,7 @@ def _densities_along(scene, vf, vi, q, w):
 # received the scene by value, ~370 machine words copied onto the stack per call, a fifth of
 # bdpt's time on caustic.xml (perf by instruction, light_fraction=0.01). BDPT runs both of its
 # sub-paths through one inlined copy (a loop over the two sides in bdpt_sample: two copies made
-# its kernel a single 60 s compile unit); light tracing and the photon passes call random_walk.
+# its kernel a single 60 s compile unit); light tracing calls random_walk (light_subpath).
 @njit(inline="always")
 def walk_inline(scene, smp, stream, index, dim, dims_per_vertex, lobe_offset, o, d, beta, pdf_w, vf, vi, n,
                 n_max, mode, rr_depth, has_env, rr_scale=1.0):

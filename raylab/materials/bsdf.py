@@ -390,6 +390,7 @@ def bsdf_eval_pdf(scene, m, wo, wi, ng, ns, mode):
 
 @njit(_nrt=False)
 def _eval_pdf_mat(mat_type, mat_flags, mat_param, m, wo, wi, ng, ns, mode):
+    """:func:`bsdf_eval_pdf` on the material arrays alone (a cheap call: no scene by value)."""
     ok, typ, wo_l, wi_l = _local_pair(mat_type, mat_flags, m, wo, wi, ng, ns)
     if not ok:
         return _BLACK, 0.0, 0.0
