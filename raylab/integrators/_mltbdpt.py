@@ -55,6 +55,9 @@ from raylab.sampling.pss import large_step, small_step
 from raylab.sampling.sampler import sample_2d
 from raylab.sampling.streams import MLT_STREAM0
 
+_ONE_SAMPLE = np.ones(1, dtype=np.int64)
+"""``bdpt_sample``'s camera samples per pixel in a chain: one everywhere (a global, so a constant
+of the compiled kernels)."""
 SLOT0 = 8
 """Initial records a chain's current state may hold (grown on demand)."""
 SEGMENT_RECORDS = 512
@@ -90,8 +93,8 @@ def bdpt_at(scene, cam, smp, bprm, stream, index, cv, cvi, lv, lvi, spix, srgb, 
     py = min(max(int(fy), 0), H - 1)
     pixel = py * W + px
     o, d = generate_ray(cam, fx, fy)
-    r, g, b, k, rays, trunc = bdpt_sample(scene, cam, smp, bprm, pixel, stream, index, o, d, cv, cvi, lv, lvi, spix,
-                                          srgb, sbase, 1, scap, strat)
+    r, g, b, k, rays, trunc = bdpt_sample(scene, cam, smp, bprm, _ONE_SAMPLE, pixel, stream, index, o, d, cv, cvi, lv,
+                                          lvi, spix, srgb, sbase, 1, scap, strat, 1.0)
     spix[sbase] = pixel
     srgb[sbase, 0] = r
     srgb[sbase, 1] = g

@@ -14,8 +14,12 @@
     ``light_fraction`` < 1 traces a light sub-path for that fraction of the camera samples
     only (drawn per sample), with the strategies' expected counts in the weights (Veach's
     multi-sample model): more camera samples per second where only camera strategies work.
-    The default is ``DEFAULT_LIGHT_FRACTION`` (a quarter, the most efficient on the three
-    reference scenes); ``light_fraction=1`` is Veach's one light sub-path per camera sample.
+    The default is ``DEFAULT_LIGHT_FRACTION`` (a quarter, the most efficient on cbox and
+    veach_mis), ``CAUSTIC_LIGHT_FRACTION`` (a half) in a scene with delta lobes, whose caustics
+    need the light sub-paths; ``light_fraction=1`` is Veach's one light sub-path per camera
+    sample. ``delta_samples`` (``DEFAULT_DELTA_SAMPLES``) gives the pixels whose primary ray
+    meets a delta-only surface (the floor seen through glass) that many camera samples per
+    iteration: there only s = 0 reaches the caustic, and a BDPT sample is a path tracer's.
 ``pt-lt``
     The same estimator restricted to the strategies s ≤ 1 (a path tracer with next-event
     estimation: s = 0 and s = 1 for every t) and t = 1 (a light tracer), MIS-weighted among
@@ -48,8 +52,8 @@ import numba
 import numpy as np
 
 from raylab._jit import njit, parallel_blocks, take_block
-from raylab.accel.bvh import occluded
-from raylab.camera import camera_pdf_dir, sample_camera_connection
+from raylab.accel.bvh import intersect, occluded
+from raylab.camera import camera_pdf_dir, generate_ray, sample_camera_connection
 from raylab.core.intrinsics import fetch_add
 from raylab.core.vec import dot, madd, max_comp, mul, neg, normalize, sub
 from raylab.film import SplatBuffer, add_splat_records, push_splat
@@ -66,17 +70,31 @@ from raylab.materials.bsdf import bsdf_eval_pdf, mat_is_delta
 from raylab.sampling.sampler import sample_1d_at, sample_2d_at, sample_prefix
 from raylab.sampling.streams import (CAMERA_DIM0, DIMS_PER_BOUNCE, EMISSION_DIMS, LIGHT_CHOICE_DIM, LIGHT_DIM0,
                                      LIGHT_DIMS_PER_BOUNCE)
-from raylab.scene.arrays import EM_AREA_SPHERE, EM_AREA_TRI
+from raylab.scene.arrays import EM_AREA_SPHERE, EM_AREA_TRI, LOBE_DELTA, LOBE_NONDELTA
 
 CHUNK_PIXELS = 256         # one 16×16 tile of the pixel order: the unit of work and of splat order
 DEFAULT_LIGHT_FRACTION = 0.25
-"""``light_fraction`` of ``bdpt`` and ``pt-lt`` unless given: a light sub-path for a quarter of the
-camera samples. Measured at equal time against pt-mis in the same run
-(``benchmarks/bench_caustic_regions.py --scene S --time 8``, efficiency 1/(relMSE·t)): cbox 0.46×
-at 1 against 0.63× at 0.25 (0.65× at 0.1); veach_mis 0.45× against 0.65× (0.54× at 0.5); caustic
-2.57× against 2.74× at 20 s, 3.06× against 3.76× before the random-number change (3.39× at 0.1:
-the caustic seen directly then gets too few light paths). ``light_fraction=1`` is Veach's and
-pbrt's estimator, one light sub-path per camera sample: the same image in expectation."""
+"""``light_fraction`` of ``bdpt`` and ``pt-lt`` unless given, in a scene without delta BSDF lobes:
+a light sub-path for a quarter of the camera samples. Measured at equal time against pt-mis in
+the same run (``benchmarks/bench_caustic_regions.py --scene S --time 8``, efficiency
+1/(relMSE·t)): cbox 0.46× at 1 against 0.63× at 0.25 (0.65× at 0.1); veach_mis 0.45× against
+0.65× (0.54× at 0.5). ``light_fraction=1`` is Veach's and pbrt's estimator, one light sub-path
+per camera sample: the same image in expectation."""
+CAUSTIC_LIGHT_FRACTION = 0.5
+"""``light_fraction`` unless given in a scene with a delta lobe (mirror, glass, a coating): the
+caustic paths L S⁺ D … it makes are sampled well only by the strategies that use a light
+sub-path, so more of them pay. Measured on caustic.xml with ``delta_samples`` 4 (4 s, 3 seeds,
+pt-mis in the same run): 4.18× pt-mis at 0.25, 4.80× at 0.4, 4.94× at 0.55, 5.02× at 0.7; at
+20 s relMSE 9.3e-4 at 0.25 against 8.0–8.4e-4 at 0.4–0.7, the error outside the glass ball down
+by a quarter. Before ``delta_samples``, when the floor seen through the ball held most of the
+error, a quarter was best there too (59.0 against 55.8 at 0.4 and 44.5 at 0.6)."""
+DEFAULT_DELTA_SAMPLES = 4
+"""``delta_samples`` of ``bdpt`` and ``pt-lt`` unless given (:func:`delta_pixel_samples`). Measured
+on caustic.xml at a light fraction of a quarter (``benchmarks/bench_caustic_regions.py --time
+20``, efficiency against pt-mis in the same run, two runs): 3.70× / 4.09× at 1, 4.31× at 2,
+4.07× / 5.03× at 3, 4.51× / 4.84× / 5.20× at 4, 5.08× at 6, 4.08× at 8. The error seen through
+the glass ball fell from 57 % of the image's to 27 % at 4. A scene without a delta-only
+material is unchanged by it, bit for bit."""
 STRATEGIES_ALL = 0
 STRATEGIES_PT_LT = 1       # s ≤ 1 or t ≤ 1
 
@@ -104,6 +122,8 @@ class BDPTParams(NamedTuple):
                            contributions are divided by it, so the estimate stays unbiased while
                            the camera-side strategies get more samples per second (the floor
                            seen through glass in ``caustic.xml``, benchmarks/bench_caustic_regions.py)
+    delta_samples : int    camera samples per iteration in the pixels whose primary ray meets
+                           delta lobes only (:func:`delta_pixel_samples`)
     """
     max_depth: int
     rr_depth: int
@@ -116,6 +136,7 @@ class BDPTParams(NamedTuple):
     pyramid: int
     mis: int
     light_fraction: float = 1.0
+    delta_samples: int = 1
 
 
 @njit
@@ -134,6 +155,12 @@ def n_strategies(max_segments):
 @njit(inline="always")
 def _allowed(strategies, s, t):
     return strategies == STRATEGIES_ALL or s <= 1 or t <= 1
+
+
+@njit(inline="always")
+def _mult_at(mult, pixel):
+    """Camera samples per iteration of ``pixel`` (``mult`` of one entry: the same for every pixel)."""
+    return mult[pixel] if mult.shape[0] > 1 else mult[0]
 
 
 @njit(inline="always")
@@ -318,14 +345,18 @@ def _planar_pdf(scene, e):
 # ---------------------------------------------------------------------------------------------
 
 @njit(inline="always")
-def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li, rec_pix, rec_rgb, base, k, cap,
-                strat):
+def bdpt_sample(scene, cam, smp, prm, mult, pixel, stream, index, o, d, cv, ci, lv, li, rec_pix, rec_rgb, base, k,
+                cap, strat, inv_m):
     """Sample ``index`` of ``stream`` through pixel ``pixel``, with camera ray (``o``, ``d``): the
     camera-side estimate, the light-tracing splats.
 
     ``stream`` is the sampler's (the pixel itself in ``bdpt``; a chain's row in ``pssmlt``, whose
-    camera ray comes from a film-wide position). Returns (r, g, b, k, rays, truncated): the
-    pixel's own contribution (strategies t ≥ 2), the new record count of the chunk, the rays
+    camera ray comes from a film-wide position). ``mult`` holds the camera samples per iteration
+    of every pixel (:func:`delta_pixel_samples`; one entry: 1 for all): pixel p's sample traces a
+    light sub-path with probability ``light_fraction``/mult[p], so every pixel starts the same
+    number of light sub-paths, and the MIS counts of p's strategies are relative to its mult[p]
+    camera samples. ``inv_m`` scales what goes to ``strat``. Returns (r, g, b, k, rays,
+    truncated): the pixel's own contribution (strategies t ≥ 2), the new record count of the chunk, the rays
     traced, 1 if a sub-path hit its vertex capacity. With ``prm.pyramid`` > 0 every strategy's
     contribution also goes to ``strat`` (t ≥ 2, this pixel) or to the records with the
     strategy's row encoded (t = 1).
@@ -339,8 +370,9 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
     pre = sample_prefix(smp, stream, index)     # the counters' hash, once per sample (sample_1d_at)
     nl, nc, rays, trunc = 0, 0, 0, 0
     # np.int64: not a literal, or the sampler would compile once more for it
-    trace_light = prm.light_fraction >= 1.0 or \
-        sample_1d_at(smp, pre, stream, index, np.int64(LIGHT_CHOICE_DIM)) < prm.light_fraction
+    m = _mult_at(mult, pixel)
+    rho = prm.light_fraction / m     # this sample's probability of a light sub-path (count of s, t ≥ 2)
+    trace_light = rho >= 1.0 or sample_1d_at(smp, pre, stream, index, np.int64(LIGHT_CHOICE_DIM)) < rho
     w_em, pdf_em = (0.0, 0.0, 1.0), 0.0
     for side in range(2):
         if side == 0:
@@ -370,7 +402,7 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
             ci[0, DELTA] = 0
             ci[0, PRIM] = -1
             o_w, d_w, beta_w = o, d, (1.0, 1.0, 1.0)
-            pdf_w = camera_pdf_dir(cam, d) * prm.cam_scale
+            pdf_w = camera_pdf_dir(cam, d) * (prm.cam_scale * m)
             vf, vi = cv, ci
             dim0, dpv, lobe, n_max = np.int64(CAMERA_DIM0), np.int64(DIMS_PER_BOUNCE), np.int64(3), prm.cap_c
             mode, env, rr_scale = np.int64(MODE_RADIANCE), prm.has_env != 0, 1.0
@@ -442,7 +474,7 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
                 if Le[0] == 0.0 and Le[1] == 0.0 and Le[2] == 0.0:
                     continue
                 w = mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, 0.0, 0.0, 0.0, bool(0),
-                               prm.strategies, prm.light_fraction) if prm.mis else 1.0
+                               prm.strategies, rho) if prm.mis else 1.0
                 c = (beta[0] * Le[0] * w, beta[1] * Le[1] * w, beta[2] * Le[2] * w)
             elif s == 1:
                 # ---- s = 1: a shadow ray to a sampled light point (next-event estimation) ----
@@ -489,7 +521,7 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
                 if t >= 3:
                     ptm_rev = convert_density(scene, pdf_back, p, cv, ci, pt - 1)
                 w = mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, qs_fwd, qs_rev, 0.0, l_delta,
-                               prm.strategies, prm.light_fraction) if prm.mis else 1.0
+                               prm.strategies, rho) if prm.mis else 1.0
                 k_ = w / pdf_l
                 c = (beta[0] * f[0] * Le[0] * k_, beta[1] * f[1] * Le[1] * k_, beta[2] * f[2] * Le[2] * k_)
             else:
@@ -528,16 +560,16 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
                 qs_rev = convert_density(scene, pc_fwd, p, lv, li, qs)
                 qsm_rev = convert_density(scene, pl_rev, q, lv, li, qs - 1)
                 w = mis_weight(cv, ci, t, lv, li, s, pt_rev, ptm_rev, lv[qs, PDF_FWD], qs_rev, qsm_rev,
-                               light_delta, prm.strategies, prm.light_fraction) if prm.mis else 1.0
-                k_ = w / (d2 * prm.light_fraction)      # sampled with probability light_fraction
+                               light_delta, prm.strategies, rho) if prm.mis else 1.0
+                k_ = w / (d2 * rho)      # sampled with probability rho
                 c = (beta[0] * fc[0] * fl[0] * bq[0] * k_, beta[1] * fc[1] * fl[1] * bq[1] * k_,
                      beta[2] * fc[2] * fl[2] * bq[2] * k_)
             L = (L[0] + c[0], L[1] + c[1], L[2] + c[2])
             if prm.pyramid > 0 and s + t - 1 <= prm.pyramid:
                 row = strategy_index(s, t)
-                strat[row, pixel, 0] = c[0]
-                strat[row, pixel, 1] = c[1]
-                strat[row, pixel, 2] = c[2]
+                strat[row, pixel, 0] += c[0] * inv_m
+                strat[row, pixel, 1] += c[1] * inv_m
+                strat[row, pixel, 2] += c[2] * inv_m
 
     # ---- t = 1: light vertices seen by the camera, splatted (light tracing) ----
     for s in range(2, nl + 1):
@@ -557,11 +589,13 @@ def bdpt_sample(scene, cam, smp, prm, pixel, stream, index, o, d, cv, ci, lv, li
             continue
         ngq = get3(lv, qs, NG)
         wi = c[3]
-        pdf_cam = camera_pdf_dir(cam, neg(wi)) * prm.cam_scale
+        # the counts of the pixel the vertex is seen in, whose camera samples this path competes with
+        m_q = _mult_at(mult, k_pix)
+        pdf_cam = camera_pdf_dir(cam, neg(wi)) * (prm.cam_scale * m_q)
         qs_rev = pdf_cam * abs(dot(ngq, wi)) / (c[4] * c[4])
         qsm_rev = convert_density(scene, c[5], get3(lv, qs, P), lv, li, qs - 1)
         w = mis_weight(cv, ci, np.int64(1), lv, li, s, 0.0, 0.0, lv[qs, PDF_FWD], qs_rev, qsm_rev, light_delta,
-                       prm.strategies, prm.light_fraction) if prm.mis else 1.0
+                       prm.strategies, prm.light_fraction / m_q) if prm.mis else 1.0
         rgb = (c[0] * w, c[1] * w, c[2] * w)
         code = k_pix
         if prm.pyramid > 0 and s <= prm.pyramid:
@@ -598,32 +632,45 @@ def _connect_to_camera(scene, cam, lv, li, qs, n_light):
 # ---------------------------------------------------------------------------------------------
 
 @njit(_nrt=False)
-def _bdpt_chunk(scene, cam, smp, prm, order, lo, hi, index, frame, cvt, cit, lvt, lit, rec_pix, rec_rgb, base, cap,
-                strat):
+def _bdpt_chunk(scene, cam, smp, prm, mult, order, lo, hi, index, frame, cvt, cit, lvt, lit, rec_pix, rec_rgb, base,
+                cap, strat):
     """Pixels ``order[lo:hi]`` of one chunk; returns (records, rays, truncated sub-paths).
 
-    The pixel loop lives here, with ``bdpt_sample`` inlined, rather than in the block loop:
-    a call passes the scene by value (~370 machine words), so it is made once per chunk, not
-    once per sample (see ``_pathcommon._block_samples``)."""
+    Pixel p takes mult[p] camera samples in iteration ``index`` (sample indices index·mult[p] + j)
+    and its frame value is their mean. The pixel loop lives here, with ``bdpt_sample`` inlined,
+    rather than in the block loop: a call passes the scene by value (~370 machine words), so it
+    is made once per chunk, not once per sample (see ``_pathcommon._block_samples``)."""
     k = 0
     rays = 0
     trunc = 0
     for j in range(lo, hi):
         pixel = order[j]
-        o, d = camera_sample(cam, smp, pixel, index)
-        r, g, b, k, ry, tr = bdpt_sample(scene, cam, smp, prm, pixel, pixel, index, o, d, cvt, cit, lvt, lit, rec_pix,
-                                         rec_rgb, base, k, cap, strat)
-        frame[pixel, 0] = r       # assigned, not added: a re-run after a record overflow is exact
-        frame[pixel, 1] = g
-        frame[pixel, 2] = b
-        rays += ry
-        trunc += tr
+        m = _mult_at(mult, pixel)
+        inv_m = 1.0 / m
+        if prm.pyramid > 0:
+            for row in range(strat.shape[0]):
+                for ch in range(3):
+                    strat[row, pixel, ch] = 0.0
+        r, g, b = 0.0, 0.0, 0.0
+        for i in range(m):
+            idx = index * m + i
+            o, d = camera_sample(cam, smp, pixel, idx)
+            r_, g_, b_, k, ry, tr = bdpt_sample(scene, cam, smp, prm, mult, pixel, pixel, idx, o, d, cvt, cit, lvt,
+                                                lit, rec_pix, rec_rgb, base, k, cap, strat, inv_m)
+            r += r_
+            g += g_
+            b += b_
+            rays += ry
+            trunc += tr
+        frame[pixel, 0] = r * inv_m     # assigned, not added: a re-run after a record overflow is exact
+        frame[pixel, 1] = g * inv_m
+        frame[pixel, 2] = b * inv_m
     return k, rays, trunc
 
 
 @njit(_nrt=False)
-def _bdpt_blocks(scene, cam, smp, prm, order, index, frame, cv, ci, lv, li, rec_pix, rec_rgb, rec_base, cap, counter,
-                 size, rec_count, rays_c, trunc_c, strat, worker):
+def _bdpt_blocks(scene, cam, smp, prm, mult, order, index, frame, cv, ci, lv, li, rec_pix, rec_rgb, rec_base, cap,
+                 counter, size, rec_count, rays_c, trunc_c, strat, worker):
     """One thread's share of an iteration (:func:`raylab._jit.parallel_blocks`): chunk after
     chunk from the shared ``counter``, with the scratch sub-paths of the row ``worker`` hands it."""
     w = fetch_add(worker, 0, 1)
@@ -631,7 +678,7 @@ def _bdpt_blocks(scene, cam, smp, prm, order, index, frame, cv, ci, lv, li, rec_
     lo, hi = take_block(counter, size, rec_count.shape[0])
     while lo < hi:
         for c in range(lo, hi):
-            k, rays, trunc = _bdpt_chunk(scene, cam, smp, prm, order, c * CHUNK_PIXELS,
+            k, rays, trunc = _bdpt_chunk(scene, cam, smp, prm, mult, order, c * CHUNK_PIXELS,
                                          min(n, (c + 1) * CHUNK_PIXELS), index, frame, cv[w], ci[w], lv[w], li[w],
                                          rec_pix, rec_rgb, rec_base[c], cap, strat)
             rec_count[c] = k
@@ -666,15 +713,63 @@ def _decode_records(rec_pix, rec_base, rec_count, n_pix):
             rec_pix[k] = rec_pix[k] % n_pix
 
 
+@njit(_nrt=False)
+def _first_hits(scene, cam, prim):
+    """``prim[p]``: the primitive the ray through pixel p's centre meets first (−1: none). One
+    thread and ``intersect``, which bdpt's kernel has compiled already: a batch tracer here
+    would add its own compile (15 s measured) to bdpt's cold start for a 30 ms job."""
+    for p in range(prim.shape[0]):
+        y = p // cam.width
+        o, d = generate_ray(cam, p - y * cam.width + 0.5, y + 0.5)
+        prim[p] = intersect(scene, o, d, 0.0, np.inf)[0]
+
+
+def delta_pixel_mask(arrays, cam):
+    """(W·H,) bool: the camera ray through the pixel centre first meets a surface with delta
+    lobes only (:func:`_delta_only`: mirror, smooth glass)."""
+    prim = np.empty(int(cam.width) * int(cam.height), dtype=np.int64)
+    _first_hits(arrays, cam, prim)
+    mask = np.zeros(prim.shape[0], bool)
+    hit = prim >= 0
+    mask[hit] = _delta_only(np.asarray(arrays.mat_lobes)[np.asarray(arrays.prim_mat)[prim[hit]]])
+    return mask
+
+
+def _delta_only(lobes):
+    """A delta lobe and no other (a black material, with no lobe at all, is not one)."""
+    return ((lobes & LOBE_NONDELTA) == 0) & ((lobes & LOBE_DELTA) != 0)
+
+
+def delta_pixel_samples(arrays, cam, delta_samples):
+    """Camera samples per iteration of every pixel: ``delta_samples`` where
+    :func:`delta_pixel_mask` holds, 1 elsewhere; one entry (1) when that is every pixel's.
+
+    Why. Seen through glass or in a mirror, a diffuse surface's caustic is reached by no
+    strategy but s = 0 (every other one would connect at a delta vertex), and the light
+    sub-paths help there no more than a path tracer's next-event estimation does; yet each
+    sample costs a BDPT sample. There, more camera samples and proportionally fewer light
+    sub-paths (``light_fraction``/mult per sample: the same light sub-paths per pixel as
+    elsewhere) buy the most. Any fixed allocation keeps the estimate unbiased: a pixel's image
+    is the mean of its samples, and the MIS weights take each pixel's counts (Veach's
+    multi-sample model, :func:`mis_weight`). The pixels are chosen once, from the pixel centres'
+    rays, before the first iteration: no result depends on the samples."""
+    if delta_samples <= 1 or not np.any(_delta_only(np.asarray(arrays.mat_lobes))):
+        return np.ones(1, dtype=np.int64)
+    mult = np.where(delta_pixel_mask(arrays, cam), int(delta_samples), 1).astype(np.int64)
+    return mult if np.any(mult > 1) else np.ones(1, dtype=np.int64)
+
+
 class BDPTState:
-    """Per-render state: per-thread scratch sub-paths, the order of pixels, the splat records,
-    the per-strategy image sums (``pyramid``) and the counts of truncated sub-paths."""
+    """Per-render state: per-thread scratch sub-paths, the order of pixels, each pixel's camera
+    samples per iteration (``mult``), the splat records, the per-strategy image sums
+    (``pyramid``) and the counts of truncated sub-paths."""
 
     def __init__(self, ctx):
         prm = ctx.params
         film = ctx.film
         from raylab.schedule import tile_order
         self.order = tile_order(film.width, film.height, 16)
+        self.mult = delta_pixel_samples(ctx.arrays, ctx.cam, prm.delta_samples)
         nthreads = numba.config.NUMBA_NUM_THREADS
         self.cv = np.zeros((nthreads, prm.cap_c, NF))
         self.ci = np.zeros((nthreads, prm.cap_c, NI), dtype=np.int64)
@@ -703,8 +798,8 @@ class BDPTMethod:
 
         def kernel(rec_pix, rec_rgb, base, cap, count):
             parallel_blocks(_bdpt_blocks, n_chunks,
-                            (ctx.arrays, ctx.cam, ctx.smp, ctx.params, order, index, film.frame, st.cv, st.ci, st.lv,
-                             st.li, rec_pix, rec_rgb, base[:n_chunks], cap),
+                            (ctx.arrays, ctx.cam, ctx.smp, ctx.params, st.mult, order, index, film.frame, st.cv,
+                             st.ci, st.lv, st.li, rec_pix, rec_rgb, base[:n_chunks], cap),
                             (count[:n_chunks], st.rays_c[:n_chunks], st.trunc_c[:n_chunks], st.strat_frame,
                              np.zeros(1, dtype=np.int64)))
 
@@ -756,12 +851,20 @@ class BDPTMethod:
         return out
 
 
+def default_light_fraction(features):
+    """``CAUSTIC_LIGHT_FRACTION`` in a scene with delta BSDF lobes (``features`` of
+    :func:`~raylab.integrators.common.scene_features`), else ``DEFAULT_LIGHT_FRACTION``."""
+    return CAUSTIC_LIGHT_FRACTION if features.get("has_delta_bsdfs", False) else DEFAULT_LIGHT_FRACTION
+
+
 def make_bdpt_params(frozen, opts, strategies=STRATEGIES_ALL, name="bdpt"):
     """``BDPTParams`` from the scene settings and ``opts`` (``max_depth``, ``rr_depth``;
     ``pyramid``: record the (s, t) images of paths up to that many segments; ``mis``: False
     weights every strategy 1, for the lecture's unweighted pyramid; ``light_fraction``: the
-    probability that a camera sample traces a light sub-path, default ``DEFAULT_LIGHT_FRACTION``)."""
-    check_opts(opts, ("pyramid", "mis", "light_fraction"), name)
+    probability that a camera sample traces a light sub-path, default :func:`default_light_fraction`;
+    ``delta_samples``: camera samples per iteration in pixels seen through delta lobes only,
+    default ``DEFAULT_DELTA_SAMPLES``, :func:`delta_pixel_samples`)."""
+    check_opts(opts, ("pyramid", "mis", "light_fraction", "delta_samples"), name)
     max_depth, rr_depth = resolve_depths(frozen, opts, name)
     pyramid = opts.get("pyramid", 0)
     mis = opts.get("mis", True)
@@ -769,21 +872,25 @@ def make_bdpt_params(frozen, opts, strategies=STRATEGIES_ALL, name="bdpt"):
         raise ValueError(f"{name}: mis must be true or false, got {mis!r}")
     if isinstance(pyramid, bool) or not isinstance(pyramid, (int, np.integer)) or not 0 <= int(pyramid) <= 8:
         raise ValueError(f"{name}: pyramid must be an integer between 0 and 8 segments, got {pyramid!r}")
-    rho = opts.get("light_fraction", DEFAULT_LIGHT_FRACTION)
+    features = opts.get("features") or {}
+    rho = opts.get("light_fraction", default_light_fraction(features))
     if isinstance(rho, bool) or not isinstance(rho, (int, float, np.integer, np.floating)) or not 0.0 < rho <= 1.0:
         raise ValueError(f"{name}: light_fraction must be a number in (0, 1], got {rho!r}")
+    n_delta = opts.get("delta_samples", DEFAULT_DELTA_SAMPLES)
+    if isinstance(n_delta, bool) or not isinstance(n_delta, (int, np.integer)) or not 1 <= int(n_delta) <= 64:
+        raise ValueError(f"{name}: delta_samples must be an integer between 1 and 64, got {n_delta!r}")
     cam = frozen.camera
     n_pix = int(cam.width) * int(cam.height)
-    features = opts.get("features") or {}
     return BDPTParams(int(max_depth), int(rr_depth), int(strategies), n_pix, 1.0 / float(rho),
                       1 if features.get("has_env", int(frozen.arrays.env_em) >= 0) else 0,
                       subpath_capacity(int(max_depth), True), subpath_capacity(int(max_depth), False), int(pyramid),
-                      int(bool(mis)), float(rho))
+                      int(bool(mis)), float(rho), int(n_delta))
 
 
 _METHOD = BDPTMethod()
-_SPP_MEANS = (f"iterations: one camera sample per pixel each, with a light sub-path for a fraction "
-              f"light_fraction of them (default {DEFAULT_LIGHT_FRACTION:g})")
+_SPP_MEANS = (f"iterations: one camera sample per pixel each (delta_samples, default {DEFAULT_DELTA_SAMPLES}, in "
+              f"pixels seen through delta lobes only), a light sub-path per pixel for a fraction light_fraction of "
+              f"them (default {DEFAULT_LIGHT_FRACTION:g}; {CAUSTIC_LIGHT_FRACTION:g} in scenes with delta lobes)")
 
 registry.register(registry.Integrator(
     name="bdpt", render_pass=None, make_params=make_bdpt_params, unbiased=True,

@@ -22,8 +22,8 @@ from scipy import stats
 
 from raylab.bench.metrics import block_mean, block_se
 from raylab.integrators import registry
-from raylab.integrators.bdpt import (DEFAULT_LIGHT_FRACTION, STRATEGIES_ALL, STRATEGIES_PT_LT, mis_prefixes,
-                                     n_strategies, strategy_index)
+from raylab.integrators.bdpt import (CAUSTIC_LIGHT_FRACTION, DEFAULT_LIGHT_FRACTION, STRATEGIES_ALL, STRATEGIES_PT_LT,
+                                     mis_prefixes, n_strategies, strategy_index)
 from raylab.integrators.bdpt import mis_weight as _mis_weight
 from raylab.integrators.subpath import DELTA, NF, NI, PDF_FWD, PDF_REV
 from raylab.render import render
@@ -393,14 +393,19 @@ def test_light_fraction_keeps_the_furnace_exact(integrator, max_depth, fraction)
 
 def test_light_fraction_is_deterministic_and_checked():
     fr = load("cornell-spheres", width=24, height=20)
-    a = render(fr, integrator="bdpt", spp=3, seed=4, threads=1, progress=False, light_fraction=0.5)
-    b = render(fr, integrator="bdpt", spp=3, seed=4, threads=2, progress=False, light_fraction=0.5)
+    a = render(fr, integrator="bdpt", spp=3, seed=4, threads=1, progress=False, light_fraction=0.3)
+    b = render(fr, integrator="bdpt", spp=3, seed=4, threads=2, progress=False, light_fraction=0.3)
     assert np.array_equal(a.image, b.image)
-    c = render(fr, integrator="bdpt", spp=3, seed=4, threads=2, progress=False, light_fraction=DEFAULT_LIGHT_FRACTION)
+    # cornell-spheres has a mirror and a glass ball: the caustic default
+    c = render(fr, integrator="bdpt", spp=3, seed=4, threads=2, progress=False, light_fraction=CAUSTIC_LIGHT_FRACTION)
     d = render(fr, integrator="bdpt", spp=3, seed=4, threads=2, progress=False)
     e = render(fr, integrator="bdpt", spp=3, seed=4, threads=2, progress=False, light_fraction=1.0)
     assert np.array_equal(c.image, d.image) and not np.array_equal(a.image, c.image)
     assert not np.array_equal(d.image, e.image)
+    cb = load("cornell", width=16, height=16)       # diffuse only: a quarter
+    f = render(cb, integrator="pt-lt", spp=2, seed=4, progress=False)
+    g = render(cb, integrator="pt-lt", spp=2, seed=4, progress=False, light_fraction=DEFAULT_LIGHT_FRACTION)
+    assert np.array_equal(f.image, g.image)
     for bad in (0, 0.0, 1.5, -0.2, True, "half"):
         with pytest.raises(ValueError, match="light_fraction must be a number in"):
             render(fr, integrator="pt-lt", spp=1, progress=False, light_fraction=bad)
@@ -421,3 +426,75 @@ def test_light_fraction_agrees_with_mitsuba_reference(shared_dir, scene, integra
     refb = ref.reshape(H // k, k, W // k, k, 3).mean((1, 3))
     seb = np.sqrt((se ** 2).reshape(H // k, k, W // k, k, 3).sum((1, 3))) / k ** 2
     _compare(res, refb, seb, f"{integrator} light_fraction=1 (Veach's) vs Mitsuba {scene}")
+
+
+# ---- 7. more camera samples where only the camera's strategies work (delta_samples) ------------
+
+def _pattern_mult(arrays, cam, delta_samples):
+    """1 … 5 camera samples per iteration in a fixed pattern over the pixels (the furnace has no
+    delta surface): every pixel's counts enter its own strategies' weights and those of the
+    light-tracing splats it receives."""
+    n = int(cam.width) * int(cam.height)
+    return (1 + (np.arange(n) * 7) % 5).astype(np.int64)
+
+
+def _six_everywhere(arrays, cam, delta_samples):
+    """Six camera samples per iteration in every pixel (one entry: the same for all)."""
+    return np.array([6], dtype=np.int64)
+
+
+@pytest.mark.statistical
+@pytest.mark.parametrize("integrator", ["bdpt", "pt-lt"])
+@pytest.mark.parametrize("max_depth,fraction,mult,size,spp", [(3, 0.3, _pattern_mult, 12, 128),
+                                                              (-1, 1.0, _pattern_mult, 12, 128),
+                                                              (3, 1.0, _six_everywhere, 48, 256)])
+def test_per_pixel_sample_counts_keep_the_furnace_exact(monkeypatch, integrator, max_depth, fraction, mult, size,
+                                                        spp):
+    """Any fixed allocation of camera samples over the pixels is unbiased: a pixel is the mean of
+    its samples, each traces a light sub-path with probability light_fraction/mult, and the MIS
+    counts follow (a join's count, the camera density t = 1 compares with). Six everywhere, at
+    three segments, is where a light-tracing splat's weight taken with the joins' count of one
+    sample (ρ for ρ/6) shows: the image 2·10⁻⁵ dark, t ≈ −4.5 at 32² pixels and 128 iterations
+    (measured), about −9 at this size."""
+    import raylab.integrators.bdpt as bd
+    monkeypatch.setattr(bd, "delta_pixel_samples", mult)
+    le, rho = 0.5, 0.5
+    fr = load("furnace", albedo=rho, emission=le, width=size, height=size)
+    res = render(fr, integrator=integrator, spp=spp, seed=8, max_depth=max_depth, progress=False,
+                 light_fraction=fraction)
+    _assert_mean(res, _furnace_value(le, rho, max_depth),
+                 f"{integrator} per-pixel samples {mult.__name__}, light_fraction={fraction} max_depth={max_depth}")
+
+
+def test_delta_pixels_are_the_ones_seen_through_delta_lobes(shared_dir):
+    """On caustic.xml the pixels given ``delta_samples`` are those whose centre ray meets the glass
+    ball first; scenes without a delta-only material get one sample everywhere (one entry)."""
+    from raylab.camera import camera_rays, pixel_centers
+    from raylab.integrators.bdpt import DEFAULT_DELTA_SAMPLES, delta_pixel_samples
+    from raylab.render import prepare_scene
+    fr = prepare_scene(str(shared_dir / "scenes" / "caustic.xml"), 64, 64)
+    mult = delta_pixel_samples(fr.arrays, fr.camera, 3)
+    o, d = camera_rays(fr.camera, *pixel_centers(fr.camera))
+    c = np.array([0.0, 0.5, 0.0])
+    t = np.sum((c - o) * d, axis=-1)
+    sees_ball = (np.linalg.norm(o + t[..., None] * d - c, axis=-1) < 0.5).reshape(-1)
+    assert np.array_equal(mult, np.where(sees_ball, 3, 1)) and 0.05 < sees_ball.mean() < 0.2
+    assert delta_pixel_samples(fr.arrays, fr.camera, 1).tolist() == [1]
+    cb = load("cornell", width=16, height=16)
+    assert delta_pixel_samples(cb.arrays, cb.camera, DEFAULT_DELTA_SAMPLES).tolist() == [1]
+
+
+def test_delta_samples_default_and_checks():
+    """The default applies where the scene has delta pixels (cornell-spheres' mirror and glass
+    balls) and leaves other scenes bit for bit as with one sample; bad values are refused."""
+    sp = load("cornell-spheres", width=24, height=20)
+    a = render(sp, integrator="bdpt", spp=2, seed=4, progress=False)
+    b = render(sp, integrator="bdpt", spp=2, seed=4, progress=False, delta_samples=1)
+    assert not np.array_equal(a.image, b.image)
+    cb = load("cornell", width=16, height=16)
+    c = render(cb, integrator="pt-lt", spp=2, seed=4, progress=False)
+    d = render(cb, integrator="pt-lt", spp=2, seed=4, progress=False, delta_samples=1)
+    assert np.array_equal(c.image, d.image)
+    for bad in (0, 65, 2.0, True, "4"):
+        with pytest.raises(ValueError, match="delta_samples must be an integer between 1 and 64"):
+            render(cb, integrator="bdpt", spp=1, progress=False, delta_samples=bad)
