@@ -23,8 +23,9 @@ that: the samples per second, as a multiple of the baseline's, at which the meth
 per-sample error would give ``--target`` (5×) — with its whole error, and with its error through
 the glass alone (no method of its kind can do better there, where only s = 0 works).
 
-The "through glass" mask: the first camera hit at each pixel centre has no non-delta lobe
-(:data:`raylab.scene.arrays.LOBE_NONDELTA`). relMSE is the shared references' metric
+The "through glass" mask: the first camera hit at each pixel centre has delta lobes only
+(:func:`raylab.integrators.bdpt.delta_pixel_mask`); since ``delta_samples`` BDPT gives those
+pixels more camera samples per iteration, which is what took it past 5× (README). relMSE is the shared references' metric
 (``shared/refs/README.md``); a region's share is its pixels' sum over the whole image's.
 """
 import argparse
@@ -35,18 +36,11 @@ import numpy as np
 
 
 def delta_mask(frozen):
-    """(H, W) bool: the camera ray through the pixel centre first meets a surface with delta lobes only."""
-    from raylab.accel.bvh import trace
-    from raylab.camera import camera_rays, pixel_centers
-    from raylab.scene.arrays import LOBE_NONDELTA
-    cam, arrays = frozen.camera, frozen.arrays
-    o, d = camera_rays(cam, *pixel_centers(cam))
-    prim, _, _, _ = trace(arrays, o.reshape(-1, 3), d.reshape(-1, 3))
-    hit = prim >= 0
-    mask = np.zeros(prim.shape, bool)
-    mats = arrays.prim_mat[prim[hit]]
-    mask[hit] = (arrays.mat_lobes[mats] & LOBE_NONDELTA) == 0
-    return mask.reshape(cam.height, cam.width)
+    """(H, W) bool: the camera ray through the pixel centre first meets a surface with delta lobes
+    only (the pixels ``bdpt``'s ``delta_samples`` applies to)."""
+    from raylab.integrators.bdpt import delta_pixel_mask
+    cam = frozen.camera
+    return delta_pixel_mask(frozen.arrays, cam).reshape(cam.height, cam.width)
 
 
 def parse_spec(spec):

@@ -301,6 +301,12 @@ def test_strategy_images_sum_to_the_image():
     assert len(pyr) == n_strategies(4) and res.extras["truncated"] == 0
     assert np.allclose(sum(pyr.values()), res.image, rtol=1e-9, atol=1e-12)
     assert pyr[(0, 2)].max() > 0 and pyr[(2, 1)].max() > 0 and pyr[(1, 1)].max() == 0    # (1, 1) is not used
+    # with several camera samples in the pixels that see the mirror and glass balls (delta_samples)
+    from raylab.integrators.bdpt import delta_pixel_samples
+    fr = load("cornell-spheres", width=16, height=16)
+    assert delta_pixel_samples(fr.arrays, fr.camera, 4).max() == 4
+    sp = render(fr, integrator="bdpt", spp=2, max_depth=4, seed=3, progress=False, pyramid=4)
+    assert np.allclose(sum(sp.extras["pyramid"].values()), sp.image, rtol=1e-9, atol=1e-12)
     # without MIS every strategy estimates all paths of its length: the k + 1 images of k segments agree
     # (shadow rays and light tracing of direct light: both low-noise; measured spread 1–2 %)
     raw = render("cornell", integrator="bdpt", spp=256, width=16, height=16, max_depth=2, seed=3, progress=False,
