@@ -24,9 +24,10 @@ per-sample error would give ``--target`` (5×) — with its whole error, and wit
 the glass alone (no method of its kind can do better there, where only s = 0 works).
 
 The "through glass" mask: the first camera hit at each pixel centre has delta lobes only
-(:func:`raylab.integrators.bdpt.delta_pixel_mask`); since ``delta_samples`` BDPT gives those
-pixels more camera samples per iteration, which is what took it past 5× (README). relMSE is the shared references' metric
-(``shared/refs/README.md``); a region's share is its pixels' sum over the whole image's.
+(:func:`raylab.integrators.bdpt.delta_pixel_mask`). BDPT's ``delta_samples`` gives those pixels
+more camera samples per iteration, which is what took it past 5× (README). relMSE is the shared
+references' metric (``shared/refs/README.md``); a region's share is its pixels' sum over the
+whole image's.
 """
 import argparse
 import pathlib

@@ -460,8 +460,8 @@ def test_per_pixel_sample_counts_keep_the_furnace_exact(monkeypatch, integrator,
     its samples, each traces a light sub-path with probability light_fraction/mult, and the MIS
     counts follow (a join's count, the camera density t = 1 compares with). Six everywhere, at
     three segments, is where a light-tracing splat's weight taken with the joins' count of one
-    sample (ρ for ρ/6) shows: the image 2·10⁻⁵ dark, t ≈ −4.5 at 32² pixels and 128 iterations
-    (measured), about −9 at this size."""
+    sample (ρ for ρ/6) shows: the image 2·10⁻⁵ dark, t = −4.5 at 32² pixels and 128 iterations,
+    −8.7 at this size (measured; the threshold is 5.24)."""
     import raylab.integrators.bdpt as bd
     monkeypatch.setattr(bd, "delta_pixel_samples", mult)
     le, rho = 0.5, 0.5
