@@ -888,9 +888,9 @@ def make_bdpt_params(frozen, opts, strategies=STRATEGIES_ALL, name="bdpt"):
 
 
 _METHOD = BDPTMethod()
-_SPP_MEANS = (f"iterations: one camera sample per pixel each (delta_samples, default {DEFAULT_DELTA_SAMPLES}, in "
-              f"pixels seen through delta lobes only), a light sub-path per pixel for a fraction light_fraction of "
-              f"them (default {DEFAULT_LIGHT_FRACTION:g}; {CAUSTIC_LIGHT_FRACTION:g} in scenes with delta lobes)")
+_SPP_MEANS = (f"iterations: one camera sample per pixel each (delta_samples, default {DEFAULT_DELTA_SAMPLES}, where "
+              f"the pixel sees delta lobes only), and per pixel a light sub-path with probability light_fraction "
+              f"(default {DEFAULT_LIGHT_FRACTION:g}; {CAUSTIC_LIGHT_FRACTION:g} in scenes with delta lobes)")
 
 registry.register(registry.Integrator(
     name="bdpt", render_pass=None, make_params=make_bdpt_params, unbiased=True,
