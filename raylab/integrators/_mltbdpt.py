@@ -94,7 +94,7 @@ def bdpt_at(scene, cam, smp, bprm, stream, index, cv, cvi, lv, lvi, spix, srgb, 
     pixel = py * W + px
     o, d = generate_ray(cam, fx, fy)
     r, g, b, k, rays, trunc = bdpt_sample(scene, cam, smp, bprm, _ONE_SAMPLE, pixel, stream, index, o, d, cv, cvi, lv,
-                                          lvi, spix, srgb, sbase, 1, scap, strat, 1.0)
+                                          lvi, spix, srgb, sbase, 1, scap, strat)
     spix[sbase] = pixel
     srgb[sbase, 0] = r
     srgb[sbase, 1] = g

@@ -346,7 +346,7 @@ def _planar_pdf(scene, e):
 
 @njit(inline="always")
 def bdpt_sample(scene, cam, smp, prm, mult, pixel, stream, index, o, d, cv, ci, lv, li, rec_pix, rec_rgb, base, k,
-                cap, strat, inv_m):
+                cap, strat):
     """Sample ``index`` of ``stream`` through pixel ``pixel``, with camera ray (``o``, ``d``): the
     camera-side estimate, the light-tracing splats.
 
@@ -355,7 +355,7 @@ def bdpt_sample(scene, cam, smp, prm, mult, pixel, stream, index, o, d, cv, ci, 
     of every pixel (:func:`delta_pixel_samples`; one entry: 1 for all): pixel p's sample traces a
     light sub-path with probability ``light_fraction``/mult[p], so every pixel starts the same
     number of light sub-paths, and the MIS counts of p's strategies are relative to its mult[p]
-    camera samples. ``inv_m`` scales what goes to ``strat``. Returns (r, g, b, k, rays,
+    camera samples (what goes to ``strat`` is divided by it). Returns (r, g, b, k, rays,
     truncated): the pixel's own contribution (strategies t ≥ 2), the new record count of the chunk, the rays
     traced, 1 if a sub-path hit its vertex capacity. With ``prm.pyramid`` > 0 every strategy's
     contribution also goes to ``strat`` (t ≥ 2, this pixel) or to the records with the
@@ -370,8 +370,8 @@ def bdpt_sample(scene, cam, smp, prm, mult, pixel, stream, index, o, d, cv, ci, 
     pre = sample_prefix(smp, stream, index)     # the counters' hash, once per sample (sample_1d_at)
     nl, nc, rays, trunc = 0, 0, 0, 0
     # np.int64: not a literal, or the sampler would compile once more for it
-    m = _mult_at(mult, pixel)
-    rho = prm.light_fraction / m     # this sample's probability of a light sub-path (count of s, t ≥ 2)
+    n_cam = _mult_at(mult, pixel)     # not m: that is the material index below
+    rho = prm.light_fraction / n_cam     # this sample's probability of a light sub-path (count of s, t ≥ 2)
     trace_light = rho >= 1.0 or sample_1d_at(smp, pre, stream, index, np.int64(LIGHT_CHOICE_DIM)) < rho
     w_em, pdf_em = (0.0, 0.0, 1.0), 0.0
     for side in range(2):
@@ -402,7 +402,7 @@ def bdpt_sample(scene, cam, smp, prm, mult, pixel, stream, index, o, d, cv, ci, 
             ci[0, DELTA] = 0
             ci[0, PRIM] = -1
             o_w, d_w, beta_w = o, d, (1.0, 1.0, 1.0)
-            pdf_w = camera_pdf_dir(cam, d) * (prm.cam_scale * m)
+            pdf_w = camera_pdf_dir(cam, d) * (prm.cam_scale * n_cam)
             vf, vi = cv, ci
             dim0, dpv, lobe, n_max = np.int64(CAMERA_DIM0), np.int64(DIMS_PER_BOUNCE), np.int64(3), prm.cap_c
             mode, env, rr_scale = np.int64(MODE_RADIANCE), prm.has_env != 0, 1.0
@@ -567,9 +567,9 @@ def bdpt_sample(scene, cam, smp, prm, mult, pixel, stream, index, o, d, cv, ci, 
             L = (L[0] + c[0], L[1] + c[1], L[2] + c[2])
             if prm.pyramid > 0 and s + t - 1 <= prm.pyramid:
                 row = strategy_index(s, t)
-                strat[row, pixel, 0] += c[0] * inv_m
-                strat[row, pixel, 1] += c[1] * inv_m
-                strat[row, pixel, 2] += c[2] * inv_m
+                strat[row, pixel, 0] += c[0] / n_cam
+                strat[row, pixel, 1] += c[1] / n_cam
+                strat[row, pixel, 2] += c[2] / n_cam
 
     # ---- t = 1: light vertices seen by the camera, splatted (light tracing) ----
     for s in range(2, nl + 1):
@@ -646,7 +646,6 @@ def _bdpt_chunk(scene, cam, smp, prm, mult, order, lo, hi, index, frame, cvt, ci
     for j in range(lo, hi):
         pixel = order[j]
         m = _mult_at(mult, pixel)
-        inv_m = 1.0 / m
         if prm.pyramid > 0:
             for row in range(strat.shape[0]):
                 for ch in range(3):
@@ -656,15 +655,15 @@ def _bdpt_chunk(scene, cam, smp, prm, mult, order, lo, hi, index, frame, cvt, ci
             idx = index * m + i
             o, d = camera_sample(cam, smp, pixel, idx)
             r_, g_, b_, k, ry, tr = bdpt_sample(scene, cam, smp, prm, mult, pixel, pixel, idx, o, d, cvt, cit, lvt,
-                                                lit, rec_pix, rec_rgb, base, k, cap, strat, inv_m)
+                                                lit, rec_pix, rec_rgb, base, k, cap, strat)
             r += r_
             g += g_
             b += b_
             rays += ry
             trunc += tr
-        frame[pixel, 0] = r * inv_m     # assigned, not added: a re-run after a record overflow is exact
-        frame[pixel, 1] = g * inv_m
-        frame[pixel, 2] = b * inv_m
+        frame[pixel, 0] = r / m     # assigned, not added: a re-run after a record overflow is exact
+        frame[pixel, 1] = g / m
+        frame[pixel, 2] = b / m
     return k, rays, trunc
 
 
